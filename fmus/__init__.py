@@ -1,0 +1,1 @@
+"""The FMU build tool: variable lists -> modelDescription.xml + C header -> compiled, zipped FMUs."""
