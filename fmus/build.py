@@ -43,7 +43,8 @@ def build_dir() -> Path:
 
 def _fingerprint(model: Model) -> str:
     h = hashlib.sha256()
-    for path in model.source_files() + model.header_files() + [model.folder / "variables.yaml"] + \
+    for path in model.source_files() + model.header_files() + model.include_files() + \
+            [model.folder / "variables.yaml"] + \
             [Path(__file__), Path(__file__).with_name("model.py")]:
         h.update(path.name.encode())
         h.update(path.read_bytes())

@@ -34,6 +34,7 @@ import yaml
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
 RUNTIME_DIR = MODELS_DIR / "runtime"
+COMMON_DIR = MODELS_DIR / "common"  # equations shared by several models (header-only)
 TAU = 1.0 / 4096.0
 
 CAUSALITIES = {"parameter": "p", "calculatedParameter": "c", "input": "i", "output": "o", "local": "l"}
@@ -43,7 +44,7 @@ KEYS = {"name", "causality", "variability", "type", "unit", "start", "min", "max
 
 # SI base-unit exponents of the units the models use, for <UnitDefinitions>.
 UNITS: dict[str, dict[str, int]] = {
-    "m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2}, "m/s3": {"m": 1, "s": -3},
+    "m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "s/m": {"m": -1, "s": 1}, "m/s2": {"m": 1, "s": -2}, "m/s3": {"m": 1, "s": -3},
     "m2": {"m": 2}, "m/s4": {"m": 1, "s": -4},
     "N": {"kg": 1, "m": 1, "s": -2}, "N/s": {"kg": 1, "m": 1, "s": -3}, "kg": {"kg": 1},
     "N/m": {"kg": 1, "s": -2}, "N.s/m": {"kg": 1, "s": -1}, "s": {"s": 1}, "1/s": {"s": -1},
@@ -117,8 +118,11 @@ class Model:
     def source_files(self) -> list[Path]:
         return [RUNTIME_DIR / "runtime.c", self.folder / "model.c"]
 
+    def include_files(self) -> list[Path]:
+        return sorted(COMMON_DIR.glob("*.yaml"))
+
     def header_files(self) -> list[Path]:
-        return sorted(RUNTIME_DIR.glob("*.h"))
+        return sorted(RUNTIME_DIR.glob("*.h")) + sorted(COMMON_DIR.glob("*.h"))
 
 
 def _element_names(base: str, shape: list[int]) -> list[tuple[str, str]]:
@@ -158,7 +162,7 @@ def load_model(folder: Path | str) -> Model:
         raise ModelError(f"{path}: {exc}") from None
     if not isinstance(spec, dict) or "name" not in spec or "variables" not in spec:
         raise ModelError(f"{path}: expected a mapping with 'name' and 'variables'")
-    declared = list(spec["variables"]) + [
+    declared = _expand_includes(spec["variables"], path) + [
         {"name": "hMax", "causality": "parameter", "unit": "s", "start": TAU, "min": 1e-9,
          "description": "largest internal integration step (RK4 sub-steps within a communication step)"}]
 
@@ -213,6 +217,21 @@ def load_model(folder: Path | str) -> Model:
                   variables=variables, max_output_derivative_order=int(spec.get("max_output_derivative_order", 0)))
     _check(model, path)
     return model
+
+
+def _expand_includes(entries: list, path: Path) -> list[dict]:
+    """``- include: mr_damper`` inserts the variables of ``models/common/mr_damper.yaml``."""
+    out: list[dict] = []
+    for entry in entries:
+        if isinstance(entry, dict) and set(entry) == {"include"}:
+            included = COMMON_DIR / f"{entry['include']}.yaml"
+            try:
+                out += yaml.safe_load(included.read_text())
+            except (OSError, yaml.YAMLError) as exc:
+                raise ModelError(f"{path}: include {entry['include']!r}: {exc}") from None
+        else:
+            out.append(entry)
+    return out
 
 
 def _shape_of(declared: list[dict], name: str, path: Path) -> list[int]:
@@ -378,3 +397,10 @@ def generate_model_description(model: Model) -> str:
 
 def model_folders() -> list[Path]:
     return sorted(p for p in MODELS_DIR.iterdir() if (p / "variables.yaml").is_file())
+
+
+def find_model(name: str) -> Model:
+    for folder in model_folders():
+        if folder.name == name:
+            return load_model(folder)
+    raise KeyError(name)

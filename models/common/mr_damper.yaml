@@ -1,0 +1,13 @@
+# MR damper parameters (seed-method.md §5.5, Table 2), shared by the plant and the reference structure.
+- {name: damper, causality: parameter, type: Boolean, start: false, description: MR damper installed at the first floor}
+- {name: k_d, causality: parameter, start: 6.5e-3, min: 0, description: "damper scale (6.5e-3 paper, 7.8e-3 paper_calibrated)"}
+- {name: q1, causality: parameter, start: 2.2, description: "A_n = q1 + (q2 |V|^e1 + q3 |V|^e2)^(1/3), kN"}
+- {name: q2, causality: parameter, start: 2.16e5, description: A_n voltage term}
+- {name: q3, causality: parameter, start: 7.38e4, description: A_n voltage term}
+- {name: r1, causality: parameter, start: 92, description: "C_n = r1 + (r2 |V|^e1 + r3 |V|^e2)^(1/3), kN.s/m"}
+- {name: r2, causality: parameter, start: 1.58e6, description: C_n voltage term}
+- {name: r3, causality: parameter, start: 2.40e5, description: C_n voltage term}
+- {name: n0, causality: parameter, unit: s/m, start: 100, description: "atan(n0 v) shape factor"}
+- {name: voltage, causality: parameter, unit: V, start: 1.0, description: "damper input voltage (constant, passive)"}
+- {name: voltage_exponent1, causality: parameter, start: 1.0, description: exponent e1 of |V| in the q2 and r2 terms}
+- {name: voltage_exponent2, causality: parameter, start: 1.0, description: exponent e2 of |V| in the q3 and r3 terms}

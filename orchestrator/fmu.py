@@ -1,0 +1,164 @@
+"""Loading any FMI 2.0 co-simulation FMU with fmpy: extract, instantiate, set parameters, initialise.
+
+Only the per-step calls go through the compiled loop (``drivers.py``); everything else uses fmpy.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2CallbackAllocateMemoryTYPE, \
+    fmi2CallbackFreeMemoryTYPE
+
+STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
+# the per-step functions, in the column order of the driver's function table
+STEP_FUNCTIONS = ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep", "fmi2SetRealInputDerivatives",
+                  "fmi2GetRealOutputDerivatives")
+
+
+class FMUError(RuntimeError):
+    """An FMU could not be loaded or refused a call; the message names the FMU."""
+
+
+@dataclass
+class LoadedFMU:
+    name: str                      # instance name in the scenario
+    path: Path
+    description: object            # fmpy ModelDescription
+    slave: FMU2Slave | None = None
+    messages: list[str] = field(default_factory=list)
+    variables: dict = field(default_factory=dict)  # FMI name -> fmpy ScalarVariable
+
+    @property
+    def guid(self) -> str:
+        return self.description.guid
+
+    def sha256(self) -> str:
+        return hashlib.sha256(self.path.read_bytes()).hexdigest()
+
+    def variable(self, name: str):
+        try:
+            return self.variables[name]
+        except KeyError:
+            raise FMUError(f"FMU '{self.name}' ({self.path.name}) has no variable '{name}'") from None
+
+    @property
+    def max_output_derivative_order(self) -> int:
+        return int(self.description.coSimulation.maxOutputDerivativeOrder or 0)
+
+    @property
+    def can_interpolate_inputs(self) -> bool:
+        return bool(self.description.coSimulation.canInterpolateInputs)
+
+    def feedthrough(self) -> dict[str, set[str]]:
+        """output name -> names of the inputs it depends on directly (all inputs where undeclared)."""
+        inputs = {v.name for v in self.description.modelVariables if v.causality == "input"}
+        result = {}
+        for unknown in self.description.outputs:
+            if unknown.dependencies is None:
+                result[unknown.variable.name] = set(inputs)
+            else:
+                result[unknown.variable.name] = {d.name for d in unknown.dependencies if d.causality == "input"}
+        return result
+
+    def function_addresses(self) -> list[int]:
+        dll = self.slave.dll
+        return [ctypes.cast(getattr(dll, f), ctypes.c_void_p).value for f in STEP_FUNCTIONS]
+
+    @property
+    def component(self) -> int:
+        return int(self.slave.component)
+
+    def last_error(self) -> str:
+        return self.messages[-1] if self.messages else "no message from the FMU"
+
+
+_LIBC = ctypes.CDLL(None)
+_LIBC.calloc.restype = ctypes.c_void_p
+_LIBC.calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
+_LIBC.free.argtypes = [ctypes.c_void_p]
+
+
+def _make_callbacks(messages: list[str]):
+    def logger(env, instance, status, category, message):
+        text = message.decode("utf-8", "replace") if message else ""
+        messages.append(f"[{STATUS[status] if 0 <= status < 6 else status}] {text}")
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_LIBC.calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_LIBC.free)
+    try:  # fmpy's C proxy formats the variadic message before it reaches Python
+        from fmpy.logging import addLoggerProxy
+        addLoggerProxy(ctypes.byref(callbacks))
+    except Exception:  # pragma: no cover - the proxy ships with fmpy's wheels
+        pass
+    return callbacks, (logger,)
+
+
+def read_fmu(name: str, path: Path) -> LoadedFMU:
+    try:
+        description = read_model_description(str(path), validate=False)
+    except Exception as exc:
+        raise FMUError(f"FMU '{name}': {path} is not a readable FMU ({exc})") from None
+    fmu = LoadedFMU(name=name, path=Path(path), description=description)
+    fmu.variables = {v.name: v for v in description.modelVariables}
+    return fmu
+
+
+def instantiate(fmu: LoadedFMU, parameters: dict, start_time: float, stop_time: float,
+                logging_on: bool = False) -> None:
+    """Extract, instantiate, set parameters and start values, initialise."""
+    md = fmu.description
+    unzipped = extract(str(fmu.path))
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
+                      instanceName=fmu.name)
+    callbacks, keep_alive = _make_callbacks(fmu.messages)
+    slave._rths_keep_alive = (callbacks, keep_alive)  # the C side holds pointers to these
+    try:
+        slave.instantiate(callbacks=callbacks, loggingOn=logging_on)
+    except Exception as exc:
+        raise FMUError(f"FMU '{fmu.name}' could not be instantiated: {fmu.last_error()} ({exc})") from None
+    fmu.slave = slave
+    try:
+        slave.setupExperiment(startTime=start_time, stopTime=stop_time)
+        set_values(fmu, parameters)
+        slave.enterInitializationMode()
+        slave.exitInitializationMode()
+    except FMUError:
+        raise
+    except Exception:
+        raise FMUError(f"FMU '{fmu.name}' failed to initialise: {fmu.last_error()}") from None
+
+
+def set_values(fmu: LoadedFMU, values: dict) -> None:
+    for name, value in values.items():
+        var = fmu.variable(name)
+        try:
+            if var.type == "Real":
+                fmu.slave.setReal([var.valueReference], [float(value)])
+            elif var.type in ("Integer", "Enumeration"):
+                fmu.slave.setInteger([var.valueReference], [int(value)])
+            elif var.type == "Boolean":
+                fmu.slave.setBoolean([var.valueReference], [bool(value)])
+            else:
+                fmu.slave.setString([var.valueReference], [str(value)])
+        except Exception:
+            raise FMUError(f"FMU '{fmu.name}': cannot set {name} = {value!r}: {fmu.last_error()}") from None
+
+
+def free(fmu: LoadedFMU) -> None:
+    if fmu.slave is not None:
+        try:
+            fmu.slave.terminate()
+        except Exception:
+            pass
+        try:
+            fmu.slave.freeInstance()
+        except Exception:
+            pass
+        fmu.slave = None

@@ -1,0 +1,238 @@
+"""The master algorithm: wire FMUs, order the value propagation by direct feedthrough, step them all.
+
+Semantics (``shared/spec/architecture.md``): at each communication point t_k every input is given its value
+*at t_k* (outputs are read only after all inputs they depend on directly have been set), then every FMU steps
+from t_k to t_{k+1}. Coupled inputs carry input derivatives over the step (per connection: ``exact`` from the
+source's output derivatives, ``extrapolate`` from the last two values, or ``hold``). The master knows nothing
+about any particular model.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import drivers
+from .fmu import FMUError, LoadedFMU, free, instantiate, read_fmu
+
+COUPLINGS = {"hold": drivers.HOLD, "extrapolate": drivers.EXTRAPOLATE, "exact": drivers.EXACT}
+CHUNK = 4096  # communication points per call of the compiled loop (progress and Ctrl-C in between)
+
+
+class WiringError(ValueError):
+    """A connection that cannot work: unknown FMU or variable, wrong causality, loop, double driver."""
+
+
+@dataclass
+class Connection:
+    source: str            # "fmu.variable" or the name of an excitation
+    target: str            # "fmu.variable"
+    coupling: str | None = None  # hold | extrapolate | exact; None: the best the two ends support
+
+
+@dataclass
+class System:
+    """Everything the master needs, fully resolved."""
+    fmus: dict[str, tuple[Path, dict]]           # name -> (FMU path, parameter/start values)
+    excitations: dict[str, tuple[np.ndarray, np.ndarray]]  # name -> (values, slopes) on the step grid
+    connections: list[Connection]
+    log: list[str]                               # "fmu.variable"
+    tau: float
+    n_points: int                                # communication points t_k = k tau, k = 0 .. n_points-1
+    log_every: int = 1
+
+
+@dataclass
+class RunResult:
+    time: np.ndarray
+    signals: dict[str, np.ndarray]
+    completed_points: int
+    status: str                                  # complete | incomplete
+    reason: str = ""
+    timings: dict[str, float] = field(default_factory=dict)
+    coupling: list[dict] = field(default_factory=list)  # resolved connections, in execution order
+
+
+def _split(ref: str) -> tuple[str, str]:
+    name, dot, var = ref.partition(".")
+    if not dot:
+        raise WiringError(f"'{ref}' is not of the form fmu.variable")
+    return name, var
+
+
+class Wiring:
+    """Connection tables for the drivers, from loaded (not yet instantiated) FMUs."""
+
+    def __init__(self, system: System, fmus: dict[str, LoadedFMU]):
+        self.system, self.fmus = system, fmus
+        self.index = {name: k for k, name in enumerate(fmus)}
+        self.excitation_index = {name: k for k, name in enumerate(system.excitations)}
+        resolved = [self._resolve(c) for c in system.connections]
+        self._check_single_driver(resolved)
+        self.order = self._order(resolved)
+
+    def _variable(self, ref: str, causality: str):
+        name, var = _split(ref)
+        if name not in self.fmus:
+            raise WiringError(f"connection names unknown FMU '{name}' in '{ref}' (FMUs: {', '.join(self.fmus)})")
+        v = self.fmus[name].variable(var)
+        if v.causality != causality:
+            raise WiringError(f"'{ref}' is a{'n' if v.causality[0] in 'aeiou' else ''} {v.causality}, "
+                              f"a connection needs an {causality} there")
+        if v.type != "Real":
+            raise WiringError(f"'{ref}' is {v.type}; only Real variables can be connected")
+        return name, v
+
+    def _resolve(self, c: Connection) -> dict:
+        dst_fmu, dst = self._variable(c.target, "input")
+        dst_interpolates = self.fmus[dst_fmu].can_interpolate_inputs
+        if c.source in self.excitation_index:
+            kind, src_fmu, src, order = 0, c.source, None, 1
+            best = "exact"
+        else:
+            src_fmu, src = self._variable(c.source, "output")
+            kind, order = 1, min(self.fmus[src_fmu].max_output_derivative_order, 2)
+            best = "exact" if order > 0 else "extrapolate"
+        coupling = c.coupling or (best if dst_interpolates else "hold")
+        if coupling not in COUPLINGS:
+            raise WiringError(f"coupling '{coupling}' of {c.source} -> {c.target} is not one of {list(COUPLINGS)}")
+        if coupling != "hold" and not dst_interpolates:
+            raise WiringError(f"{c.target}: FMU '{dst_fmu}' cannot interpolate inputs (canInterpolateInputs is "
+                              f"false); use coupling: hold")
+        if coupling == "exact" and order == 0:
+            raise WiringError(f"{c.source} -> {c.target}: FMU '{src_fmu}' provides no output derivatives "
+                              f"(maxOutputDerivativeOrder = 0); use coupling: extrapolate")
+        return {"kind": kind, "src_fmu": src_fmu, "src": src, "dst_fmu": dst_fmu, "dst": dst, "coupling": coupling,
+                "order": order if coupling == "exact" else 0, "source": c.source, "target": c.target}
+
+    @staticmethod
+    def _check_single_driver(resolved: list[dict]) -> None:
+        seen: dict[str, str] = {}
+        for r in resolved:
+            if r["target"] in seen:
+                raise WiringError(f"input {r['target']} is driven twice: by {seen[r['target']]} and {r['source']}")
+            seen[r["target"]] = r["source"]
+
+    def _order(self, resolved: list[dict]) -> list[dict]:
+        """Topological order of the connections by the FMUs' declared direct feedthrough."""
+        feeds = {name: fmu.feedthrough() for name, fmu in self.fmus.items()}
+        by_target = {r["target"]: k for k, r in enumerate(resolved)}
+        needs: list[set[int]] = []
+        for r in resolved:
+            deps: set[int] = set()
+            if r["kind"] == 1:
+                for inp in feeds[r["src_fmu"]].get(r["src"].name, set()):
+                    k = by_target.get(f"{r['src_fmu']}.{inp}")
+                    if k is not None:
+                        deps.add(k)
+            needs.append(deps)
+        done: list[int] = []
+        remaining = set(range(len(resolved)))
+        while remaining:
+            ready = sorted(k for k in remaining if needs[k] <= set(done))
+            if not ready:
+                loop = sorted(remaining)
+                names = ", ".join(f"{resolved[k]['source']} -> {resolved[k]['target']}" for k in loop)
+                raise WiringError(f"algebraic loop through direct feedthrough: {names}")
+            done.append(ready[0])
+            remaining.discard(ready[0])
+        return [resolved[k] for k in done]
+
+    def tables(self):
+        ops = np.zeros((len(self.order), 7), dtype=np.int64)
+        for j, r in enumerate(self.order):
+            src = self.excitation_index[r["src_fmu"]] if r["kind"] == 0 else self.index[r["src_fmu"]]
+            ops[j] = (r["kind"], src, -1 if r["src"] is None else r["src"].valueReference, self.index[r["dst_fmu"]],
+                      r["dst"].valueReference, COUPLINGS[r["coupling"]], r["order"])
+        log_vars = np.zeros((len(self.system.log), 2), dtype=np.int64)
+        for j, ref in enumerate(self.system.log):
+            name, var = _split(ref)
+            if name not in self.fmus:
+                raise WiringError(f"log names unknown FMU '{name}' in '{ref}'")
+            v = self.fmus[name].variable(var)
+            if v.type != "Real":
+                raise WiringError(f"log: '{ref}' is {v.type}; only Real variables are logged")
+            log_vars[j] = (self.index[name], v.valueReference)
+        return ops, log_vars
+
+
+def load_fmus(system: System) -> dict[str, LoadedFMU]:
+    return {name: read_fmu(name, path) for name, (path, _) in system.fmus.items()}
+
+
+def run(system: System, driver: str = "numba", progress=None) -> RunResult:
+    """Run a system to its end or to the first failure; what was computed is always returned."""
+    timings: dict[str, float] = {}
+    t_start = _time.perf_counter()
+    fmus = load_fmus(system)
+    wiring = Wiring(system, fmus)
+    ops, log_vars = wiring.tables()
+    stop_time = (system.n_points - 1) * system.tau
+    try:
+        for name, fmu in fmus.items():
+            instantiate(fmu, system.fmus[name][1], 0.0, stop_time)
+        timings["setup_s"] = _time.perf_counter() - t_start
+        components = np.array([f.component for f in fmus.values()], dtype=np.int64)
+        functions = np.array([f.function_addresses() for f in fmus.values()], dtype=np.int64)
+        n_rows = (system.n_points - 1) // system.log_every + 1
+        log = np.full((n_rows, len(system.log)), np.nan)
+        values = np.array([system.excitations[n][0] for n in system.excitations]).reshape(-1, system.n_points)
+        slopes = np.array([system.excitations[n][1] for n in system.excitations]).reshape(-1, system.n_points)
+        previous = np.zeros(len(ops))
+        outcome = np.zeros(4, dtype=np.int64)
+        buffers = np.zeros(1, dtype=np.uint32), np.zeros(1), np.zeros(1, dtype=np.int32)
+        step = drivers.DRIVERS[driver]
+        if driver == "numba":
+            t0 = _time.perf_counter()
+            drivers._compile_numba()
+            timings["compile_s"] = _time.perf_counter() - t0
+        reason, status = "", "complete"
+        t_loop = _time.perf_counter()
+        k = 0
+        try:
+            while k < system.n_points:
+                k_end = min(k + CHUNK, system.n_points)
+                step(k, k_end, system.n_points, 0.0, system.tau, components, functions, ops, values, slopes,
+                     log_vars, system.log_every, log, previous, outcome, *buffers)
+                if outcome[1] != drivers.DONE:
+                    status, reason = "incomplete", _describe_failure(outcome, fmus, system.tau)
+                    break
+                k = int(outcome[0])
+                if progress:
+                    progress(k, system.n_points)
+        except KeyboardInterrupt:
+            status, reason = "incomplete", f"interrupted (Ctrl-C) at t = {k * system.tau:.6f} s, step {k}"
+            outcome[0] = k
+        timings["loop_s"] = _time.perf_counter() - t_loop
+        completed = int(outcome[0])
+    finally:
+        for fmu in fmus.values():
+            free(fmu)
+    # rows of the communication points that completed (each is logged before its step)
+    rows = min(n_rows, (completed + system.log_every - 1) // system.log_every)
+    time = np.arange(n_rows)[:rows] * system.log_every * system.tau
+    signals = {ref: log[:rows, j].copy() for j, ref in enumerate(system.log)}
+    timings["total_s"] = _time.perf_counter() - t_start
+    coupling = [{"from": r["source"], "to": r["target"], "coupling": r["coupling"], "order": r["order"]}
+                for r in wiring.order]
+    return RunResult(time=time, signals=signals, completed_points=completed, status=status, reason=reason,
+                     timings=timings, coupling=coupling)
+
+
+def _describe_failure(outcome: np.ndarray, fmus: dict[str, LoadedFMU], tau: float) -> str:
+    k, kind, f, vr = (int(x) for x in outcome)
+    fmu = list(fmus.values())[f] if 0 <= f < len(fmus) else None
+    where = f"at t = {k * tau:.6f} s (step {k})"
+    if fmu is None:
+        return f"stopped {where}"
+    var = next((v.name for v in fmu.description.modelVariables if v.valueReference == vr and v.type == "Real"), None)
+    if kind == drivers.NOT_FINITE:
+        return f"FMU '{fmu.name}' output {var} is not finite {where}"
+    what = "fmi2DoStep" if vr < 0 else f"access to {var}"
+    return f"FMU '{fmu.name}' returned an error in {what} {where}: {fmu.last_error()}"
+
+
+__all__ = ["System", "Connection", "RunResult", "run", "WiringError", "FMUError"]
