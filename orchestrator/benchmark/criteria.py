@@ -1,0 +1,87 @@
+"""Evaluation criteria J1-J9 of the vRTHS benchmark (vrths-benchmark.md §6), exactly as the scripts compute them.
+
+J1 is the tracking delay in ms (lag search over 0..49 samples), J2-J9 are normalised errors in percent.
+Rounding is MATLAB's (half away from zero), not Python's (half to even).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+MAX_LAG = 50
+NAMES = [f"J{i}" for i in range(1, 10)]
+
+
+def matlab_round(value: float, decimals: int) -> float:
+    scale = 10.0**decimals
+    return float(np.sign(value) * np.floor(abs(value) * scale + 0.5) / scale)
+
+
+def tracking_lag(x_exp: np.ndarray, x_d: np.ndarray) -> int:
+    """First lag j in 0..49 maximising corr(x_exp[j:], x_d[:N-j])."""
+    n = len(x_d)
+    rho = [np.corrcoef(x_exp[j:], x_d[: n - j])[0, 1] for j in range(MAX_LAG)]
+    return int(np.argmax(rho))  # argmax returns the first maximum, as MATLAB's max does
+
+
+def _std_ratio(a, b):
+    return np.std(a, ddof=1) / np.std(b, ddof=1)
+
+
+def _peak_ratio(a, b):
+    return np.max(np.abs(a)) / np.max(np.abs(b))
+
+
+def unrounded(x_exp, designated, reference, tau: float) -> dict[str, float]:
+    """J1 (ms) .. J9 (%) for the experimental interface displacement x_exp.
+
+    designated: the numerical substructure's floor displacements (xd1, xd2, xd3);
+    reference: the reference structure's (r1, r2, r3)."""
+    xd1, xd2, xd3 = (np.asarray(x, float) for x in designated)
+    r1, r2, r3 = (np.asarray(x, float) for x in reference)
+    x_exp = np.asarray(x_exp, float)
+    values = [
+        1000.0 * tracking_lag(x_exp, xd1) * tau,
+        100 * _std_ratio(x_exp - xd1, xd1), 100 * _peak_ratio(x_exp - xd1, xd1),
+        100 * _std_ratio(x_exp - r1, r1), 100 * _peak_ratio(x_exp - r1, r1),
+        100 * _std_ratio(xd2 - r2, r2), 100 * _std_ratio(xd3 - r3, r3),
+        100 * _peak_ratio(xd2 - r2, r2), 100 * _peak_ratio(xd3 - r3, r3),
+    ]
+    return {name: float(v) for name, v in zip(NAMES, values)}
+
+
+def rounded(values: dict[str, float]) -> dict[str, float]:
+    """J1 to 0.1 ms, the others to 0.01 %."""
+    return {name: matlab_round(v, 1 if name == "J1" else 2) for name, v in values.items()}
+
+
+def evaluate(signals: dict[str, np.ndarray], evaluation: dict, tau: float) -> dict:
+    """criteria.json: rounded J1-J9 per choice of experimental displacement, and the unrounded values.
+
+    A choice whose signal is absent (a controller without a state estimate has no x_hat) is null."""
+    designated = [signals[s] for s in evaluation["designated"]]
+    reference = [signals[s] for s in evaluation["reference"]]
+    out: dict = {}
+    unrounded_all: dict = {}
+    for choice in ("estimated", "measured", "true"):
+        name = (evaluation.get("experimental") or {}).get(choice)
+        if not name or name not in signals:
+            out[choice] = unrounded_all[choice] = None
+            continue
+        values = unrounded(signals[name], designated, reference, tau)
+        unrounded_all[choice] = values
+        out[choice] = rounded(values)
+    out["unrounded"] = unrounded_all
+    return out
+
+
+def table(criteria: dict) -> str:
+    """The J1-J9 table, one labelled row per displacement choice (Markdown)."""
+    lines = ["| x_exp | " + " | ".join(NAMES) + " |", "|---" * (len(NAMES) + 1) + "|"]
+    labels = {"estimated": "estimated (x_hat)", "measured": "measured (x_m)", "true": "true (x)"}
+    for choice, label in labels.items():
+        row = criteria.get(choice)
+        cells = ["–"] * len(NAMES) if row is None else [f"{row[n]:.1f}" if n == "J1" else f"{row[n]:.2f}"
+                                                          for n in NAMES]
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)

@@ -1,0 +1,128 @@
+"""Expand a compact benchmark scenario into FMUs, parameters, excitations and wiring.
+
+    benchmark:
+      structure: damaged_with_damper   # intact_without_damper | intact_with_damper | damaged_with_damper
+      case: 4                          # partitioning (building) case 1-4
+      excitation: chirp_0.1_40         # elcentro | kobe | morgan | chirp_0.1_40 | chirp_0_10 | {record: file}
+      plant: nominal                   # nominal | {perturbation_seed: N}
+      controller: adaptive_smc
+      configuration: paper             # paper | paper_calibrated (seed-method.md §5.9)
+
+The result is an ordinary explicit scenario (the master does not know it came from here). The coupling
+defaults are the ones that reproduce the benchmark's continuous-time semantics (vrths-benchmark.md §10.1):
+x_d, v_d, a_d exact from the numerical substructure's output derivatives, x_m extrapolated linearly, the
+adjusted command u extrapolated linearly into the plant, which applies the command filter itself.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from .building_cases import BUILDING_CASES
+from .perturbation import draw
+
+REPO_DIR = Path(__file__).resolve().parents[2]
+STRUCTURES = {
+    "intact_without_damper": {"damper": False, "damage": False},
+    "intact_with_damper": {"damper": True, "damage": False},
+    "damaged_with_damper": {"damper": True, "damage": True},
+}
+RECORDS = {"elcentro": "elcentro.csv", "kobe": "kobe.csv", "morgan": "morgan.csv"}
+CHIRPS = {"chirp_0.1_40": {"f1": 0.1, "f2": 40.0, "T": 90.0}, "chirp_0_10": {"f1": 0.0, "f2": 10.0, "T": 90.0}}
+CONTROLLERS = ("adaptive_smc",)
+COMMAND_FILTER = {"d1": 53354.0, "d2": 1.0595e-4, "d3": 2.1072e-2}
+CONFIGURATIONS = {
+    "paper": {"controller": {"z2": 10.0, "theta0": 10.0}, "k_d": 6.5e-3},
+    "paper_calibrated": {"controller": {"z2": 2.0, "theta0": 0.1}, "k_d": 7.8e-3},
+}
+SCALE = 0.4
+KEYS = {"structure", "case", "excitation", "plant", "controller", "configuration", "noise_seeds"}
+
+
+class BenchmarkError(ValueError):
+    pass
+
+
+def data_dir() -> Path:
+    """The benchmark's data folder: $RTHS_DATA_DIR, else shared/data beside the repository."""
+    return Path(os.environ.get("RTHS_DATA_DIR", REPO_DIR.parent / "shared" / "data"))
+
+
+def _choice(spec: dict, key: str, options, default=None):
+    value = spec.get(key, default)
+    if value not in options:
+        raise BenchmarkError(f"benchmark.{key}: {value!r} is not one of {list(options)}")
+    return value
+
+
+def excitation_entry(name_or_spec) -> dict:
+    if isinstance(name_or_spec, dict):
+        return dict(name_or_spec, scale=name_or_spec.get("scale", SCALE))
+    if name_or_spec in RECORDS:
+        return {"type": "record", "file": str(data_dir() / "ground_motions" / RECORDS[name_or_spec]), "scale": SCALE}
+    if name_or_spec in CHIRPS:
+        return {"type": "chirp", **CHIRPS[name_or_spec], "scale": SCALE}
+    raise BenchmarkError(f"benchmark.excitation: {name_or_spec!r} is not one of "
+                         f"{list(RECORDS) + list(CHIRPS)} or a mapping such as {{type: record, file: ...}}")
+
+
+def expand(spec: dict) -> dict:
+    unknown = set(spec) - KEYS
+    if unknown:
+        raise BenchmarkError(f"benchmark: unknown keys {sorted(unknown)} (known: {sorted(KEYS)})")
+    structure = STRUCTURES[_choice(spec, "structure", STRUCTURES, "damaged_with_damper")]
+    case = _choice(spec, "case", BUILDING_CASES, 4)
+    controller = _choice(spec, "controller", CONTROLLERS, "adaptive_smc")
+    configuration = CONFIGURATIONS[_choice(spec, "configuration", CONFIGURATIONS, "paper")]
+    plant = spec.get("plant", "nominal")
+    if plant == "nominal":
+        seed = None
+    elif isinstance(plant, dict) and set(plant) == {"perturbation_seed"} and isinstance(plant["perturbation_seed"], int):
+        seed = plant["perturbation_seed"]
+    else:
+        raise BenchmarkError("benchmark.plant: expected 'nominal' or {perturbation_seed: N}")
+    drawn = draw(seed)
+    noise = spec.get("noise_seeds", {"x": 1, "F": 2})
+
+    building = {k: BUILDING_CASES[case][k] for k in "MKC"}
+    damper = {"damper": structure["damper"], "k_d": configuration["k_d"], "voltage": 1.0}
+    damage = {"damage": structure["damage"], "t_damage": 14.0, "damage_factor": 0.1}
+    specimen = {"k_e": drawn["k_e"]}
+    return {
+        "values": {"building": building, "command_filter": COMMAND_FILTER, "damper": damper, "damage": damage,
+                   "specimen": specimen},
+        "fmus": {
+            "numerical_substructure": {"model": "numerical_substructure", "use": ["building", "specimen"]},
+            "plant": {"model": "plant", "use": ["command_filter", "damper", "damage", "specimen"],
+                      "parameters": {"command_input": 1, "beta1": drawn["beta1"], "beta2": drawn["beta2"],
+                                     "a3": drawn["a3"], "noise_seed_x": noise["x"], "noise_seed_F": noise["F"]}},
+            "controller": {"model": controller, "use": ["command_filter"],
+                           "parameters": dict(configuration["controller"])},
+            "reference": {"model": "reference_structure", "use": ["building", "damper", "damage", "specimen"]},
+        },
+        "excitations": {"ground": excitation_entry(spec.get("excitation", "chirp_0.1_40"))},
+        "connections": [
+            {"from": "ground", "to": "numerical_substructure.a_g"},
+            {"from": "ground", "to": "reference.a_g"},
+            {"from": "plant.F_m", "to": "numerical_substructure.F_m", "coupling": "hold"},
+            {"from": "numerical_substructure.x_d", "to": "controller.x_d", "coupling": "exact"},
+            {"from": "numerical_substructure.v_d", "to": "controller.v_d", "coupling": "exact"},
+            {"from": "numerical_substructure.a_d", "to": "controller.a_d", "coupling": "exact"},
+            {"from": "plant.x_m", "to": "controller.x_m", "coupling": "extrapolate"},
+            {"from": "controller.u", "to": "plant.u", "coupling": "extrapolate"},
+        ],
+        "log": {"signals": [
+            "numerical_substructure.x[1]", "numerical_substructure.x[2]", "numerical_substructure.x[3]",
+            "numerical_substructure.a_d", "reference.x[1]", "reference.x[2]", "reference.x[3]",
+            "plant.x_m", "plant.x", "plant.F_m", "plant.f_a", "plant.F_MR", "plant.y_gc_applied",
+            "controller.x_hat", "controller.v_hat", "controller.u", "controller.y_gc", "controller.E",
+            "controller.Phi", "controller.alpha_hat1", "controller.alpha_hat2"]},
+        "evaluation": {
+            "criteria": True,
+            "designated": ["numerical_substructure.x[1]", "numerical_substructure.x[2]", "numerical_substructure.x[3]"],
+            "reference": ["reference.x[1]", "reference.x[2]", "reference.x[3]"],
+            "experimental": {"estimated": "controller.x_hat", "measured": "plant.x_m", "true": "plant.x"},
+        },
+        "provenance": {"benchmark": dict(spec), "perturbation": drawn if seed is not None else "nominal"},
+    }

@@ -1,0 +1,136 @@
+"""The ``rths`` command line.
+
+Exit codes: 0 success, 1 the run failed or stopped early, 2 bad input or usage, 3 a comparison outside
+tolerance, 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_OUTSIDE_TOLERANCE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+
+
+def _progress_bar(total_label: str):
+    from tqdm import tqdm
+    bar = None
+
+    def update(done, total):
+        nonlocal bar
+        if bar is None:
+            bar = tqdm(total=total, desc=total_label, unit="step", unit_scale=True, delay=2.0, leave=False,
+                       file=sys.stderr)
+        bar.update(done - bar.n)
+        if done >= total:
+            bar.close()
+
+    return update
+
+
+def cmd_run(args) -> int:
+    from .benchmark.criteria import table
+    from .runner import load_scenario, run_scenario
+    scenario = load_scenario(Path(args.scenario), args.set)
+    if args.csv:
+        scenario.output["format"] = "csv"
+    if args.no_plots:
+        scenario.output["plots"] = False
+    record, criteria = run_scenario(scenario, Path(args.out) if args.out else None, args.driver,
+                                    progress=None if args.quiet else _progress_bar(Path(args.scenario).stem))
+    if criteria:
+        print(table(criteria))
+    print(f"results: {record['folder']}")
+    if record["status"] != "complete":
+        print(f"rths: run stopped early: {record['reason']}", file=sys.stderr)
+        return EXIT_INTERRUPTED if record["reason"].startswith("interrupted") else EXIT_FAILED
+    return EXIT_OK
+
+
+def cmd_fmus_build(args) -> int:
+    from fmus.build import build_all
+    failed = False
+    for model, path, rebuilt, warnings in build_all(Path(args.out) if args.out else None, args.names or None,
+                                                    args.force):
+        print(f"{model.name:24s} {'built' if rebuilt else 'up to date':10s} {path}")
+        if warnings:
+            failed = True
+            print(warnings, file=sys.stderr)
+    return EXIT_FAILED if failed else EXIT_OK
+
+
+def cmd_fmus_list(args) -> int:
+    from fmus.model import load_model, model_folders
+    for folder in model_folders():
+        model = load_model(folder)
+        print(f"{model.name}: {model.description}")
+        for v in model.variables:
+            if v.causality in ("input", "output", "parameter") and not args.brief:
+                unit = f" [{v.unit}]" if v.unit else ""
+                print(f"    {v.causality:10s} {v.name:22s}{unit:10s} {v.description}")
+    return EXIT_OK
+
+
+def cmd_fmus_info(args) -> int:
+    import fmpy
+    from fmus.build import builtin_names, fmu_path
+    path = fmu_path(args.name) if args.name in builtin_names() else Path(args.name)
+    fmpy.dump(str(path))
+    return EXIT_OK
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="rths", description="Real-time hybrid simulation from FMI 2.0 co-simulation "
+                                "FMUs. Exit codes: 0 ok, 1 run failed or stopped early, 2 bad input, "
+                                "3 comparison outside tolerance, 130 interrupted.")
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="run a scenario YAML and print J1-J9")
+    r.add_argument("scenario", help="scenario YAML file")
+    r.add_argument("--out", help="results folder (default: the scenario's output.folder)")
+    r.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
+                   help="override a scalar, e.g. --set fmus.plant.parameters.voltage=1.5 (repeatable)")
+    r.add_argument("--driver", choices=("numba", "python"), default="numba",
+                   help="compiled loop (default) or the bit-identical Python fallback")
+    r.add_argument("--csv", action="store_true", help="store time histories as CSV instead of Parquet")
+    r.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.set_defaults(func=cmd_run)
+    f = sub.add_parser("fmus", help="build, list and inspect the built-in FMUs")
+    fsub = f.add_subparsers(dest="fmus_command", required=True)
+    b = fsub.add_parser("build", help="build every FMU (only those whose sources changed)")
+    b.add_argument("names", nargs="*", help="models to build (default: all)")
+    b.add_argument("--out", help="folder for <name>.fmu (default: the git-ignored build/fmus)")
+    b.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    b.set_defaults(func=cmd_fmus_build)
+    lst = fsub.add_parser("list", help="name, description and variables of every model")
+    lst.add_argument("--brief", action="store_true", help="names and descriptions only")
+    lst.set_defaults(func=cmd_fmus_list)
+    info = fsub.add_parser("info", help="model description of a built-in model or an .fmu file")
+    info.add_argument("name")
+    info.set_defaults(func=cmd_fmus_info)
+    return p
+
+
+def main(argv=None) -> int:
+    from .excitation import ExcitationError
+    from .scenario import ScenarioError
+    from fmus.build import BuildError
+    from fmus.model import ModelError
+    args = parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ScenarioError as e:
+        for line in e.problems:
+            print(f"rths: {line}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except (ExcitationError, ModelError, BuildError) as e:
+        print(f"rths: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("rths: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,347 @@
+"""Scenario YAML: load, override (--set), expand the benchmark layer, resolve shared values, validate.
+
+Every problem is reported on one line naming the file and the key; all problems are collected before the
+run is refused. See the README for the schema and a complete annotated example.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from . import excitation as exc
+from .benchmark.expand import BenchmarkError, expand
+from .master import Connection, System
+
+TAU = 1.0 / 4096.0
+TOP_KEYS = {"description", "tau", "stop_time", "benchmark", "values", "fmus", "excitations", "connections", "log",
+            "evaluation", "output", "provenance"}
+FMU_KEYS = {"model", "fmu", "parameters", "use"}
+EXCITATION_KEYS = {"record": {"type", "file", "scale"}, "chirp": {"type", "f1", "f2", "T", "scale"}}
+OUTPUT_KEYS = {"folder", "format", "plots"}
+LOG_KEYS = {"signals", "every"}
+EVALUATION_KEYS = {"criteria", "designated", "reference", "experimental"}
+
+
+class ScenarioError(ValueError):
+    """Bad input; ``problems`` holds one line per problem."""
+
+    def __init__(self, problems: list[str]):
+        self.problems = problems
+        super().__init__("\n".join(problems))
+
+
+@dataclass
+class Scenario:
+    path: Path | None
+    data: dict          # the fully resolved scenario (what run.json stores)
+    system: System
+    evaluation: dict
+    output: dict
+
+
+def _suggest(key: str, known) -> str:
+    close = difflib.get_close_matches(str(key), sorted(known), n=1)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def _parse_scalar(text: str) -> Any:
+    return yaml.safe_load(text) if text.strip() else ""
+
+
+def apply_set(data: dict, assignment: str) -> None:
+    """``a.b.c=value``: set a scalar at a dotted path (list items by index), creating mappings as needed."""
+    path, eq, value = assignment.partition("=")
+    if not eq or not path:
+        raise ScenarioError([f"--set {assignment!r}: expected dotted.path=value"])
+    keys = path.split(".")
+    node: Any = data
+    for depth, key in enumerate(keys[:-1]):
+        if isinstance(node, list):
+            try:
+                node = node[int(key)]
+            except (ValueError, IndexError):
+                raise ScenarioError([f"--set {path}: '{key}' is not an index of the list at "
+                                     f"{'.'.join(keys[:depth]) or 'top'}"]) from None
+        else:
+            node = node.setdefault(key, {})
+            if not isinstance(node, (dict, list)):
+                raise ScenarioError([f"--set {path}: {'.'.join(keys[:depth + 1])} is a scalar"])
+    last = keys[-1]
+    parsed = _parse_scalar(value)
+    if isinstance(node, list):
+        try:
+            node[int(last)] = parsed
+        except (ValueError, IndexError):
+            raise ScenarioError([f"--set {path}: '{last}' is not an index of the list"]) from None
+    else:
+        node[last] = parsed
+
+
+def _merge(base: dict, override: dict) -> dict:
+    out = copy.deepcopy(base)
+    for key, value in override.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def read_yaml(path: Path) -> dict:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise ScenarioError([f"{path}: cannot read the scenario ({e.strerror if isinstance(e, OSError) else e})"]) \
+            from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise ScenarioError([f"{path}:{where}: malformed YAML: {getattr(e, 'problem', e)}"]) from None
+    if not isinstance(data, dict):
+        raise ScenarioError([f"{path}: a scenario is a mapping of keys (tau, fmus, connections, ...)"])
+    return data
+
+
+def resolve(data: dict, sets: list[str] = (), path: Path | None = None) -> dict:
+    """Apply overrides and the benchmark layer; return the explicit scenario (still unvalidated)."""
+    data = copy.deepcopy(data)
+    for s in sets:
+        if s.startswith("benchmark."):
+            apply_set(data, s)
+    if "benchmark" in data:
+        if not isinstance(data["benchmark"], dict):
+            raise ScenarioError([f"{path}: benchmark: expected a mapping"])
+        try:
+            expanded = expand(data["benchmark"])
+        except BenchmarkError as e:
+            raise ScenarioError([f"{path}: {e}"]) from None
+        data = _merge(expanded, {k: v for k, v in data.items() if k != "benchmark"})
+        data["provenance"] = expanded["provenance"]
+    for s in sets:
+        if not s.startswith("benchmark."):
+            apply_set(data, s)
+    return data
+
+
+def _resolve_refs(value: Any, values: dict, where: str, problems: list[str]) -> Any:
+    """'$group.key' strings take the value of values.group.key."""
+    if isinstance(value, str) and value.startswith("$"):
+        node: Any = values
+        for key in value[1:].split("."):
+            if not isinstance(node, dict) or key not in node:
+                problems.append(f"{where}: '{value}' does not name an entry of 'values'")
+                return value
+            node = node[key]
+        return node
+    if isinstance(value, list):
+        return [_resolve_refs(v, values, where, problems) for v in value]
+    if isinstance(value, dict):
+        return {k: _resolve_refs(v, values, f"{where}.{k}", problems) for k, v in value.items()}
+    return value
+
+
+def _flatten_parameter(name: str, value: Any) -> dict[str, Any]:
+    """M: [[..],[..]] -> M[1,1], M[1,2], ... (FMI structured names)."""
+    if not isinstance(value, list):
+        return {name: value}
+    arr = np.asarray(value, dtype=float)
+    return {f"{name}[{','.join(str(i + 1) for i in idx)}]": float(arr[idx]) for idx in np.ndindex(arr.shape)}
+
+
+def _is_number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> Scenario:
+    """Load and validate a scenario file (or mapping); every problem is listed before anything runs."""
+    path = None if isinstance(source, dict) else Path(source)
+    raw = copy.deepcopy(source) if isinstance(source, dict) else read_yaml(path)
+    data = resolve(raw, sets, path)
+    base_dir = path.parent if path else Path.cwd()
+    label = str(path) if path else "<scenario>"
+    problems: list[str] = []
+
+    def problem(key: str, text: str) -> None:
+        problems.append(f"{label}: {key}: {text}")
+
+    for key in data:
+        if key not in TOP_KEYS:
+            problem(key, f"unknown key{_suggest(key, TOP_KEYS)}")
+    tau = data.get("tau", TAU)
+    if not _is_number(tau) or tau <= 0:
+        problem("tau", f"expected a positive number of seconds, got {tau!r}")
+        tau = TAU
+    values = data.get("values", {}) or {}
+    if not isinstance(values, dict):
+        problem("values", "expected a mapping of named groups")
+        values = {}
+
+    # FMUs
+    fmus_spec = data.get("fmus")
+    fmus: dict[str, tuple[Path, dict]] = {}
+    if not isinstance(fmus_spec, dict) or not fmus_spec:
+        problem("fmus", "expected a mapping of at least one FMU")
+        fmus_spec = {}
+    for name, spec in fmus_spec.items():
+        where = f"fmus.{name}"
+        if not isinstance(spec, dict):
+            problem(where, "expected a mapping with 'model' or 'fmu'")
+            continue
+        for key in spec:
+            if key not in FMU_KEYS:
+                problem(f"{where}.{key}", f"unknown key{_suggest(key, FMU_KEYS)}")
+        params: dict[str, Any] = {}
+        for group in spec.get("use", []) or []:
+            if group not in values or not isinstance(values[group], dict):
+                problem(f"{where}.use", f"'{group}' is not a group in 'values'{_suggest(group, values)}")
+            else:
+                params.update(values[group])
+        own = spec.get("parameters", {}) or {}
+        if not isinstance(own, dict):
+            problem(f"{where}.parameters", "expected a mapping name: value")
+            own = {}
+        params.update(_resolve_refs(own, values, f"{where}.parameters", problems))
+        flat: dict[str, Any] = {}
+        for pname, pvalue in params.items():
+            if not isinstance(pvalue, (int, float, bool, str, list)):
+                problem(f"{where}.parameters.{pname}", f"expected a number, boolean or list, got {pvalue!r}")
+                continue
+            try:
+                flat.update(_flatten_parameter(pname, pvalue))
+            except (TypeError, ValueError):
+                problem(f"{where}.parameters.{pname}", "expected a number or a (nested) list of numbers")
+        if ("model" in spec) == ("fmu" in spec):
+            problem(where, "give exactly one of 'model' (a built-in model) or 'fmu' (a path to a .fmu)")
+            continue
+        if "fmu" in spec:
+            fmu_file = (base_dir / str(spec["fmu"])).resolve()
+            if not fmu_file.is_file():
+                problem(f"{where}.fmu", f"file not found: {fmu_file}")
+                continue
+        else:
+            try:
+                fmu_file = builtin_fmu(spec["model"]) if builtin_fmu else Path(spec["model"])
+            except KeyError:
+                from fmus.build import builtin_names
+                problem(f"{where}.model", f"'{spec['model']}' is not a built-in model"
+                                          f"{_suggest(spec['model'], builtin_names())}")
+                continue
+        fmus[name] = (fmu_file, flat)
+
+    # excitations
+    exc_spec = data.get("excitations", {}) or {}
+    if not isinstance(exc_spec, dict):
+        problem("excitations", "expected a mapping name: {type: ..., ...}")
+        exc_spec = {}
+    durations: dict[str, float] = {}
+    for name, spec in exc_spec.items():
+        where = f"excitations.{name}"
+        if name in fmus:
+            problem(where, f"'{name}' is also an FMU name; names must be unique")
+        kind = spec.get("type") if isinstance(spec, dict) else None
+        if kind not in EXCITATION_KEYS:
+            problem(where, f"type must be one of {sorted(EXCITATION_KEYS)}")
+            continue
+        for key in spec:
+            if key not in EXCITATION_KEYS[kind]:
+                problem(f"{where}.{key}", f"unknown key for a {kind}{_suggest(key, EXCITATION_KEYS[kind])}")
+        if not _is_number(spec.get("scale", 1.0)):
+            problem(f"{where}.scale", "expected a number")
+        if kind == "record":
+            file = base_dir / str(spec.get("file", ""))
+            spec["file"] = str(file.resolve()) if "file" in spec else None
+            try:
+                durations[name] = exc.record_duration(file)
+            except exc.ExcitationError as e:
+                problem(f"{where}.file", str(e))
+        else:
+            for key in ("f1", "f2", "T"):
+                if not _is_number(spec.get(key)):
+                    problem(f"{where}.{key}", "expected a number")
+            if _is_number(spec.get("T")):
+                if spec["T"] <= 0:
+                    problem(f"{where}.T", "expected a positive duration")
+                durations[name] = float(spec["T"])
+
+    stop_time = data.get("stop_time", max(durations.values()) if durations else None)
+    if stop_time is None:
+        problem("stop_time", "no excitation gives a duration: set stop_time")
+    elif not _is_number(stop_time) or stop_time < tau:
+        problem("stop_time", f"expected at least one step ({tau} s), got {stop_time!r}")
+
+    # connections
+    connections = []
+    conn_spec = data.get("connections", []) or []
+    if not isinstance(conn_spec, list):
+        problem("connections", "expected a list of {from, to, coupling}")
+        conn_spec = []
+    for k, c in enumerate(conn_spec):
+        where = f"connections[{k}]"
+        if not isinstance(c, dict) or "from" not in c or "to" not in c:
+            problem(where, "expected {from: fmu.output or excitation, to: fmu.input}")
+            continue
+        for key in c:
+            if key not in ("from", "to", "coupling"):
+                problem(f"{where}.{key}", f"unknown key{_suggest(key, ('from', 'to', 'coupling'))}")
+        src = str(c["from"])
+        if src not in exc_spec and src.partition(".")[0] not in fmus:
+            problem(f"{where}.from", f"'{src}' is neither an excitation nor fmu.variable of a known FMU"
+                                     f"{_suggest(src.partition('.')[0], list(fmus) + list(exc_spec))}")
+        if str(c["to"]).partition(".")[0] not in fmus:
+            problem(f"{where}.to", f"'{c['to']}' is not fmu.variable of a known FMU")
+        connections.append(Connection(src, str(c["to"]), c.get("coupling")))
+
+    log_spec = data.get("log", {}) or {}
+    for key in log_spec:
+        if key not in LOG_KEYS:
+            problem(f"log.{key}", f"unknown key{_suggest(key, LOG_KEYS)}")
+    every = log_spec.get("every", 1)
+    if not isinstance(every, int) or isinstance(every, bool) or every < 1:
+        problem("log.every", f"expected a positive integer, got {every!r}")
+        every = 1
+    evaluation = data.get("evaluation", {"criteria": False}) or {"criteria": False}
+    for key in evaluation:
+        if key not in EVALUATION_KEYS:
+            problem(f"evaluation.{key}", f"unknown key{_suggest(key, EVALUATION_KEYS)}")
+    signals = list(log_spec.get("signals", []))
+    if evaluation.get("criteria"):
+        needed = list(evaluation.get("designated", [])) + list(evaluation.get("reference", [])) + \
+            [v for v in (evaluation.get("experimental") or {}).values() if v]
+        if len(evaluation.get("designated", [])) != 3 or len(evaluation.get("reference", [])) != 3:
+            problem("evaluation", "criteria need three 'designated' and three 'reference' floor displacements")
+        signals += [s for s in needed if s not in signals]
+    output = {"folder": "runs/latest", "format": "parquet", "plots": True, **(data.get("output") or {})}
+    for key in output:
+        if key not in OUTPUT_KEYS:
+            problem(f"output.{key}", f"unknown key{_suggest(key, OUTPUT_KEYS)}")
+    if output["format"] not in ("parquet", "csv"):
+        problem("output.format", f"expected parquet or csv, got {output['format']!r}")
+
+    if problems:
+        raise ScenarioError(problems)
+
+    n_points = int(math.floor(stop_time / tau + 1e-9)) + 1
+    t_grid = np.arange(n_points) * tau
+    excitations = {}
+    for name, spec in exc_spec.items():
+        scale = float(spec.get("scale", 1.0))
+        if spec["type"] == "record":
+            signal = exc.record(spec["file"], t_grid, scale)
+        else:
+            signal = exc.chirp(t_grid, spec["f1"], spec["f2"], spec["T"], scale)
+        excitations[name] = (signal.values, signal.slopes)
+    data = dict(data, tau=tau, stop_time=stop_time)
+    system = System(fmus=fmus, excitations=excitations, connections=connections, log=signals, tau=tau,
+                    n_points=n_points, log_every=1)
+    return Scenario(path=path, data=data, system=system, evaluation=evaluation,
+                    output=dict(output, every=every))
