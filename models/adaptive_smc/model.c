@@ -43,7 +43,8 @@ static void control_law(Instance *c) {
         R(u) = u_nominal - R(k) * sign0(R(E));
     }
     R(y_gc) = command_filter_output(R(u), R(w_cmd), R(d1), R(d2), R(d3));
-    R(theta) = R(theta0) * (1.0 - norm2_2x2(R(P_1_1), R(P_1_2), R(P_2_1), R(P_2_2)) / R(k0));
+    /* |P| <= k0 holds exactly; rounding can exceed it by an ulp, which must not turn forgetting negative */
+    R(theta) = R(theta0) * fmax(0.0, 1.0 - norm2_2x2(R(P_1_1), R(P_1_2), R(P_2_1), R(P_2_2)) / R(k0));
 }
 
 void model_outputs(Instance *c) { control_law(c); }
