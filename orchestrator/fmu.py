@@ -82,22 +82,30 @@ _LIBC.calloc.restype = ctypes.c_void_p
 _LIBC.calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
 _LIBC.free.argtypes = [ctypes.c_void_p]
 
+# fmpy's C logger proxy (which formats the variadic message) forwards to one Python logger per process, so
+# there is one logger, alive for the whole process, routing messages by instance name.
+_MESSAGES: dict[str, list[str]] = {}
 
-def _make_callbacks(messages: list[str]):
-    def logger(env, instance, status, category, message):
-        text = message.decode("utf-8", "replace") if message else ""
-        messages.append(f"[{STATUS[status] if 0 <= status < 6 else status}] {text}")
 
-    callbacks = fmi2CallbackFunctions()
-    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_LIBC.calloc)
-    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_LIBC.free)
-    try:  # fmpy's C proxy formats the variadic message before it reaches Python
-        from fmpy.logging import addLoggerProxy
-        addLoggerProxy(ctypes.byref(callbacks))
-    except Exception:  # pragma: no cover - the proxy ships with fmpy's wheels
-        pass
-    return callbacks, (logger,)
+def _logger(env, instance, status, category, message):
+    name = instance.decode("utf-8", "replace") if instance else ""
+    text = f"[{STATUS[status] if 0 <= status < 6 else status}] {message.decode('utf-8', 'replace') if message else ''}"
+    target = _MESSAGES.get(name)
+    if target is None:
+        print(text)  # an instance that is not ours: behave like fmpy
+    else:
+        target.append(text)
+
+
+_CALLBACKS = fmi2CallbackFunctions()
+_CALLBACKS.logger = fmi2CallbackLoggerTYPE(_logger)
+_CALLBACKS.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_LIBC.calloc)
+_CALLBACKS.freeMemory = fmi2CallbackFreeMemoryTYPE(_LIBC.free)
+try:
+    from fmpy.logging import addLoggerProxy
+    addLoggerProxy(ctypes.byref(_CALLBACKS))
+except Exception:  # pragma: no cover - the proxy ships with fmpy's wheels
+    pass
 
 
 def read_fmu(name: str, path: Path) -> LoadedFMU:
@@ -117,10 +125,9 @@ def instantiate(fmu: LoadedFMU, parameters: dict, start_time: float, stop_time: 
     unzipped = extract(str(fmu.path))
     slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
                       instanceName=fmu.name)
-    callbacks, keep_alive = _make_callbacks(fmu.messages)
-    slave._rths_keep_alive = (callbacks, keep_alive)  # the C side holds pointers to these
+    _MESSAGES[fmu.name] = fmu.messages
     try:
-        slave.instantiate(callbacks=callbacks, loggingOn=logging_on)
+        slave.instantiate(callbacks=_CALLBACKS, loggingOn=logging_on)
     except Exception as exc:
         raise FMUError(f"FMU '{fmu.name}' could not be instantiated: {fmu.last_error()} ({exc})") from None
     fmu.slave = slave
@@ -129,9 +136,10 @@ def instantiate(fmu: LoadedFMU, parameters: dict, start_time: float, stop_time: 
         set_values(fmu, parameters)
         slave.enterInitializationMode()
         slave.exitInitializationMode()
-    except FMUError:
-        raise
-    except Exception:
+    except Exception as exc:
+        free(fmu)
+        if isinstance(exc, FMUError):
+            raise
         raise FMUError(f"FMU '{fmu.name}' failed to initialise: {fmu.last_error()}") from None
 
 
