@@ -100,3 +100,13 @@ def test_guid_mismatch_is_refused(built):
     with pytest.raises(Exception):
         slave.instantiate()
     assert md.guid != "{00000000-0000-0000-0000-000000000000}"
+
+
+@pytest.mark.parametrize("name", builtin_names())
+def test_every_model_readme_documents_its_variables(name):
+    from fmus.model import find_model
+    model = find_model(name)
+    text = (model.folder / "readme.md").read_text()
+    assert "## Equations" in text
+    for v in model.variables:
+        assert f"`{v.base}" in text, f"{name}: {v.base} missing from readme.md"

@@ -1,0 +1,122 @@
+"""The master, the scenario loader and the CLI, end to end."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from conftest import DATA, REPO
+from orchestrator.master import Connection, System, WiringError, run
+from orchestrator.runner import builtin_fmu, load_scenario, run_scenario
+from orchestrator.scenario import ScenarioError
+
+SHORT = ["stop_time=3.0"]
+
+
+def test_drivers_agree_bit_for_bit_and_a_rerun_is_identical(tmp_path):
+    scenario = load_scenario(REPO / "scenarios" / "default.yaml", SHORT)
+    a = run(scenario.system, "numba")
+    b = run(scenario.system, "python")
+    c = run(scenario.system, "numba")
+    assert a.status == b.status == "complete"
+    for key in a.signals:
+        assert np.array_equal(a.signals[key], b.signals[key]), key
+        assert np.array_equal(a.signals[key], c.signals[key]), key
+
+
+def test_stored_run_reproduces_bit_for_bit(tmp_path):
+    scenario = load_scenario(REPO / "scenarios" / "default.yaml", SHORT)
+    record, _ = run_scenario(scenario, tmp_path / "first")
+    stored = json.loads((tmp_path / "first" / "run.json").read_text())["scenario"]
+    again, _ = run_scenario(load_scenario(stored), tmp_path / "second")
+    first = pd.read_parquet(tmp_path / "first" / "timeseries.parquet")
+    second = pd.read_parquet(tmp_path / "second" / "timeseries.parquet")
+    assert first.equals(second)
+    assert record["status"] == again["status"] == "complete"
+
+
+def test_feedthrough_order_and_algebraic_loop(built):
+    fmus = {"a": (built["adaptive_smc"], {}), "b": (built["adaptive_smc"], {})}
+    loop = [Connection("a.u", "b.x_d"), Connection("b.u", "a.x_d")]
+    with pytest.raises(WiringError, match="algebraic loop"):
+        run(System(fmus, {}, loop, [], 1 / 4096, 10))
+    twice = [Connection("a.u", "b.x_m"), Connection("a.y_gc", "b.x_m")]
+    with pytest.raises(WiringError, match="driven twice"):
+        run(System(fmus, {}, twice, [], 1 / 4096, 10))
+    wrong = [Connection("a.x_d", "b.x_m")]
+    with pytest.raises(WiringError, match="input, a connection needs an output"):
+        run(System(fmus, {}, wrong, [], 1 / 4096, 10))
+
+
+def test_a_failing_fmu_stops_the_run_cleanly_and_keeps_the_results(tmp_path):
+    # a plant without mass diverges: the FMU reports a non-finite state and the run stops there
+    scenario = load_scenario(REPO / "scenarios" / "default.yaml", SHORT + ["fmus.plant.parameters.m_e=1e-9"])
+    record, criteria = run_scenario(scenario, tmp_path)
+    assert record["status"] == "incomplete" and "returned an error" in record["reason"]
+    assert "became inf" in record["reason"] and "t = " in record["reason"]  # names the state and the time
+    assert criteria is None
+    saved = pd.read_parquet(tmp_path / "timeseries.parquet")
+    assert 0 < len(saved) == record["completed_points"] < record["points"]
+    assert json.loads((tmp_path / "run.json").read_text())["status"] == "incomplete"
+
+
+def test_bad_scenarios_give_one_line_per_problem(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("tau: -1\nfmuss: {}\nbenchmark: {case: 9}\n")
+    with pytest.raises(ScenarioError) as e:
+        load_scenario(bad)
+    assert "case" in str(e.value)
+    bad.write_text("tau: -1\nfmus: {x: {model: plnat}}\nfmuss: 1\n")
+    with pytest.raises(ScenarioError) as e:
+        load_scenario(bad)
+    text = "\n".join(e.value.problems)
+    assert "did you mean 'fmus'" in text and "did you mean 'plant'" in text and "tau" in text
+    assert all(line.startswith(str(bad)) for line in e.value.problems)
+
+
+def rths(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "orchestrator.cli", *args], capture_output=True, text=True,
+                          cwd=cwd or REPO)
+
+
+def test_cli_bad_input_is_one_line_and_exit_2(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("fmus: [\n")
+    out = rths("run", str(bad))
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    assert out.stderr.strip().count("\n") == 0 and "malformed YAML" in out.stderr
+
+
+def test_cli_fmus_list():
+    out = rths("fmus", "list", "--brief")
+    assert out.returncode == 0 and "adaptive_smc" in out.stdout and "plant" in out.stdout
+
+
+@pytest.mark.skipif(not (DATA / "ground_motions" / "elcentro.csv").exists(), reason="benchmark data not beside")
+def test_elcentro_case4_damaged_reproduces_the_monolithic_reference(tmp_path):
+    """rths run prints J1-J9; x_hat criteria within 0.15 pp of seed-method.md §5.8 (case 4, Damaged w/ d)."""
+    out = rths("run", str(REPO / "scenarios" / "elcentro_case4_damaged.yaml"), "--out", str(tmp_path), "--quiet")
+    assert out.returncode == 0, out.stderr
+    assert "estimated (x_hat)" in out.stdout
+    got = json.loads((tmp_path / "criteria.json").read_text())["estimated"]
+    monolithic = [0.00, 0.46, 0.57, 1.24, 2.23, 1.17, 1.21, 1.99, 1.94]
+    for k, target in enumerate(monolithic, start=1):
+        assert abs(got[f"J{k}"] - target) <= 0.15, (f"J{k}", got[f"J{k}"], target)
+    assert abs(got["J2"] - 0.46) <= 0.05 and abs(got["J3"] - 0.56) <= 0.05  # published table
+    for png in ("floors.png", "tracking.png", "adaptation.png"):
+        assert (tmp_path / png).stat().st_size > 10_000
+
+
+@pytest.mark.skipif(not (DATA / "ground_motions" / "elcentro.csv").exists(), reason="benchmark data not beside")
+def test_case4_intact_reproduces_the_monolithic_reference():
+    scenario = load_scenario(REPO / "scenarios" / "elcentro_case4_damaged.yaml",
+                             ["benchmark.structure=intact_without_damper"])
+    from orchestrator.benchmark.criteria import evaluate
+    result = run(scenario.system)
+    got = evaluate(result.signals, scenario.evaluation, scenario.system.tau)["estimated"]
+    monolithic = [0.00, 0.54, 0.57, 1.04, 0.61, 0.97, 0.98, 0.51, 0.51]
+    for k, target in enumerate(monolithic, start=1):
+        assert abs(got[f"J{k}"] - target) <= 0.15, (f"J{k}", got[f"J{k}"], target)
