@@ -137,7 +137,7 @@ def plot(folder: Path, result, scenario) -> list[str]:
 
 def report(folder: Path, run: dict, criteria: dict | None) -> None:
     from .benchmark.criteria import table
-    lines = [f"# Run report", "", f"Status: **{run['status']}**" + (f" — {run['reason']}" if run["reason"] else ""),
+    lines = ["# Run report", "", f"Status: **{run['status']}**" + (f" — {run['reason']}" if run["reason"] else ""),
              "", f"{run['completed_points']} of {run['points']} communication points at τ = {run['tau']} s.", ""]
     prov = run["scenario"].get("provenance")
     if prov:

@@ -10,7 +10,7 @@ import pytest
 
 from conftest import DATA, REPO
 from orchestrator.master import Connection, System, WiringError, run
-from orchestrator.runner import builtin_fmu, load_scenario, run_scenario
+from orchestrator.runner import load_scenario, run_scenario
 from orchestrator.scenario import ScenarioError
 
 SHORT = ["stop_time=3.0"]
