@@ -22,9 +22,7 @@ def load_scenario(source, sets=()) -> Scenario:
 
 def run_scenario(scenario: Scenario, out: Path | None = None, driver: str = "numba", progress=None):
     """Returns (run record, criteria or None). Raises ScenarioError for input that cannot run."""
-    folder = Path(out or scenario.output["folder"])
-    if not folder.is_absolute() and scenario.path is not None and out is None:
-        folder = Path.cwd() / folder
+    folder = Path(out or scenario.output["folder"]).absolute()  # a relative folder is relative to the cwd
     try:
         fmus_info = {}
         for name, (path, _) in scenario.system.fmus.items():
