@@ -49,7 +49,7 @@ UNITS: dict[str, dict[str, int]] = {
     "N": {"kg": 1, "m": 1, "s": -2}, "N/s": {"kg": 1, "m": 1, "s": -3}, "kg": {"kg": 1},
     "N/m": {"kg": 1, "s": -2}, "N.s/m": {"kg": 1, "s": -1}, "s": {"s": 1}, "1/s": {"s": -1},
     "1/s2": {"s": -2}, "s2": {"s": 2}, "N/(m.s3)": {"kg": 1, "s": -5}, "V": {"kg": 1, "m": 2, "s": -3, "A": -1},
-    "rad/s": {"rad": 1, "s": -1}, "Hz": {"s": -1}, "N2.s": {"kg": 2, "m": 2, "s": -3}, "m2.s": {"m": 2, "s": 1},
+    "rad": {"rad": 1}, "1/(m2.s)": {"m": -2, "s": -1}, "rad/s": {"rad": 1, "s": -1}, "Hz": {"s": -1}, "N2.s": {"kg": 2, "m": 2, "s": -3}, "m2.s": {"m": 2, "s": 1},
 }
 
 
@@ -376,22 +376,24 @@ def generate_model_description(model: Model) -> str:
         if v.der_of:
             inner.append(f'derivative="{index[v.der_of]}"')
         out.append(f"    <!-- {k} --><ScalarVariable {attrs}><{v.type} {' '.join(inner)}/></ScalarVariable>")
-    out += ["  </ModelVariables>", "  <ModelStructure>", "    <Outputs>"]
+    outputs, derivatives, initial = [], [], []
     for v in model.variables:
         if v.causality == "output":
             deps = sorted(index[d] for d in v.depends + state_names)
             dep_text = " ".join(map(str, deps))
             kinds = " ".join("dependent" for _ in deps)
-            out.append(f'      <Unknown index="{index[v.name]}" dependencies="{dep_text}" dependenciesKind="{kinds}"/>')
-    out += ["    </Outputs>", "    <Derivatives>"]
+            outputs.append(f'      <Unknown index="{index[v.name]}" dependencies="{dep_text}" dependenciesKind="{kinds}"/>')
     for _, d in model.states:
-        out.append(f'      <Unknown index="{index[d.name]}"/>')
-    out += ["    </Derivatives>", "    <InitialUnknowns>"]
+        derivatives.append(f'      <Unknown index="{index[d.name]}"/>')
     for v in model.variables:
         if v.causality in ("output", "calculatedParameter") and v.initial == "calculated" or \
                 v.der_of and v.initial == "calculated":
-            out.append(f'      <Unknown index="{index[v.name]}"/>')
-    out += ["    </InitialUnknowns>", "  </ModelStructure>", "</fmiModelDescription>", ""]
+            initial.append(f'      <Unknown index="{index[v.name]}"/>')
+    out += ["  </ModelVariables>", "  <ModelStructure>"]
+    for tag, unknowns in (("Outputs", outputs), ("Derivatives", derivatives), ("InitialUnknowns", initial)):
+        if unknowns:  # the schema wants at least one Unknown in each element present
+            out += [f"    <{tag}>", *unknowns, f"    </{tag}>"]
+    out += ["  </ModelStructure>", "</fmiModelDescription>", ""]
     return "\n".join(out)
 
 
@@ -404,3 +406,38 @@ def find_model(name: str) -> Model:
         if folder.name == name:
             return load_model(folder)
     raise KeyError(name)
+
+
+README_VARIABLES = "## Variables"
+README_PREAMBLE = ("Generated from `variables.yaml` (the single source of `modelDescription.xml` and `model_vars.h`) by\n"
+                   "`rths fmus readme`. States are the variables named in a `der:` entry; their derivatives are locals.")
+
+
+def variable_table(model: Model) -> str:
+    """The readme's variable section: one row per declared variable (arrays once, as `name[…]`)."""
+    rows = [README_VARIABLES, "", README_PREAMBLE, "",
+            "| name | causality | type | unit | start | description |", "|---|---|---|---|---|---|"]
+    seen: set[str] = set()
+    for v in model.variables:
+        if v.base in seen:
+            continue
+        seen.add(v.base)
+        is_array = v.name != v.base
+        start = "see variables.yaml" if is_array and v.start is not None else "" if v.start is None else f"{v.start:g}" \
+            if v.type == "Real" else str(v.start).lower()
+        rows.append(f"| `{v.base}{'[…]' if is_array else ''}` | {v.causality} | {v.type} | {v.unit or ''} | {start} "
+                    f"| {v.description} |")
+    return "\n".join(rows) + "\n"
+
+
+def update_readme(model: Model) -> bool:
+    """Rewrite the readme's variable section from variables.yaml; True if the file changed."""
+    path = model.folder / "readme.md"
+    text = path.read_text()
+    head, found, _ = text.partition(README_VARIABLES)
+    if not found:
+        raise ModelError(f"{path}: no '{README_VARIABLES}' section")
+    new = head + variable_table(model)
+    if new != text:
+        path.write_text(new)
+    return new != text

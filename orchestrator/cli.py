@@ -72,6 +72,14 @@ def cmd_fmus_list(args) -> int:
     return EXIT_OK
 
 
+def cmd_fmus_readme(args) -> int:
+    from fmus.model import load_model, model_folders, update_readme
+    for folder in model_folders():
+        if update_readme(load_model(folder)):
+            print(f"updated {folder / 'readme.md'}")
+    return EXIT_OK
+
+
 def cmd_fmus_info(args) -> int:
     import fmpy
     from fmus.build import builtin_names, fmu_path
@@ -106,6 +114,8 @@ def parser() -> argparse.ArgumentParser:
     lst = fsub.add_parser("list", help="name, description and variables of every model")
     lst.add_argument("--brief", action="store_true", help="names and descriptions only")
     lst.set_defaults(func=cmd_fmus_list)
+    rd = fsub.add_parser("readme", help="rewrite the variable table of every model readme from variables.yaml")
+    rd.set_defaults(func=cmd_fmus_readme)
     info = fsub.add_parser("info", help="model description of a built-in model or an .fmu file")
     info.add_argument("name")
     info.set_defaults(func=cmd_fmus_info)

@@ -24,7 +24,6 @@ TAU = 1.0 / 4096.0
 TOP_KEYS = {"description", "tau", "stop_time", "benchmark", "values", "fmus", "excitations", "connections", "log",
             "evaluation", "output", "provenance"}
 FMU_KEYS = {"model", "fmu", "parameters", "use"}
-EXCITATION_KEYS = {"record": {"type", "file", "scale"}, "chirp": {"type", "f1", "f2", "T", "scale"}}
 OUTPUT_KEYS = {"folder", "format", "plots"}
 LOG_KEYS = {"signals", "every"}
 EVALUATION_KEYS = {"criteria", "designated", "reference", "experimental"}
@@ -244,34 +243,55 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
         problem("excitations", "expected a mapping name: {type: ..., ...}")
         exc_spec = {}
     durations: dict[str, float] = {}
+    exc_params: dict[str, tuple[str, dict]] = {}
     for name, spec in exc_spec.items():
         where = f"excitations.{name}"
         if name in fmus:
             problem(where, f"'{name}' is also an FMU name; names must be unique")
         kind = spec.get("type") if isinstance(spec, dict) else None
-        if kind not in EXCITATION_KEYS:
-            problem(where, f"type must be one of {sorted(EXCITATION_KEYS)}")
+        if kind not in exc.KINDS:
+            problem(where, f"type must be one of {sorted(exc.KINDS)}{_suggest(kind, exc.KINDS) if kind else ''}")
             continue
+        _, required, optional, integers = exc.KINDS[kind]
+        known = required | optional | {"type"} | ({"file"} if kind == "record" else set())
         for key in spec:
-            if key not in EXCITATION_KEYS[kind]:
-                problem(f"{where}.{key}", f"unknown key for a {kind}{_suggest(key, EXCITATION_KEYS[kind])}")
-        if not _is_number(spec.get("scale", 1.0)):
-            problem(f"{where}.scale", "expected a number")
+            if key not in known:
+                problem(f"{where}.{key}", f"unknown key for a {kind}{_suggest(key, known)}")
+        params = {k: v for k, v in spec.items() if k in known - {"type"}}
+        bad = False
+        for key in sorted(required | optional):
+            if key not in params:
+                if key in required:
+                    problem(f"{where}.{key}", f"a {kind} needs {key}")
+                    bad = True
+                continue
+            value = params[key]
+            if key in integers and not (isinstance(value, int) and not isinstance(value, bool) and value >= 0):
+                problem(f"{where}.{key}", f"expected a non-negative integer, got {value!r}")
+                bad = True
+            elif not _is_number(value):
+                problem(f"{where}.{key}", f"expected a number, got {value!r}")
+                bad = True
+            elif key in ("T", "duration", "power", "sample_time", "sample_rate") and value <= 0:
+                problem(f"{where}.{key}", f"expected a positive number, got {value!r}")
+                bad = True
         if kind == "record":
-            file = base_dir / str(spec.get("file", ""))
-            spec["file"] = str(file.resolve()) if "file" in spec else None
-            try:
-                durations[name] = exc.record_duration(file)
-            except exc.ExcitationError as e:
-                problem(f"{where}.file", str(e))
-        else:
-            for key in ("f1", "f2", "T"):
-                if not _is_number(spec.get(key)):
-                    problem(f"{where}.{key}", "expected a number")
-            if _is_number(spec.get("T")):
-                if spec["T"] <= 0:
-                    problem(f"{where}.T", "expected a positive duration")
-                durations[name] = float(spec["T"])
+            if "file" not in spec:
+                problem(f"{where}.file", "a record needs file")
+                continue
+            params["file"] = spec["file"] = str((base_dir / str(spec["file"])).resolve())
+        if bad:
+            continue
+        try:
+            duration = exc.natural_duration(kind, params)
+        except exc.ExcitationError as e:
+            problem(f"{where}.file", str(e))
+            continue
+        if duration is not None:
+            durations[name] = duration
+        exc_params[name] = (kind, params)
+    sources = {f"{name}.{ch}" if ch else name for name, spec in exc_spec.items() if isinstance(spec, dict)
+               for ch in exc.CHANNELS.get(spec.get("type"), ("",))}
 
     stop_time = data.get("stop_time", max(durations.values()) if durations else None)
     if stop_time is None:
@@ -294,9 +314,9 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
             if key not in ("from", "to", "coupling"):
                 problem(f"{where}.{key}", f"unknown key{_suggest(key, ('from', 'to', 'coupling'))}")
         src = str(c["from"])
-        if src not in exc_spec and src.partition(".")[0] not in fmus:
-            problem(f"{where}.from", f"'{src}' is neither an excitation nor fmu.variable of a known FMU"
-                                     f"{_suggest(src.partition('.')[0], list(fmus) + list(exc_spec))}")
+        if src not in sources and (src.partition(".")[0] not in fmus or src.partition(".")[0] in exc_spec):
+            problem(f"{where}.from", f"'{src}' is neither an excitation signal nor fmu.variable of a known FMU"
+                                     f"{_suggest(src, list(sources) + list(fmus))}")
         if str(c["to"]).partition(".")[0] not in fmus:
             problem(f"{where}.to", f"'{c['to']}' is not fmu.variable of a known FMU")
         connections.append(Connection(src, str(c["to"]), c.get("coupling")))
@@ -333,13 +353,13 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
     n_points = int(math.floor(stop_time / tau + 1e-9)) + 1
     t_grid = np.arange(n_points) * tau
     excitations = {}
-    for name, spec in exc_spec.items():
-        scale = float(spec.get("scale", 1.0))
-        if spec["type"] == "record":
-            signal = exc.record(spec["file"], t_grid, scale)
-        else:
-            signal = exc.chirp(t_grid, spec["f1"], spec["f2"], spec["T"], scale)
-        excitations[name] = (signal.values, signal.slopes)
+    for name, (kind, params) in exc_params.items():
+        try:
+            channels = exc.generate(kind, t_grid, params)
+        except exc.ExcitationError as e:
+            raise ScenarioError([f"{label}: excitations.{name}: {e}"]) from None
+        for channel, signal in channels.items():
+            excitations[f"{name}.{channel}" if channel else name] = (signal.values, signal.slopes)
     data = dict(data, tau=tau, stop_time=stop_time)
     system = System(fmus=fmus, excitations=excitations, connections=connections, log=signals, tau=tau,
                     n_points=n_points, log_every=1)

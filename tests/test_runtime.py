@@ -103,10 +103,9 @@ def test_guid_mismatch_is_refused(built):
 
 
 @pytest.mark.parametrize("name", builtin_names())
-def test_every_model_readme_documents_its_variables(name):
-    from fmus.model import find_model
+def test_every_model_readme_states_equations_and_current_variables(name):
+    from fmus.model import find_model, variable_table
     model = find_model(name)
     text = (model.folder / "readme.md").read_text()
     assert "## Equations" in text
-    for v in model.variables:
-        assert f"`{v.base}" in text, f"{name}: {v.base} missing from readme.md"
+    assert text.endswith(variable_table(model)), f"{name}: run `rths fmus readme` to refresh the variable table"
