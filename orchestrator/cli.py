@@ -30,7 +30,7 @@ def _progress_bar(total_label: str):
 
 
 def cmd_run(args) -> int:
-    from .benchmark.criteria import table
+    from .benchmark import criteria as j_criteria, tracking
     from .runner import load_scenario, run_scenario
     scenario = load_scenario(Path(args.scenario), args.set)
     if args.csv:
@@ -39,8 +39,10 @@ def cmd_run(args) -> int:
         scenario.output["plots"] = False
     record, criteria = run_scenario(scenario, Path(args.out) if args.out else None, args.driver,
                                     progress=None if args.quiet else _progress_bar(Path(args.scenario).stem))
-    if criteria:
-        print(table(criteria))
+    if criteria and "measured" in criteria:
+        print(j_criteria.table(criteria))
+    if criteria and "tracking" in criteria:
+        print(tracking.table(criteria["tracking"]))
     print(f"results: {record['folder']}")
     if record["status"] != "complete":
         print(f"rths: run stopped early: {record['reason']}", file=sys.stderr)

@@ -39,7 +39,7 @@ class System:
     fmus: dict[str, tuple[Path, dict]]           # name -> (FMU path, parameter/start values)
     excitations: dict[str, tuple[np.ndarray, np.ndarray]]  # name -> (values, slopes) on the step grid
     connections: list[Connection]
-    log: list[str]                               # "fmu.variable"
+    log: list[str]                               # "fmu.variable" or the name of an excitation
     tau: float
     n_points: int                                # communication points t_k = k tau, k = 0 .. n_points-1
     log_every: int = 1
@@ -141,14 +141,18 @@ class Wiring:
             remaining.discard(ready[0])
         return [resolved[k] for k in done]
 
+    def fmu_log(self) -> list[str]:
+        """The logged signals the driver reads from FMUs (excitations are known up front)."""
+        return [ref for ref in self.system.log if ref not in self.excitation_index]
+
     def tables(self):
         ops = np.zeros((len(self.order), 7), dtype=np.int64)
         for j, r in enumerate(self.order):
             src = self.excitation_index[r["src_fmu"]] if r["kind"] == 0 else self.index[r["src_fmu"]]
             ops[j] = (r["kind"], src, -1 if r["src"] is None else r["src"].valueReference, self.index[r["dst_fmu"]],
                       r["dst"].valueReference, COUPLINGS[r["coupling"]], r["order"])
-        log_vars = np.zeros((len(self.system.log), 2), dtype=np.int64)
-        for j, ref in enumerate(self.system.log):
+        log_vars = np.zeros((len(self.fmu_log()), 2), dtype=np.int64)
+        for j, ref in enumerate(self.fmu_log()):
             name, var = _split(ref)
             if name not in self.fmus:
                 raise WiringError(f"log names unknown FMU '{name}' in '{ref}'")
@@ -178,7 +182,7 @@ def run(system: System, driver: str = "numba", progress=None) -> RunResult:
         components = np.array([f.component for f in fmus.values()], dtype=np.int64)
         functions = np.array([f.function_addresses() for f in fmus.values()], dtype=np.int64)
         n_rows = (system.n_points - 1) // system.log_every + 1
-        log = np.full((n_rows, len(system.log)), np.nan)
+        log = np.full((n_rows, len(log_vars)), np.nan)
         values = np.array([system.excitations[n][0] for n in system.excitations]).reshape(-1, system.n_points)
         slopes = np.array([system.excitations[n][1] for n in system.excitations]).reshape(-1, system.n_points)
         previous = np.zeros(len(ops))
@@ -214,7 +218,9 @@ def run(system: System, driver: str = "numba", progress=None) -> RunResult:
     # rows of the communication points that completed (each is logged before its step)
     rows = min(n_rows, (completed + system.log_every - 1) // system.log_every)
     time = np.arange(n_rows)[:rows] * system.log_every * system.tau
-    signals = {ref: log[:rows, j].copy() for j, ref in enumerate(system.log)}
+    logged = {ref: log[:rows, j].copy() for j, ref in enumerate(wiring.fmu_log())}
+    signals = {ref: logged[ref] if ref in logged else system.excitations[ref][0][::system.log_every][:rows].copy()
+               for ref in system.log}
     timings["total_s"] = _time.perf_counter() - t_start
     coupling = [{"from": r["source"], "to": r["target"], "coupling": r["coupling"], "order": r["order"]}
                 for r in wiring.order]

@@ -136,15 +136,17 @@ def plot(folder: Path, result, scenario) -> list[str]:
 
 
 def report(folder: Path, run: dict, criteria: dict | None) -> None:
-    from .benchmark.criteria import table
+    from .benchmark import criteria as j_criteria, tracking
     lines = ["# Run report", "", f"Status: **{run['status']}**" + (f" — {run['reason']}" if run["reason"] else ""),
              "", f"{run['completed_points']} of {run['points']} communication points at τ = {run['tau']} s.", ""]
     prov = run["scenario"].get("provenance")
     if prov:
         lines += ["Benchmark: " + ", ".join(f"{k} = {v}" for k, v in prov["benchmark"].items()),
                   f"Plant: {prov['perturbation']}", ""]
-    if criteria:
-        lines += ["## Criteria (J1 in ms, J2–J9 in %)", "", table(criteria), ""]
+    if criteria and "measured" in criteria:
+        lines += ["## Criteria (J1 in ms, J2–J9 in %)", "", j_criteria.table(criteria), ""]
+    if criteria and "tracking" in criteria:
+        lines += ["## Peak tracking errors (seed-method.md Eq. 64)", "", tracking.table(criteria["tracking"]), ""]
     for png in run["plots"]:
         lines += [f"![{png}]({png})", ""]
     lines += ["## Coupling", "", "| from | to | coupling |", "|---|---|---|"]

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from . import results
-from .benchmark.criteria import evaluate
+from .benchmark import criteria as j_criteria, tracking
 from .fmu import FMUError, read_fmu
 from .master import WiringError, run
 from .scenario import Scenario, ScenarioError, load
@@ -21,7 +21,10 @@ def load_scenario(source, sets=()) -> Scenario:
 
 
 def run_scenario(scenario: Scenario, out: Path | None = None, driver: str = "numba", progress=None):
-    """Returns (run record, criteria or None). Raises ScenarioError for input that cannot run."""
+    """Returns (run record, criteria or None). Raises ScenarioError for input that cannot run.
+
+    criteria (criteria.json) holds J1-J9 per displacement choice when evaluation.criteria is on, and the
+    peak tracking errors under "tracking" when evaluation.tracking names signal pairs."""
     folder = Path(out or scenario.output["folder"]).absolute()  # a relative folder is relative to the cwd
     try:
         fmus_info = {}
@@ -33,8 +36,13 @@ def run_scenario(scenario: Scenario, out: Path | None = None, driver: str = "num
     except (WiringError, FMUError) as e:
         raise ScenarioError([f"{scenario.path or '<scenario>'}: {e}"]) from None
     criteria = None
-    if scenario.evaluation.get("criteria") and result.status == "complete":
-        criteria = evaluate(result.signals, scenario.evaluation, scenario.system.tau)
+    if result.status == "complete":
+        criteria = {}
+        if scenario.evaluation.get("criteria"):
+            criteria.update(j_criteria.evaluate(result.signals, scenario.evaluation, scenario.system.tau))
+        if scenario.evaluation.get("tracking"):
+            criteria["tracking"] = tracking.evaluate(result.signals, scenario.evaluation["tracking"])
+        criteria = criteria or None
     record = results.write(folder, scenario, result, criteria, fmus_info)
     record["folder"] = str(folder)
     return record, criteria

@@ -21,12 +21,12 @@ from .benchmark.expand import BenchmarkError, expand
 from .master import Connection, System
 
 TAU = 1.0 / 4096.0
-TOP_KEYS = {"description", "tau", "stop_time", "benchmark", "values", "fmus", "excitations", "connections", "log",
+TOP_KEYS = {"extends", "description", "tau", "stop_time", "benchmark", "values", "fmus", "excitations", "connections", "log",
             "evaluation", "output", "provenance"}
 FMU_KEYS = {"model", "fmu", "parameters", "use"}
 OUTPUT_KEYS = {"folder", "format", "plots"}
 LOG_KEYS = {"signals", "every"}
-EVALUATION_KEYS = {"criteria", "designated", "reference", "experimental"}
+EVALUATION_KEYS = {"criteria", "designated", "reference", "experimental", "tracking"}
 
 
 class ScenarioError(ValueError):
@@ -94,7 +94,9 @@ def _merge(base: dict, override: dict) -> dict:
     return out
 
 
-def read_yaml(path: Path) -> dict:
+def read_yaml(path: Path, _chain: tuple = ()) -> dict:
+    """A scenario file; ``extends: other.yaml`` starts from that file (deep-merged, this file wins), so
+    scenarios that differ in a few keys share the rest. Paths in a file are relative to that file."""
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as e:
@@ -108,7 +110,19 @@ def read_yaml(path: Path) -> dict:
         raise ScenarioError([f"{path}:{where}: malformed YAML: {getattr(e, 'problem', e)}"]) from None
     if not isinstance(data, dict):
         raise ScenarioError([f"{path}: a scenario is a mapping of keys (tau, fmus, connections, ...)"])
-    return data
+    if "extends" not in data:
+        return data
+    base_path = (path.parent / str(data.pop("extends"))).resolve()
+    if base_path in _chain:
+        raise ScenarioError([f"{path}: extends: {base_path} extends itself (through {', '.join(map(str, _chain))})"])
+    if not base_path.is_file():
+        raise ScenarioError([f"{path}: extends: file not found: {base_path}"])
+    base = read_yaml(base_path, _chain + (path.resolve(),))
+    for section, key in (("fmus", "fmu"), ("excitations", "file")):
+        for entry in (base.get(section) or {}).values():
+            if isinstance(entry, dict) and key in entry:
+                entry[key] = str((base_path.parent / str(entry[key])).resolve())
+    return _merge(base, data)
 
 
 def resolve(data: dict, sets: list[str] = (), path: Path | None = None) -> dict:
@@ -340,6 +354,11 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
         if len(evaluation.get("designated", [])) != 3 or len(evaluation.get("reference", [])) != 3:
             problem("evaluation", "criteria need three 'designated' and three 'reference' floor displacements")
         signals += [s for s in needed if s not in signals]
+    tracking = evaluation.get("tracking") or {}
+    if not isinstance(tracking, dict) or not all(isinstance(v, list) and len(v) == 2 for v in tracking.values()):
+        problem("evaluation.tracking", "expected a mapping label: [response signal, desired signal]")
+    else:
+        signals += [s for pair in tracking.values() for s in pair if s not in signals]
     output = {"folder": "runs/latest", "format": "parquet", "plots": True, **(data.get("output") or {})}
     for key in output:
         if key not in OUTPUT_KEYS:
@@ -349,6 +368,7 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
 
     if problems:
         raise ScenarioError(problems)
+    signals = list(dict.fromkeys(signals))  # each logged once, in the order first named
 
     n_points = int(math.floor(stop_time / tau + 1e-9)) + 1
     t_grid = np.arange(n_points) * tau

@@ -4,7 +4,10 @@
  * SMC     e = x - x_d, E = e' + lambda e, h = a_d - lambda e',  b_hat u_eq = alpha_hat f + h
  *         rho1 = b/(b - sgn(b) b_bar), rho2 = b/(b + sgn(b) b_bar),  k0 = rho1 alpha_bar |f| + (rho1 - 1)|b_hat u_eq|
  *         k = lambda1 rho2 Phi,  Phi' = eta - (k - k0)/rho1 (k >= k0) or eta - (k - k0)/rho2 (k < k0)
- *         u = (b_hat u_eq - k sat(E/Phi)) / b_hat */
+ *         u = (b_hat u_eq - k sat(E/Phi)) / b_hat
+ * The BLS is integrated in information form, S = P^-1 and q = S Psi:  S' = -theta S + W'W,  q' = -theta q + W'y.
+ * This is the same ODE (S' = -P^-1 P' P^-1, (S Psi)' = S' Psi + S Psi'), but linear with rate theta instead of
+ * stiff with rate |P| |W|^2 (P(0) = 4000 I and u ~ 20 m/s2 give 1.6e6 1/s, far beyond RK4 at tau). */
 #include <math.h>
 
 #include "control.h"
@@ -23,13 +26,28 @@ static void regressor_functions(const Instance *c, double *f) {
 }
 
 void model_init(Instance *c) {
-    int m = n_alpha(c);
-    double *Psi = &R(Psi_hat), *P = &R(P);
-    Psi[0] = R(alpha_hat0_1), Psi[1] = m == 2 ? R(alpha_hat0_2) : R(b_hat0), Psi[2] = m == 2 ? R(b_hat0) : 0.0;
-    for (int i = 0; i < 9; i++) P[i] = (i % 4 == 0 && i / 4 <= m) ? R(P0) : 0.0;
+    int n = n_alpha(c) + 1;
+    double Psi0[3] = {R(alpha_hat0_1), n == 3 ? R(alpha_hat0_2) : R(b_hat0), n == 3 ? R(b_hat0) : 0.0};
+    double *S = &R(S), *q = &R(q);
+    for (int i = 0; i < 3; i++) {
+        for (int j = 0; j < 3; j++) S[3 * i + j] = i != j ? 0.0 : i < n ? 1.0 / R(P0) : 1.0; /* unused row: 1 */
+        q[i] = i < n ? Psi0[i] / R(P0) : 0.0;
+    }
+}
+
+/* P = S^-1, Psi = P q, theta from |P| (the estimator's leading n x n block) */
+static void estimates(Instance *c) {
+    int n = n_alpha(c) + 1;
+    double *P = &R(P), *Psi = &R(Psi_hat);
+    const double *q = &R(q);
+    inverse3(&R(S), P);
+    for (int i = 0; i < 3; i++) Psi[i] = P[3 * i] * q[0] + P[3 * i + 1] * q[1] + P[3 * i + 2] * q[2];
+    double norm = n == 3 ? sym3_largest_eigenvalue(P) : norm2_2x2(P[0], P[1], P[3], P[4]);
+    R(theta) = R(theta0) * fmax(0.0, 1.0 - norm / R(k0));
 }
 
 static void control_law(Instance *c) {
+    estimates(c);
     int m = n_alpha(c);
     const double *Psi = &R(Psi_hat);
     double f[2];
@@ -52,10 +70,6 @@ static void control_law(Instance *c) {
     R(k) = R(lambda1) * rho2 * R(Phi);
     R(Phi_rate) = R(eta) - (R(k) - k0) / (R(k) >= k0 ? rho1 : rho2);
     R(u) = (bu_eq - R(k) * boundary_sat(R(E), R(Phi))) / b_hat;
-
-    const double *P = &R(P);
-    double norm = m == 2 ? sym3_largest_eigenvalue(P) : norm2_2x2(P[0], P[1], P[3], P[4]);
-    R(theta) = R(theta0) * fmax(0.0, 1.0 - norm / R(k0));
 }
 
 void model_outputs(Instance *c) { control_law(c); }
@@ -63,28 +77,30 @@ void model_outputs(Instance *c) { control_law(c); }
 void model_derivatives(Instance *c) {
     control_law(c);
     int n = n_alpha(c) + 1;
-    const double *Psi = &R(Psi_hat), *P = &R(P);
-    double *Psi_rate = &R(Psi_hat_rate), *P_rate = &R(P_rate);
+    const double *S = &R(S), *q = &R(q);
+    double *S_rate = &R(S_rate), *q_rate = &R(q_rate);
     double f[2], W[3] = {0.0, 0.0, 0.0};
     regressor_functions(c, f);
     for (int i = 0; i < n - 1; i++) W[i] = -f[i];
     W[n - 1] = R(u);
-    double e = -IN(a), PW[3] = {0.0, 0.0, 0.0}; /* P W' (= (W P)' as P is symmetric) */
-    for (int i = 0; i < n; i++) {
-        e += W[i] * Psi[i];
-        for (int j = 0; j < n; j++) PW[i] += P[3 * i + j] * W[j];
-    }
     for (int i = 0; i < 3; i++) {
-        Psi_rate[i] = i < n ? -PW[i] * e : 0.0;
-        for (int j = 0; j < 3; j++) P_rate[3 * i + j] = i < n && j < n ? R(theta) * P[3 * i + j] - PW[i] * PW[j] : 0.0;
+        q_rate[i] = i < n ? -R(theta) * q[i] + W[i] * IN(a) : 0.0;
+        for (int j = 0; j < 3; j++) S_rate[3 * i + j] = i < n && j < n ? -R(theta) * S[3 * i + j] + W[i] * W[j] : 0.0;
     }
 }
 
 void model_event(Instance *c, bool end_of_step) {
     (void)end_of_step;
-    double *P = &R(P); /* keep the gain symmetric against rounding (seed-method.md §2) */
+    estimates(c);
+    double b0 = R(b_hat0), b = (&R(Psi_hat))[n_alpha(c)];
+    if (!(b * b0 > 0)) {
+        rt_fail(c, "the input-gain estimate b_hat = %g has lost the sign of b_hat0 = %g (the method needs a known sign)",
+                b, b0);
+        return;
+    }
+    double *S = &R(S); /* keep the information matrix symmetric against rounding (seed-method.md §2) */
     for (int i = 0; i < 3; i++)
-        for (int j = i + 1; j < 3; j++) P[3 * i + j] = P[3 * j + i] = 0.5 * (P[3 * i + j] + P[3 * j + i]);
+        for (int j = i + 1; j < 3; j++) S[3 * i + j] = S[3 * j + i] = 0.5 * (S[3 * i + j] + S[3 * j + i]);
 }
 
 bool model_output_derivative(Instance *c, int vr, int order, double *value) {

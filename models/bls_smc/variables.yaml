@@ -27,10 +27,12 @@ variables:
   - {name: v, causality: input, unit: m/s, start: 0, description: plant velocity}
   - {name: a, causality: input, unit: m/s2, start: 0, description: "plant acceleration (the BLS output y = x'')"}
   # states
-  - {name: Psi_hat, shape: [3], causality: local, start: [1, 1, 1], description: "estimates [alpha_hat..., b_hat] (set at init)"}
-  - {name: Psi_hat_rate, shape: [3], causality: local, der: Psi_hat, description: estimator rate}
-  - {name: P, shape: [3, 3], causality: local, start: [[4000, 0, 0], [0, 4000, 0], [0, 0, 4000]], description: BLS gain (set from P0 at init)}
-  - {name: P_rate, shape: [3, 3], causality: local, der: P, description: BLS gain rate}
+  - {name: S, shape: [3, 3], causality: local, start: [[2.5e-4, 0, 0], [0, 2.5e-4, 0], [0, 0, 2.5e-4]], description: "information matrix P^-1 (set from P0 at init)"}
+  - {name: S_rate, shape: [3, 3], causality: local, der: S, description: information rate}
+  - {name: q, shape: [3], causality: local, start: [2.5e-4, 2.5e-4, 2.5e-4], description: "information vector S Psi_hat (set at init)"}
+  - {name: q_rate, shape: [3], causality: local, der: q, description: information-vector rate}
+  - {name: Psi_hat, shape: [3], causality: local, description: "estimates [alpha_hat..., b_hat] = S^-1 q"}
+  - {name: P, shape: [3, 3], causality: local, description: "BLS gain S^-1"}
   - {name: Phi, causality: output, unit: m/s, start: 0, description: boundary-layer thickness}
   - {name: Phi_rate, causality: local, unit: m/s2, der: Phi, description: boundary-layer rate}
   # outputs

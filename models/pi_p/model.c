@@ -42,6 +42,12 @@ void model_derivatives(Instance *c) { (void)c; }
 
 void model_event(Instance *c, bool end_of_step) {
     if (!end_of_step) return;
+    double step = c->s.time - c->s.step_start;
+    if (fabs(step - R(sample_time)) > 1e-9 * R(sample_time)) {
+        rt_fail(c, "pi_p samples once per communication step: the step %.9g s is not its sample_time %.9g s", step,
+                R(sample_time));
+        return;
+    }
     Tustin z = coefficients(c);
     sample(c, &z); /* the values at t_k, from the inputs sampled at t_k */
     R(lead_state) = z.b1 * a_to_d(c, R(x_d)) - z.a1 * R(lead_raw);

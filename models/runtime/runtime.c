@@ -56,6 +56,16 @@ static fmi2Status fail(Instance *c, const char *fmt, ...) {
     return fmi2Error;
 }
 
+void rt_fail(Instance *c, const char *fmt, ...) {
+    char message[1024];
+    va_list args;
+    va_start(args, fmt);
+    vsnprintf(message, sizeof message, fmt, args);
+    va_end(args);
+    rt_log(c, fmi2Error, "logStatusError", "%s at t = %.9g s", message, c->s.time);
+    c->s.mode = MODE_ERROR;
+}
+
 static fmi2Status fail_mode(Instance *c, const char *function) {
     return fail(c, "%s is not allowed in mode '%s'", function, MODE_NAMES[c->s.mode]);
 }
@@ -433,11 +443,13 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean no
     int n = (int)ceil(h / h_max - 1e-9);
     if (n < 1) n = 1;
     update_outputs(c); /* so that algebraic values of the step start are current */
+    c->s.step_start = t;
     for (int k = 0; k < n; k++) {
         double t0 = t + h * k / n;
         rk4(c, t0, h / n);
         c->s.time = k == n - 1 ? t + h : t + h * (k + 1) / n;
         model_event(c, k == n - 1);
+        if (c->s.mode == MODE_ERROR) return fmi2Error; /* the model called rt_fail */
         for (int j = 0; j < N_STATES; j++) {
             double x = c->s.r[STATE_VR[j]];
             if (!isfinite(x)) {

@@ -24,6 +24,7 @@
 typedef struct {
     double time;        /* current time of the FMU */
     double input_time;  /* communication point at which the real inputs were last set */
+    double step_start;  /* communication point at which the current (or last) fmi2DoStep started */
     int mode;           /* runtime state machine, see runtime.c */
     bool outputs_valid; /* outputs are up to date with states and inputs */
     bool initialized;   /* model_init has run since the last parameter change */
@@ -65,6 +66,9 @@ double rt_input(const Instance *c, int vr);
 /* d^order u/dt^order of that polynomial at the current time (order 1 or 2). */
 double rt_input_derivative(const Instance *c, int vr, int order);
 void rt_log(const Instance *c, fmi2Status status, const char *category, const char *fmt, ...);
+/* A condition the model cannot continue from: logs the message as an error (with the time appended) and
+ * puts the instance in the error state; the current fmi2DoStep returns fmi2Error. */
+void rt_fail(Instance *c, const char *fmt, ...);
 
 /* Seeded normal random numbers. RtRandom holds all the state (it is saved with the FMU state). */
 typedef struct { uint64_t s[4]; } RtRandom;

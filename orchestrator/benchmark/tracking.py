@@ -1,0 +1,21 @@
+"""Peak tracking errors of the seed method's Van der Pol example (seed-method.md §4, Eq. 64)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def peak_error(response: np.ndarray, desired: np.ndarray) -> float:
+    """max|y - y_d| / max|y_d| in %."""
+    return float(100.0 * np.max(np.abs(response - desired)) / np.max(np.abs(desired)))
+
+
+def evaluate(signals: dict[str, np.ndarray], pairs: dict[str, list[str]]) -> dict[str, float]:
+    """pairs: label -> [response signal, desired signal]; returns label -> peak error in %."""
+    return {label: peak_error(signals[y], signals[y_d]) for label, (y, y_d) in pairs.items()}
+
+
+def table(errors: dict[str, float]) -> str:
+    lines = ["| peak error (%) | " + " | ".join(errors) + " |", "|---|" + "---|" * len(errors),
+             "| | " + " | ".join(f"{v:.3f}" for v in errors.values()) + " |"]
+    return "\n".join(lines)
