@@ -82,6 +82,15 @@ def cmd_fmus_readme(args) -> int:
     return EXIT_OK
 
 
+def cmd_fmus_reference(args) -> int:
+    from fmus.model import find_model
+    from fmus.build import builtin_names
+    from fmus.reference import write_reference
+    for name in args.names or builtin_names():
+        print(f"wrote {write_reference(find_model(name))}")
+    return EXIT_OK
+
+
 def cmd_fmus_info(args) -> int:
     import fmpy
     from fmus.build import builtin_names, fmu_path
@@ -118,6 +127,9 @@ def parser() -> argparse.ArgumentParser:
     lst.set_defaults(func=cmd_fmus_list)
     rd = fsub.add_parser("readme", help="rewrite the variable table of every model readme from variables.yaml")
     rd.set_defaults(func=cmd_fmus_readme)
+    ref = fsub.add_parser("reference", help="rerun each model's experiment.yaml and rewrite its reference.csv")
+    ref.add_argument("names", nargs="*", help="models (default: all)")
+    ref.set_defaults(func=cmd_fmus_reference)
     info = fsub.add_parser("info", help="model description of a built-in model or an .fmu file")
     info.add_argument("name")
     info.set_defaults(func=cmd_fmus_info)

@@ -42,6 +42,8 @@ def read_record(path: Path | str) -> tuple[np.ndarray, np.ndarray]:
             t, a = np.asarray(data[0], dtype=float)
         else:
             raw = np.genfromtxt(path, delimiter=",", skip_header=1, dtype=float)
+            if raw.ndim == 1 and raw.size == 2:  # a single row
+                raw = raw[None, :]
             if raw.ndim != 2 or raw.shape[1] < 2:
                 raise ExcitationError(f"{path}: expected a header line and two columns time,value")
             t, a = raw[:, 0], raw[:, 1]

@@ -120,3 +120,25 @@ def test_case4_intact_reproduces_the_monolithic_reference():
     monolithic = [0.00, 0.54, 0.57, 1.04, 0.61, 0.97, 0.98, 0.51, 0.51]
     for k, target in enumerate(monolithic, start=1):
         assert abs(got[f"J{k}"] - target) <= 0.15, (f"J{k}", got[f"J{k}"], target)
+
+
+def test_excitation_kinds_are_validated_and_channels_named(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("""
+fmus: {c: {model: bls_smc}}
+excitations:
+  quake: {type: kanai_tajimi, omega_g: 15.6, zeta_g: 0.6, duration: 20, seed: -1}
+  motion: {type: trajectory, power: 4.0e-4, seed: 1, duration: 8, f_pas: 3}
+  noise: {type: white_nois, power: 1}
+connections:
+  - {from: motion, to: c.x_d}
+  - {from: motion.x_d, to: c.x_d}
+""")
+    with pytest.raises(ScenarioError) as e:
+        load_scenario(bad)
+    text = "\n".join(e.value.problems)
+    assert "excitations.quake.peak: a kanai_tajimi needs peak" in text
+    assert "excitations.quake.seed: expected a non-negative integer" in text
+    assert "did you mean 'f_pass'" in text and "did you mean 'white_noise'" in text
+    assert "connections[0].from: 'motion' is neither" in text and "did you mean 'motion.x_d'" in text
+    assert "connections[1]" not in text

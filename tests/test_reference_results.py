@@ -1,0 +1,20 @@
+"""Regression: every model's experiment.yaml still gives its stored reference.csv (rths fmus reference)."""
+
+import numpy as np
+import pytest
+
+from fmus.build import builtin_names
+from fmus.model import find_model
+from fmus.reference import read_reference, run_experiment
+
+
+@pytest.mark.parametrize("name", builtin_names())
+def test_model_reproduces_its_reference_result(name):
+    model = find_model(name)
+    stored, now = read_reference(model), run_experiment(model)
+    assert list(stored) == list(now), "outputs changed: regenerate with `rths fmus reference`"
+    np.testing.assert_array_equal(stored["time"], now["time"])
+    for column in list(stored)[1:]:
+        scale = np.max(np.abs(stored[column])) or 1.0
+        # another compiler or libm may round differently; the dynamics must not change
+        assert np.max(np.abs(now[column] - stored[column])) <= 1e-7 * scale, column
