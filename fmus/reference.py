@@ -24,14 +24,19 @@ def reference_path(model: Model) -> Path:
     return model.folder / "reference.csv"
 
 
-def run_experiment(model: Model) -> dict[str, np.ndarray]:
-    """time and every Real output of the model, sampled every EVERY steps of the experiment."""
+def run_experiment(model: Model, fmu: Path | None = None) -> dict[str, np.ndarray]:
+    """time and every Real output of the model, sampled every EVERY steps of the experiment (with the
+    built-in FMU, or the given .fmu file in its place)."""
     from orchestrator.master import run
     from orchestrator.runner import load_scenario
     from orchestrator.scenario import read_yaml
     data = read_yaml(experiment_path(model))
     outputs = [v.name for v in model.variables if v.causality == "output" and v.type == "Real"]
     data["log"] = {"signals": [f"{model.name}.{name}" for name in outputs]}
+    if fmu is not None:
+        entry = data["fmus"][model.name]
+        entry["fmu"] = str(Path(fmu).resolve())
+        del entry["model"]
     scenario = load_scenario(data)
     scenario.system.log_every = EVERY
     result = run(scenario.system)
