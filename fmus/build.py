@@ -16,7 +16,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from .model import Model, generate_header, generate_model_description, load_model, model_folders
+from .model import Model, generate_header, generate_model_description, load_model, model_folders, model_inputs
 
 REPO_DIR = Path(__file__).resolve().parent.parent
 DEFAULT_BUILD_DIR = REPO_DIR / "build" / "fmus"
@@ -41,11 +41,11 @@ def build_dir() -> Path:
     return Path(os.environ.get("RTHS_FMU_DIR", DEFAULT_BUILD_DIR))
 
 
-def _fingerprint(model: Model) -> str:
+def _fingerprint(folder: Path) -> str:
+    """Everything a model's FMU is made of, hashed: without parsing anything, so that an up-to-date FMU is
+    found in microseconds."""
     h = hashlib.sha256()
-    for path in model.source_files() + model.header_files() + model.include_files() + \
-            [model.folder / "variables.yaml"] + \
-            [Path(__file__), Path(__file__).with_name("model.py")]:
+    for path in model_inputs(folder) + [Path(__file__), Path(__file__).with_name("model.py")]:
         h.update(path.name.encode())
         h.update(path.read_bytes())
     h.update(" ".join(CFLAGS).encode())
@@ -79,8 +79,8 @@ def build_model(model: Model, out_dir: Path | None = None, force: bool = False) 
     out_dir.mkdir(parents=True, exist_ok=True)
     fmu = out_dir / f"{model.name}.fmu"
     stamp = out_dir / f".{model.name}.fingerprint"
-    fingerprint = _fingerprint(model)
-    if not force and fmu.exists() and stamp.exists() and stamp.read_text() == fingerprint:
+    fingerprint = _fingerprint(model.folder)
+    if not force and _up_to_date(fmu, stamp, fingerprint):
         return fmu, False, ""
     with tempfile.TemporaryDirectory(prefix=f"rths-{model.name}-") as tmp:
         stage = Path(tmp) / "fmu"
@@ -99,6 +99,10 @@ def build_model(model: Model, out_dir: Path | None = None, force: bool = False) 
     return fmu, True, warnings
 
 
+def _up_to_date(fmu: Path, stamp: Path, fingerprint: str) -> bool:
+    return fmu.exists() and stamp.exists() and stamp.read_text() == fingerprint
+
+
 def build_all(out_dir: Path | None = None, names: list[str] | None = None, force: bool = False):
     """Build every model (or the named ones); yields (model, fmu path, rebuilt, warnings)."""
     for folder in model_folders():
@@ -113,6 +117,9 @@ def fmu_path(name: str) -> Path:
     folder = next((f for f in model_folders() if f.name == name), None)
     if folder is None:
         raise KeyError(name)
+    fmu = build_dir() / f"{name}.fmu"
+    if _up_to_date(fmu, build_dir() / f".{name}.fingerprint", _fingerprint(folder)):
+        return fmu
     path, _, _ = build_model(load_model(folder))
     return path
 

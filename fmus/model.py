@@ -43,6 +43,7 @@ KEYS = {"name", "causality", "variability", "type", "unit", "start", "min", "max
         "depends"}
 
 # SI base-unit exponents of the units the models use, for <UnitDefinitions>.
+YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml when PyYAML has it: 10x faster
 UNITS: dict[str, dict[str, int]] = {
     "m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "s/m": {"m": -1, "s": 1}, "m/s2": {"m": 1, "s": -2}, "m/s3": {"m": 1, "s": -3},
     "m2": {"m": 2}, "m/s4": {"m": 1, "s": -4},
@@ -116,13 +117,23 @@ class Model:
         return [(self.by_name(v.der_of), v) for v in self.variables if v.der_of]
 
     def source_files(self) -> list[Path]:
-        return [RUNTIME_DIR / "runtime.c", self.folder / "model.c"]
-
-    def include_files(self) -> list[Path]:
-        return sorted(COMMON_DIR.glob("*.yaml"))
+        return source_files(self.folder)
 
     def header_files(self) -> list[Path]:
-        return sorted(RUNTIME_DIR.glob("*.h")) + sorted(COMMON_DIR.glob("*.h"))
+        return header_files()
+
+
+def source_files(folder: Path) -> list[Path]:
+    return [RUNTIME_DIR / "runtime.c", folder / "model.c"]
+
+
+def header_files() -> list[Path]:
+    return sorted(RUNTIME_DIR.glob("*.h")) + sorted(COMMON_DIR.glob("*.h"))
+
+
+def model_inputs(folder: Path) -> list[Path]:
+    """Every file a model's FMU is generated from."""
+    return source_files(folder) + header_files() + sorted(COMMON_DIR.glob("*.yaml")) + [folder / "variables.yaml"]
 
 
 def _element_names(base: str, shape: list[int]) -> list[tuple[str, str]]:
@@ -157,7 +168,7 @@ def load_model(folder: Path | str) -> Model:
     folder = Path(folder)
     path = folder / "variables.yaml"
     try:
-        spec = yaml.safe_load(path.read_text())
+        spec = yaml.load(path.read_text(), Loader=YAML_LOADER)
     except (OSError, yaml.YAMLError) as exc:
         raise ModelError(f"{path}: {exc}") from None
     if not isinstance(spec, dict) or "name" not in spec or "variables" not in spec:
@@ -226,7 +237,7 @@ def _expand_includes(entries: list, path: Path) -> list[dict]:
         if isinstance(entry, dict) and set(entry) == {"include"}:
             included = COMMON_DIR / f"{entry['include']}.yaml"
             try:
-                out += yaml.safe_load(included.read_text())
+                out += yaml.load(included.read_text(), Loader=YAML_LOADER)
             except (OSError, yaml.YAMLError) as exc:
                 raise ModelError(f"{path}: include {entry['include']!r}: {exc}") from None
         else:

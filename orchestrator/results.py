@@ -49,18 +49,30 @@ def start(folder: Path, scenario) -> None:
     _write_json(folder / "run.json", {"status": "running", "scenario": scenario.data})
 
 
-def write(folder: Path, scenario, result, criteria: dict | None, fmus_info: dict) -> dict:
-    import pandas as pd
-
-    every = scenario.output["every"]
-    frame = pd.DataFrame({"time": result.time[::every], **{k: v[::every] for k, v in result.signals.items()}})
-    name = "timeseries.parquet" if scenario.output["format"] == "parquet" else "timeseries.csv"
+def write_timeseries(folder: Path, columns: dict[str, np.ndarray], fmt: str) -> str:
+    """Parquet (pyarrow, no dictionary encoding: floats rarely repeat and encoding them costs 10x the write)
+    or CSV with every digit; written to a .part file and renamed, so a file that exists is whole."""
+    name = "timeseries.parquet" if fmt == "parquet" else "timeseries.csv"
     tmp = folder / (name + ".part")
-    if name.endswith(".parquet"):
-        frame.to_parquet(tmp, index=False)
+    if fmt == "parquet":
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+        arrays = [np.ascontiguousarray(v, dtype=float) for v in columns.values()]
+        # from_buffers: pa.array(ndarray) would import pandas, a third of a second for nothing
+        table = pa.Table.from_arrays([pa.Array.from_buffers(pa.float64(), len(a), [None, pa.py_buffer(a)])
+                                      for a in arrays], names=list(columns))
+        pq.write_table(table, tmp, compression="zstd", use_dictionary=False)
     else:
-        frame.to_csv(tmp, index=False, float_format="%.17g")
+        np.savetxt(tmp, np.column_stack(list(columns.values())) if columns else np.empty((0, 0)), delimiter=",",
+                   fmt="%.17g", header=",".join(columns), comments="")
     os.replace(tmp, folder / name)
+    return name
+
+
+def write(folder: Path, scenario, result, criteria: dict | None, fmus_info: dict) -> dict:
+    every = scenario.output["every"]
+    columns = {"time": result.time[::every], **{k: v[::every] for k, v in result.signals.items()}}
+    name = write_timeseries(folder, columns, scenario.output["format"])
     if criteria is not None:
         _write_json(folder / "criteria.json", criteria)
     plots = plot(folder, result, scenario) if scenario.output.get("plots", True) else []

@@ -103,7 +103,7 @@ def read_yaml(path: Path, _chain: tuple = ()) -> dict:
         raise ScenarioError([f"{path}: cannot read the scenario ({e.strerror if isinstance(e, OSError) else e})"]) \
             from None
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" line {mark.line + 1}, column {mark.column + 1}" if mark else ""

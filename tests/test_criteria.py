@@ -49,3 +49,15 @@ def test_small_signals_by_hand():
     assert J["J7"] == 0.0 and J["J9"] == 0.0
     R = rounded(J)
     assert R["J2"] == matlab_round(J["J2"], 2) and R["J3"] == 10.0
+
+
+def test_lag_correlations_equal_numpy_corrcoef():
+    from orchestrator.benchmark.criteria import MAX_LAG, correlation_by_lag
+    rng = np.random.default_rng(5)
+    t = np.arange(20000) / 4096
+    x_d = 2e-3 * np.sin(2 * np.pi * 1.3 * t) + 1e-3 * np.sin(2 * np.pi * 7 * t) + 1e-2
+    x_exp = np.roll(x_d, 3) + 1e-5 * rng.standard_normal(len(t))
+    n = len(x_d)
+    expected = [np.corrcoef(x_exp[j:], x_d[: n - j])[0, 1] for j in range(MAX_LAG)]
+    np.testing.assert_allclose(correlation_by_lag(x_exp, x_d), expected, rtol=0, atol=1e-12)
+    assert int(np.argmax(expected)) == int(np.argmax(correlation_by_lag(x_exp, x_d))) == 3

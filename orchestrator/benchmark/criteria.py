@@ -17,11 +17,27 @@ def matlab_round(value: float, decimals: int) -> float:
     return float(np.sign(value) * np.floor(abs(value) * scale + 0.5) / scale)
 
 
+def correlation_by_lag(x_exp: np.ndarray, x_d: np.ndarray, lags: int = MAX_LAG) -> np.ndarray:
+    """rho_j = corr(x_exp[j:], x_d[:N-j]) for j = 0 .. lags-1, as np.corrcoef computes it, from running sums
+    (one dot product per lag instead of a covariance matrix)."""
+    x = np.asarray(x_exp, float) - np.mean(x_exp)  # centred once: the running sums then lose no digits
+    y = np.asarray(x_d, float) - np.mean(x_d)
+    n = len(y)
+    sx, sxx = np.concatenate([[0.0], np.cumsum(x)]), np.concatenate([[0.0], np.cumsum(x * x)])
+    sy, syy = np.concatenate([[0.0], np.cumsum(y)]), np.concatenate([[0.0], np.cumsum(y * y)])
+    rho = np.empty(lags)
+    for j in range(lags):
+        m = n - j
+        a, aa = sx[n] - sx[j], sxx[n] - sxx[j]
+        b, bb = sy[m], syy[m]
+        cov = np.dot(x[j:], y[:m]) - a * b / m
+        rho[j] = cov / np.sqrt((aa - a * a / m) * (bb - b * b / m))
+    return rho
+
+
 def tracking_lag(x_exp: np.ndarray, x_d: np.ndarray) -> int:
     """First lag j in 0..49 maximising corr(x_exp[j:], x_d[:N-j])."""
-    n = len(x_d)
-    rho = [np.corrcoef(x_exp[j:], x_d[: n - j])[0, 1] for j in range(MAX_LAG)]
-    return int(np.argmax(rho))  # argmax returns the first maximum, as MATLAB's max does
+    return int(np.argmax(correlation_by_lag(x_exp, x_d)))  # the first maximum, as MATLAB's max returns
 
 
 def _std_ratio(a, b):
