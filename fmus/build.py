@@ -20,7 +20,7 @@ from .model import Model, generate_header, generate_model_description, load_mode
 
 REPO_DIR = Path(__file__).resolve().parent.parent
 DEFAULT_BUILD_DIR = REPO_DIR / "build" / "fmus"
-CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra", "-pedantic"]
+CFLAGS = ["-std=c99", "-O3", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra", "-pedantic"]
 
 
 class BuildError(RuntimeError):

@@ -33,6 +33,7 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
           log, previous, outcome, vr_buf, val_buf, order_buf):
     """Communication points k_begin .. k_end-1. Written once: run as Python with ctypes callers, or compiled
     by numba with the same code and intrinsic callers (``_compile_numba``)."""
+    p_vr, p_val, p_order = vr_buf.ctypes.data, val_buf.ctypes.data, order_buf.ctypes.data  # once per call
     for k in range(k_begin, k_end):
         t = t0 + k * h
         for j in range(ops.shape[0]):
@@ -42,8 +43,8 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
                 value = src_values[src, k]
             else:
                 vr_buf[0] = src_vr
-                status = call_set(functions[src, GET_REAL], components[src], vr_buf.ctypes.data, 1,
-                                    val_buf.ctypes.data)
+                status = call_set(functions[src, GET_REAL], components[src], p_vr, 1,
+                                    p_val)
                 if status >= 2:
                     outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, src, src_vr
                     return
@@ -53,7 +54,7 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
                 return
             vr_buf[0] = dst_vr
             val_buf[0] = value
-            status = call_set(functions[dst, SET_REAL], components[dst], vr_buf.ctypes.data, 1, val_buf.ctypes.data)
+            status = call_set(functions[dst, SET_REAL], components[dst], p_vr, 1, p_val)
             if status >= 2:
                 outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, dst, dst_vr
                 return
@@ -66,8 +67,8 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
                 slope_known = True
             if slope_known:
                 order_buf[0] = 1
-                status = call_der(functions[dst, SET_INPUT_DER], components[dst], vr_buf.ctypes.data, 1,
-                                    order_buf.ctypes.data, val_buf.ctypes.data)
+                status = call_der(functions[dst, SET_INPUT_DER], components[dst], p_vr, 1,
+                                    p_order, p_val)
                 if status >= 2:
                     outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, dst, dst_vr
                     return
@@ -75,14 +76,14 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
                 for n in range(1, order + 1):
                     vr_buf[0] = src_vr
                     order_buf[0] = n
-                    status = call_der(functions[src, GET_OUTPUT_DER], components[src], vr_buf.ctypes.data, 1,
-                                        order_buf.ctypes.data, val_buf.ctypes.data)
+                    status = call_der(functions[src, GET_OUTPUT_DER], components[src], p_vr, 1,
+                                        p_order, p_val)
                     if status >= 2:
                         outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, src, src_vr
                         return
                     vr_buf[0] = dst_vr
-                    status = call_der(functions[dst, SET_INPUT_DER], components[dst], vr_buf.ctypes.data, 1,
-                                        order_buf.ctypes.data, val_buf.ctypes.data)
+                    status = call_der(functions[dst, SET_INPUT_DER], components[dst], p_vr, 1,
+                                        p_order, p_val)
                     if status >= 2:
                         outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, dst, dst_vr
                         return
@@ -92,7 +93,7 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
             for j in range(log_vars.shape[0]):
                 vr_buf[0] = log_vars[j, 1]
                 f = log_vars[j, 0]
-                status = call_set(functions[f, GET_REAL], components[f], vr_buf.ctypes.data, 1, val_buf.ctypes.data)
+                status = call_set(functions[f, GET_REAL], components[f], p_vr, 1, p_val)
                 if status >= 2:
                     outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, f, log_vars[j, 1]
                     return

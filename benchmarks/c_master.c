@@ -1,0 +1,80 @@
+/* The master's per-step loop (orchestrator/drivers.py `_loop`) written in plain C over the same tables:
+ * the yardstick for the numba-compiled loop. Compiled and called by master_overhead.py. */
+#include <math.h>
+#include <stddef.h>
+#include <stdint.h>
+
+typedef int (*SetReal)(void *, const unsigned *, size_t, double *);
+typedef int (*Derivatives)(void *, const unsigned *, size_t, const int *, double *);
+typedef int (*DoStep)(void *, double, double, int);
+enum { SET_REAL, GET_REAL, DO_STEP, SET_INPUT_DER, GET_OUTPUT_DER, N_FUNCTIONS };
+enum { HOLD, EXTRAPOLATE, EXACT };
+enum { DONE, FMI_ERROR, NOT_FINITE };
+
+#define FN(f, which) ((void *)(intptr_t)functions[(f) * N_FUNCTIONS + (which)])
+#define COMP(f) ((void *)(intptr_t)components[f])
+#define FAIL(kind_, f, vr) do { outcome[0] = k; outcome[1] = kind_; outcome[2] = f; outcome[3] = vr; return; } while (0)
+
+void loop(int64_t k_begin, int64_t k_end, int64_t n_points, double t0, double h, const int64_t *components,
+          int64_t n_fmus, const int64_t *functions, const int64_t *ops, int64_t n_ops, const double *values,
+          const double *slopes, const int64_t *log_vars, int64_t n_log, int64_t every, double *log, double *previous,
+          int64_t *outcome) {
+    unsigned vr;
+    double value, der;
+    int order;
+    for (int64_t k = k_begin; k < k_end; k++) {
+        double t = t0 + k * h;
+        for (int64_t j = 0; j < n_ops; j++) {
+            const int64_t *op = ops + 7 * j;
+            int64_t kind = op[0], src = op[1], src_vr = op[2], dst = op[3], dst_vr = op[4], coupling = op[5];
+            if (kind == 0) {
+                value = values[src * n_points + k];
+            } else {
+                vr = (unsigned)src_vr;
+                if (((SetReal)FN(src, GET_REAL))(COMP(src), &vr, 1, &value) >= 2) FAIL(FMI_ERROR, src, src_vr);
+            }
+            if (!isfinite(value)) FAIL(NOT_FINITE, src, src_vr);
+            vr = (unsigned)dst_vr;
+            if (((SetReal)FN(dst, SET_REAL))(COMP(dst), &vr, 1, &value) >= 2) FAIL(FMI_ERROR, dst, dst_vr);
+            int slope_known = 0;
+            if (coupling == EXTRAPOLATE && k > 0) der = (value - previous[j]) / h, slope_known = 1;
+            else if (coupling == EXACT && kind == 0) der = slopes[src * n_points + k], slope_known = 1;
+            if (slope_known) {
+                order = 1;
+                if (((Derivatives)FN(dst, SET_INPUT_DER))(COMP(dst), &vr, 1, &order, &der) >= 2)
+                    FAIL(FMI_ERROR, dst, dst_vr);
+            } else if (coupling == EXACT) {
+                for (order = 1; order <= op[6]; order++) {
+                    unsigned svr = (unsigned)src_vr;
+                    if (((Derivatives)FN(src, GET_OUTPUT_DER))(COMP(src), &svr, 1, &order, &der) >= 2)
+                        FAIL(FMI_ERROR, src, src_vr);
+                    if (((Derivatives)FN(dst, SET_INPUT_DER))(COMP(dst), &vr, 1, &order, &der) >= 2)
+                        FAIL(FMI_ERROR, dst, dst_vr);
+                }
+            }
+            previous[j] = value;
+        }
+        if (k % every == 0) {
+            for (int64_t j = 0; j < n_log; j++) {
+                int64_t f = log_vars[2 * j];
+                vr = (unsigned)log_vars[2 * j + 1];
+                if (((SetReal)FN(f, GET_REAL))(COMP(f), &vr, 1, &log[(k / every) * n_log + j]) >= 2)
+                    FAIL(FMI_ERROR, f, log_vars[2 * j + 1]);
+            }
+        }
+        if (k == n_points - 1) {
+            outcome[0] = k + 1;
+            return;
+        }
+        for (int64_t f = 0; f < n_fmus; f++)
+            if (((DoStep)FN(f, DO_STEP))(COMP(f), t, h, 1) >= 2) FAIL(FMI_ERROR, f, -1);
+        outcome[0] = k + 1;
+    }
+}
+
+/* Only the FMUs' own work: every FMU steps, nothing is exchanged. */
+void steps_only(int64_t k_begin, int64_t k_end, double t0, double h, const int64_t *components, int64_t n_fmus,
+                const int64_t *functions) {
+    for (int64_t k = k_begin; k < k_end; k++)
+        for (int64_t f = 0; f < n_fmus; f++) ((DoStep)FN(f, DO_STEP))(COMP(f), t0 + k * h, h, 1);
+}
