@@ -25,7 +25,7 @@ void loop(int64_t k_begin, int64_t k_end, int64_t n_points, double t0, double h,
     for (int64_t k = k_begin; k < k_end; k++) {
         double t = t0 + k * h;
         for (int64_t j = 0; j < n_ops; j++) {
-            const int64_t *op = ops + 7 * j;
+            const int64_t *op = ops + 8 * j; /* (kind, src, src_vr, dst, dst_vr, coupling, order, inner): single-rate */
             int64_t kind = op[0], src = op[1], src_vr = op[2], dst = op[3], dst_vr = op[4], coupling = op[5];
             if (kind == 0) {
                 value = values[src * n_points + k];

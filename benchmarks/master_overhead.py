@@ -86,7 +86,8 @@ def prepared(s):
             values=np.array([s.excitations[n][0] for n in s.excitations]).reshape(-1, s.n_points),
             slopes=np.array([s.excitations[n][1] for n in s.excitations]).reshape(-1, s.n_points),
             log=np.full((s.n_points, len(log_vars)), np.nan), previous=np.zeros(len(ops)),
-            outcome=np.zeros(4, dtype=np.int64))
+            outcome=np.zeros(4, dtype=np.int64), fast=np.zeros(len(fmus), dtype=np.int64),
+            poly=np.zeros((len(ops), 4)))
         yield fmus, wiring, arrays
     finally:
         for fmu in fmus.values():
@@ -113,7 +114,7 @@ def time_driver(s, name: str, lib=None) -> float:
         else:
             drivers.DRIVERS[name](0, s.n_points, s.n_points, 0.0, s.tau, a["components"], a["functions"], a["ops"],
                                   a["values"], a["slopes"], a["log_vars"], 1, a["log"], a["previous"], a["outcome"],
-                                  *buffers)
+                                  *buffers, a["fast"], 1, a["poly"])
         elapsed = time.perf_counter() - t0
         assert a["outcome"][0] == s.n_points and a["outcome"][1] == 0, (name, a["outcome"])
         return elapsed

@@ -13,15 +13,15 @@ from pathlib import Path
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_OUTSIDE_TOLERANCE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
 
-def _progress_bar(total_label: str):
+def _progress_bar(total_label: str, unit: str = "step", delay: float = 2.0):
     from tqdm import tqdm
     bar = None
 
     def update(done, total):
         nonlocal bar
         if bar is None:
-            bar = tqdm(total=total, desc=total_label, unit="step", unit_scale=True, delay=2.0, leave=False,
-                       file=sys.stderr)
+            bar = tqdm(total=total, desc=total_label, unit=unit, unit_scale=unit == "step", delay=delay,
+                       leave=unit != "step", file=sys.stderr)
         bar.update(done - bar.n)
         if done >= total:
             bar.close()
@@ -48,6 +48,25 @@ def cmd_run(args) -> int:
         print(f"rths: run stopped early: {record['reason']}", file=sys.stderr)
         return EXIT_INTERRUPTED if record["reason"].startswith("interrupted") else EXIT_FAILED
     return EXIT_OK
+
+
+def cmd_sweep(args) -> int:
+    from .sweep import run_sweep
+    out = Path(args.out) if args.out else Path("runs") / Path(args.sweep).stem
+    rows, failed = run_sweep(Path(args.sweep), out, args.jobs,
+                             progress=None if args.quiet else _progress_bar(Path(args.sweep).stem, unit="run", delay=0))
+    print((out / "criteria.md").read_text())
+    print(f"{len(rows) - failed} of {len(rows)} runs complete; table: {out / 'criteria.csv'}")
+    return EXIT_FAILED if failed else EXIT_OK
+
+
+def cmd_compare(args) -> int:
+    from .compare import compare, markdown, parse_tolerances, read_table
+    select = dict(item.partition("=")[::2] for item in args.select)
+    checks, problems = compare(read_table(Path(args.results)), read_table(Path(args.baseline)),
+                               parse_tolerances(args.tol), args.on, select, where=args.baseline)
+    print(markdown(checks, problems))
+    return EXIT_OUTSIDE_TOLERANCE if problems or not checks or not all(c.ok for c in checks) else EXIT_OK
 
 
 def cmd_fmus_build(args) -> int:
@@ -115,6 +134,21 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=cmd_run)
+    sw = sub.add_parser("sweep", help="run a matrix of benchmark runs and tabulate J1-J9")
+    sw.add_argument("sweep", help="sweep YAML file")
+    sw.add_argument("--out", help="sweep folder (default: runs/<sweep name>); finished runs are not run again")
+    sw.add_argument("--jobs", type=int, help="worker processes (default: the number of cores)")
+    sw.add_argument("--quiet", action="store_true", help="no progress bar")
+    sw.set_defaults(func=cmd_sweep)
+    cp = sub.add_parser("compare", help="compare a criteria table with a baseline; exit 3 outside tolerance")
+    cp.add_argument("results", help="criteria.csv or a sweep folder")
+    cp.add_argument("baseline", help="baseline criteria CSV, e.g. scenarios/baselines/published_elcentro.csv")
+    cp.add_argument("--tol", help="absolute tolerances, e.g. J2=0.03,J4=0.35 or all=0.15 (default: exact)")
+    cp.add_argument("--on", choices=("estimated", "measured", "true"), default="estimated",
+                    help="which experimental displacement's criteria (default: estimated)")
+    cp.add_argument("--select", action="append", default=[], metavar="COLUMN=VALUE",
+                    help="compare only rows (of both tables) with this coordinate value (repeatable)")
+    cp.set_defaults(func=cmd_compare)
     f = sub.add_parser("fmus", help="build, list and inspect the built-in FMUs")
     fsub = f.add_subparsers(dest="fmus_command", required=True)
     b = fsub.add_parser("build", help="build every FMU (only those whose sources changed)")

@@ -43,6 +43,7 @@ class System:
     tau: float
     n_points: int                                # communication points t_k = k tau, k = 0 .. n_points-1
     log_every: int = 1
+    rates: dict[str, int] = field(default_factory=dict)  # FMU -> steps per tau (1 if absent): one inner group
 
 
 @dataclass
@@ -70,9 +71,23 @@ class Wiring:
         self.system, self.fmus = system, fmus
         self.index = {name: k for k, name in enumerate(fmus)}
         self.excitation_index = {name: k for k, name in enumerate(system.excitations)}
+        self.n_inner, self.fast = self._rates(system, fmus)
         resolved = [self._resolve(c) for c in system.connections]
         self._check_single_driver(resolved)
         self.order = self._order(resolved)
+
+    @staticmethod
+    def _rates(system: System, fmus) -> tuple[int, np.ndarray]:
+        for name, rate in system.rates.items():
+            if name not in fmus:
+                raise WiringError(f"rate given for unknown FMU '{name}'")
+            if not (isinstance(rate, int) and rate >= 1):
+                raise WiringError(f"FMU '{name}': rate must be a positive integer, got {rate!r}")
+        rates = {system.rates.get(name, 1) for name in fmus}
+        inner = max(rates)
+        if rates - {1, inner}:
+            raise WiringError(f"one inner rate per run: FMUs step at tau or tau/{inner}, not at {sorted(rates)}")
+        return inner, np.array([int(system.rates.get(name, 1) > 1) for name in fmus], dtype=np.int64)
 
     def _variable(self, ref: str, causality: str):
         name, var = _split(ref)
@@ -146,11 +161,13 @@ class Wiring:
         return [ref for ref in self.system.log if ref not in self.excitation_index]
 
     def tables(self):
-        ops = np.zeros((len(self.order), 7), dtype=np.int64)
+        ops = np.zeros((len(self.order), 8), dtype=np.int64)
         for j, r in enumerate(self.order):
             src = self.excitation_index[r["src_fmu"]] if r["kind"] == 0 else self.index[r["src_fmu"]]
-            ops[j] = (r["kind"], src, -1 if r["src"] is None else r["src"].valueReference, self.index[r["dst_fmu"]],
-                      r["dst"].valueReference, COUPLINGS[r["coupling"]], r["order"])
+            dst = self.index[r["dst_fmu"]]
+            inner = 0 if not self.fast[dst] else 2 if r["kind"] == 1 and self.fast[src] else 1
+            ops[j] = (r["kind"], src, -1 if r["src"] is None else r["src"].valueReference, dst,
+                      r["dst"].valueReference, COUPLINGS[r["coupling"]], r["order"], inner)
         log_vars = np.zeros((len(self.fmu_log()), 2), dtype=np.int64)
         for j, ref in enumerate(self.fmu_log()):
             name, var = _split(ref)
@@ -186,6 +203,7 @@ def run(system: System, driver: str = "numba", progress=None) -> RunResult:
         values = np.array([system.excitations[n][0] for n in system.excitations]).reshape(-1, system.n_points)
         slopes = np.array([system.excitations[n][1] for n in system.excitations]).reshape(-1, system.n_points)
         previous = np.zeros(len(ops))
+        poly = np.zeros((len(ops), 4))  # value, d1, d2, orders set at t_k (multi-rate sub-steps evaluate it)
         outcome = np.zeros(4, dtype=np.int64)
         buffers = np.zeros(1, dtype=np.uint32), np.zeros(1), np.zeros(1, dtype=np.int32)
         step = drivers.DRIVERS[driver]
@@ -200,7 +218,7 @@ def run(system: System, driver: str = "numba", progress=None) -> RunResult:
             while k < system.n_points:
                 k_end = min(k + CHUNK, system.n_points)
                 step(k, k_end, system.n_points, 0.0, system.tau, components, functions, ops, values, slopes,
-                     log_vars, system.log_every, log, previous, outcome, *buffers)
+                     log_vars, system.log_every, log, previous, outcome, *buffers, wiring.fast, wiring.n_inner, poly)
                 if outcome[1] != drivers.DONE:
                     status, reason = "incomplete", _describe_failure(outcome, fmus, system.tau)
                     break

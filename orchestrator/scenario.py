@@ -23,7 +23,7 @@ from .master import Connection, System
 TAU = 1.0 / 4096.0
 TOP_KEYS = {"extends", "description", "tau", "stop_time", "benchmark", "values", "fmus", "excitations", "connections", "log",
             "evaluation", "output", "provenance"}
-FMU_KEYS = {"model", "fmu", "parameters", "use"}
+FMU_KEYS = {"model", "fmu", "parameters", "use", "rate"}
 OUTPUT_KEYS = {"folder", "format", "plots"}
 LOG_KEYS = {"signals", "every"}
 EVALUATION_KEYS = {"criteria", "designated", "reference", "experimental", "tracking"}
@@ -202,6 +202,7 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
     # FMUs
     fmus_spec = data.get("fmus")
     fmus: dict[str, tuple[Path, dict]] = {}
+    rates: dict[str, int] = {}
     if not isinstance(fmus_spec, dict) or not fmus_spec:
         problem("fmus", "expected a mapping of at least one FMU")
         fmus_spec = {}
@@ -249,6 +250,11 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
                 problem(f"{where}.model", f"'{spec['model']}' is not a built-in model"
                                           f"{_suggest(spec['model'], builtin_names())}")
                 continue
+        rate = spec.get("rate", 1)
+        if not (isinstance(rate, int) and not isinstance(rate, bool) and rate >= 1):
+            problem(f"{where}.rate", f"expected a positive integer (steps per tau), got {rate!r}")
+        else:
+            rates[name] = rate
         fmus[name] = (fmu_file, flat)
 
     # excitations
@@ -382,6 +388,6 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
             excitations[f"{name}.{channel}" if channel else name] = (signal.values, signal.slopes)
     data = dict(data, tau=tau, stop_time=stop_time)
     system = System(fmus=fmus, excitations=excitations, connections=connections, log=signals, tau=tau,
-                    n_points=n_points, log_every=1)
+                    n_points=n_points, log_every=1, rates={k: v for k, v in rates.items() if v > 1})
     return Scenario(path=path, data=data, system=system, evaluation=evaluation,
                     output=dict(output, every=every))

@@ -5,8 +5,11 @@
       case: 4                          # partitioning (building) case 1-4
       excitation: chirp_0.1_40         # elcentro | kobe | morgan | chirp_0.1_40 | chirp_0_10 | {record: file}
       plant: nominal                   # nominal | {perturbation_seed: N}
-      controller: adaptive_smc
+      controller: adaptive_smc         # adaptive_smc | smc (V-SMC) | pi_p (the benchmark's sample controller)
       configuration: paper             # paper | paper_calibrated (seed-method.md §5.9)
+      command_coupling: u              # u: the plant applies the command filter to the adjusted command
+                                       # y_gc_held: the actuator command y_gc, held over each step (a D/A)
+      inner_rate: 1                    # controller and plant exchange N times per step of tau (multi-rate)
 
 The result is an ordinary explicit scenario (the master does not know it came from here). The coupling
 defaults are the ones that reproduce the benchmark's continuous-time semantics (vrths-benchmark.md §10.1):
@@ -30,14 +33,21 @@ STRUCTURES = {
 }
 RECORDS = {"elcentro": "elcentro.csv", "kobe": "kobe.csv", "morgan": "morgan.csv"}
 CHIRPS = {"chirp_0.1_40": {"f1": 0.1, "f2": 40.0, "T": 90.0}, "chirp_0_10": {"f1": 0.0, "f2": 10.0, "T": 90.0}}
-CONTROLLERS = ("adaptive_smc",)
+CONTROLLERS = ("adaptive_smc", "smc", "pi_p")
+COMMAND_COUPLINGS = ("u", "y_gc_held")
+CONTROLLER_LOG = {  # what is stored of each controller (criteria signals are added by the loader)
+    "adaptive_smc": ["x_hat", "v_hat", "u", "y_gc", "E", "Phi", "alpha_hat1", "alpha_hat2"],
+    "smc": ["x_hat", "v_hat", "u", "y_gc", "E", "Phi"],
+    "pi_p": ["y_p", "y_gc", "error"],
+}
 COMMAND_FILTER = {"d1": 53354.0, "d2": 1.0595e-4, "d3": 2.1072e-2}
 CONFIGURATIONS = {
     "paper": {"controller": {"z2": 10.0, "theta0": 10.0}, "k_d": 6.5e-3},
     "paper_calibrated": {"controller": {"z2": 2.0, "theta0": 0.1}, "k_d": 7.8e-3},
 }
 SCALE = 0.4
-KEYS = {"structure", "case", "excitation", "plant", "controller", "configuration", "noise_seeds"}
+KEYS = {"structure", "case", "excitation", "plant", "controller", "configuration", "noise_seeds", "command_coupling",
+        "inner_rate"}
 
 
 class BenchmarkError(ValueError):
@@ -80,8 +90,16 @@ def expand(spec: dict) -> dict:
         seed = None
     elif isinstance(plant, dict) and set(plant) == {"perturbation_seed"} and isinstance(plant["perturbation_seed"], int):
         seed = plant["perturbation_seed"]
+    elif isinstance(plant, int) and not isinstance(plant, bool):
+        seed = plant
     else:
-        raise BenchmarkError("benchmark.plant: expected 'nominal' or {perturbation_seed: N}")
+        raise BenchmarkError("benchmark.plant: expected 'nominal', a perturbation seed N or {perturbation_seed: N}")
+    command = _choice(spec, "command_coupling", COMMAND_COUPLINGS, "y_gc_held" if controller == "pi_p" else "u")
+    if controller == "pi_p" and command != "y_gc_held":
+        raise BenchmarkError("benchmark.command_coupling: pi_p drives the actuator through its D/A: y_gc_held only")
+    inner_rate = spec.get("inner_rate", 1)
+    if not (isinstance(inner_rate, int) and not isinstance(inner_rate, bool) and inner_rate >= 1):
+        raise BenchmarkError(f"benchmark.inner_rate: expected a positive integer, got {inner_rate!r}")
     drawn = draw(seed)
     noise = spec.get("noise_seeds", {"x": 1, "F": 2})
 
@@ -89,40 +107,56 @@ def expand(spec: dict) -> dict:
     damper = {"damper": structure["damper"], "k_d": configuration["k_d"], "voltage": 1.0}
     damage = {"damage": structure["damage"], "t_damage": 14.0, "damage_factor": 0.1}
     specimen = {"k_e": drawn["k_e"]}
+    plant_parameters = {"command_input": 1 if command == "u" else 0, "beta1": drawn["beta1"], "beta2": drawn["beta2"],
+                        "a3": drawn["a3"], "noise_seed_x": noise["x"], "noise_seed_F": noise["F"]}
+    controller_entry = {"model": controller}
+    if controller == "adaptive_smc":
+        controller_entry.update(use=["command_filter"], parameters=dict(configuration["controller"]))
+    elif controller == "smc":
+        controller_entry["use"] = ["command_filter"]
+    else:
+        plant_parameters["command_gain"] = 1.0261  # the sample controller's plant (vrths-benchmark.md §3.2, §7.5)
+    fmus = {
+        "numerical_substructure": {"model": "numerical_substructure", "use": ["building", "specimen"]},
+        "plant": {"model": "plant", "use": ["command_filter", "damper", "damage", "specimen"],
+                  "parameters": plant_parameters},
+        "controller": controller_entry,
+        "reference": {"model": "reference_structure", "use": ["building", "damper", "damage", "specimen"]},
+    }
+    if inner_rate > 1:
+        for name in ("plant", "controller"):
+            fmus[name]["rate"] = inner_rate
+        if controller == "pi_p":  # a discrete controller: its sample time is its exchange step
+            controller_entry["parameters"] = {"sample_time": 1.0 / 4096 / inner_rate}
+    designated = [("numerical_substructure.x_d", "controller.x_d")]
+    if controller != "pi_p":
+        designated += [("numerical_substructure.v_d", "controller.v_d"), ("numerical_substructure.a_d", "controller.a_d")]
+    connections = [
+        {"from": "ground", "to": "numerical_substructure.a_g"},
+        {"from": "ground", "to": "reference.a_g"},
+        {"from": "plant.F_m", "to": "numerical_substructure.F_m", "coupling": "hold"},
+        *({"from": src, "to": dst, "coupling": "hold" if controller == "pi_p" else "exact"} for src, dst in designated),
+        {"from": "plant.x_m", "to": "controller.x_m", "coupling": "hold" if controller == "pi_p" else "extrapolate"},
+        {"from": "controller.u", "to": "plant.u", "coupling": "extrapolate"} if command == "u" else
+        {"from": "controller.y_gc", "to": "plant.y_gc", "coupling": "hold"},
+    ]
+    log = ["numerical_substructure.x[1]", "numerical_substructure.x[2]", "numerical_substructure.x[3]",
+           "numerical_substructure.a_d", "reference.x[1]", "reference.x[2]", "reference.x[3]",
+           "plant.x_m", "plant.x", "plant.F_m", "plant.f_a", "plant.F_MR", "plant.y_gc_applied"]
+    log += [f"controller.{name}" for name in CONTROLLER_LOG[controller]]
     return {
         "values": {"building": building, "command_filter": COMMAND_FILTER, "damper": damper, "damage": damage,
                    "specimen": specimen},
-        "fmus": {
-            "numerical_substructure": {"model": "numerical_substructure", "use": ["building", "specimen"]},
-            "plant": {"model": "plant", "use": ["command_filter", "damper", "damage", "specimen"],
-                      "parameters": {"command_input": 1, "beta1": drawn["beta1"], "beta2": drawn["beta2"],
-                                     "a3": drawn["a3"], "noise_seed_x": noise["x"], "noise_seed_F": noise["F"]}},
-            "controller": {"model": controller, "use": ["command_filter"],
-                           "parameters": dict(configuration["controller"])},
-            "reference": {"model": "reference_structure", "use": ["building", "damper", "damage", "specimen"]},
-        },
+        "fmus": fmus,
         "excitations": {"ground": excitation_entry(spec.get("excitation", "chirp_0.1_40"))},
-        "connections": [
-            {"from": "ground", "to": "numerical_substructure.a_g"},
-            {"from": "ground", "to": "reference.a_g"},
-            {"from": "plant.F_m", "to": "numerical_substructure.F_m", "coupling": "hold"},
-            {"from": "numerical_substructure.x_d", "to": "controller.x_d", "coupling": "exact"},
-            {"from": "numerical_substructure.v_d", "to": "controller.v_d", "coupling": "exact"},
-            {"from": "numerical_substructure.a_d", "to": "controller.a_d", "coupling": "exact"},
-            {"from": "plant.x_m", "to": "controller.x_m", "coupling": "extrapolate"},
-            {"from": "controller.u", "to": "plant.u", "coupling": "extrapolate"},
-        ],
-        "log": {"signals": [
-            "numerical_substructure.x[1]", "numerical_substructure.x[2]", "numerical_substructure.x[3]",
-            "numerical_substructure.a_d", "reference.x[1]", "reference.x[2]", "reference.x[3]",
-            "plant.x_m", "plant.x", "plant.F_m", "plant.f_a", "plant.F_MR", "plant.y_gc_applied",
-            "controller.x_hat", "controller.v_hat", "controller.u", "controller.y_gc", "controller.E",
-            "controller.Phi", "controller.alpha_hat1", "controller.alpha_hat2"]},
+        "connections": connections,
+        "log": {"signals": log},
         "evaluation": {
             "criteria": True,
             "designated": ["numerical_substructure.x[1]", "numerical_substructure.x[2]", "numerical_substructure.x[3]"],
             "reference": ["reference.x[1]", "reference.x[2]", "reference.x[3]"],
-            "experimental": {"estimated": "controller.x_hat", "measured": "plant.x_m", "true": "plant.x"},
+            "experimental": {"estimated": None if controller == "pi_p" else "controller.x_hat", "measured": "plant.x_m",
+                             "true": "plant.x"},
         },
         "provenance": {"benchmark": dict(spec), "perturbation": drawn if seed is not None else "nominal"},
     }

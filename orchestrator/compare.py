@@ -1,0 +1,146 @@
+"""Compare two criteria tables (a sweep's criteria.csv against a baseline) on their shared coordinates.
+
+Tolerances are absolute, in the criterion's unit (ms for J1, percentage points otherwise), on rounded
+values; a criterion without one must match exactly. A baseline row whose ``plant`` is ``perturbed`` stands
+for a group: the results' perturbed rows with the same other coordinates are compared as a range, and
+[min, max] of the results must overlap the baseline group's [min, max] widened by the tolerance.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+from .benchmark.criteria import NAMES
+from .scenario import ScenarioError
+
+NON_COORDINATES = {"status", "reason"}
+
+
+@dataclass
+class Check:
+    coords: dict
+    criterion: str
+    value: str          # "1.23" or "[1.10, 1.31]"
+    baseline: str
+    delta: float | None
+    tolerance: float
+    ok: bool
+
+
+def read_table(path: Path) -> list[dict]:
+    path = Path(path)
+    if path.is_dir():
+        path = path / "criteria.csv"
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            rows = list(csv.DictReader(f))
+    except (OSError, UnicodeDecodeError, csv.Error) as e:
+        raise ScenarioError([f"{path}: cannot read the criteria table ({e})"]) from None
+    if not rows:
+        raise ScenarioError([f"{path}: the criteria table has no rows"])
+    return rows
+
+
+def parse_tolerances(text: str | None) -> dict[str, float]:
+    """'J2=0.03,J4=0.35' or 'all=0.15,J1=0'."""
+    out: dict[str, float] = {}
+    for item in filter(None, (text or "").split(",")):
+        key, eq, value = item.partition("=")
+        key = key.strip()
+        try:
+            if not eq or (key not in NAMES and key != "all"):
+                raise ValueError
+            out[key] = float(value)
+        except ValueError:
+            raise ScenarioError([f"--tol {item!r}: expected J1..J9 or all = a number, e.g. J2=0.03"]) from None
+    return out
+
+
+def _number(text) -> float | None:
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return None
+
+
+def compare(results: list[dict], baseline: list[dict], tolerances: dict[str, float], on: str = "estimated",
+            select: dict[str, str] | None = None, where: str = "baseline") -> tuple[list[Check], list[str]]:
+    """(checks, problems: baseline rows without a match and missing columns)."""
+    suffix = "" if on == "estimated" else "_" + on
+
+    def selected(rows):  # a row without the column is kept: a published table has no configuration
+        return [r for r in rows if all(k not in r or str(r[k]) == v for k, v in (select or {}).items())]
+
+    results, baseline = selected(results), selected(baseline)
+    if not baseline:
+        raise ScenarioError([f"{where}: no baseline rows left after --select"])
+    columns = set(baseline[0])
+    b_cols = {n: (n + suffix if n + suffix in columns else n) for n in NAMES}
+    missing = [c for c in b_cols.values() if c not in columns]
+    if missing:
+        raise ScenarioError([f"{where}: missing criteria columns {missing}"])
+    # the coordinates both tables have (a baseline's notes, such as the paper's row label, are not compared)
+    coords = [c for c in baseline[0] if c not in NON_COORDINATES and c not in set(b_cols.values())
+              and not any(c.startswith(n + "_") or c == n for n in NAMES) and (not results or c in results[0])]
+    checks: list[Check] = []
+    problems: list[str] = []
+    groups: dict[tuple, list[dict]] = {}
+    for b in baseline:
+        key = tuple(b[c] for c in coords)
+        if b.get("plant") == "perturbed":
+            groups.setdefault(key, []).append(b)
+            continue
+        matches = [r for r in results if tuple(str(r[c]) for c in coords) == key and r.get("status", "complete")
+                   == "complete"]
+        if not matches:
+            problems.append("no result for baseline row " + ", ".join(f"{c}={b[c]}" for c in coords))
+            continue
+        for r in matches:
+            for n in NAMES:
+                v, ref = _number(r.get(n + suffix)), _number(b[b_cols[n]])
+                if ref is None:
+                    continue
+                tol = tolerances.get(n, tolerances.get("all", 0.0))
+                delta = None if v is None else v - ref
+                checks.append(Check(dict(zip(coords, key)), n, "–" if v is None else f"{v:g}", f"{ref:g}", delta, tol,
+                                    delta is not None and abs(delta) <= tol + 1e-9))
+    for key, members in groups.items():
+        others = [i for i, c in enumerate(coords) if c != "plant"]
+        matches = [r for r in results if all(str(r[coords[i]]) == key[i] for i in others)
+                   and r.get("plant") not in ("nominal", "perturbed") and r.get("status", "complete") == "complete"]
+        label = dict(zip(coords, key))
+        if not matches:
+            problems.append("no perturbed results for baseline group " + ", ".join(f"{c}={v}" for c, v in label.items()))
+            continue
+        for n in NAMES:
+            refs = [x for x in (_number(b[b_cols[n]]) for b in members) if x is not None]
+            vals = [x for x in (_number(r.get(n + suffix)) for r in matches) if x is not None]
+            if not refs:
+                continue
+            tol = tolerances.get(n, tolerances.get("all", 0.0))
+            lo, hi = min(refs) - tol, max(refs) + tol
+            ok = bool(vals) and min(vals) <= hi + 1e-9 and max(vals) >= lo - 1e-9
+            gap = 0.0 if ok or not vals else (min(vals) - hi if min(vals) > hi else max(vals) - lo)
+            checks.append(Check(label, n, f"[{min(vals):g}, {max(vals):g}]" if vals else "–",
+                                f"[{min(refs):g}, {max(refs):g}]", gap, tol, ok))
+    return checks, problems
+
+
+def markdown(checks: list[Check], problems: list[str]) -> str:
+    if not checks:
+        return "\n".join(["no values compared"] + problems)
+    coords = list(checks[0].coords)
+    lines = ["| " + " | ".join(coords + ["J", "value", "baseline", "Δ", "tol", "ok"]) + " |",
+             "|" + "---|" * (len(coords) + 6)]
+    for c in checks:
+        delta = "–" if c.delta is None else f"{c.delta:+.2f}"
+        lines.append("| " + " | ".join([str(c.coords[k]) for k in coords] + [c.criterion, c.value, c.baseline, delta,
+                                                                             f"{c.tolerance:g}", "yes" if c.ok else "**no**"])
+                     + " |")
+    bad = sum(not c.ok for c in checks)
+    lines += ["", f"{len(checks) - bad} of {len(checks)} within tolerance" + (f"; {len(problems)} baseline rows "
+                                                                                 "without a match" if problems else "")]
+    lines += [f"- {p}" for p in problems]
+    return "\n".join(lines)
