@@ -30,123 +30,104 @@ DONE, FMI_ERROR, NOT_FINITE = 0, 1, 2
 FMI_ERROR_STATUS = 3  # fmi2Error; Discard (2) is treated as an error as well, Warning (1) is not
 
 
-def _set_input(functions, components, dst, dst_vr, value, d1, d2, orders, p_vr, p_val, p_order, val_buf, vr_buf,
-               order_buf):
-    """fmi2SetReal, then fmi2SetRealInputDerivatives for the orders given (1: d1, 2: d1 and d2); the status."""
-    vr_buf[0] = dst_vr
-    val_buf[0] = value
-    status = call_set(functions[dst, SET_REAL], components[dst], p_vr, 1, p_val)
-    for n in range(1, orders + 1):
-        if status >= 2:
-            break
-        order_buf[0] = n
-        val_buf[0] = d1 if n == 1 else d2
-        status = call_der(functions[dst, SET_INPUT_DER], components[dst], p_vr, 1, p_order, p_val)
-    return status
-
-
-def _propagate(j, k, h, components, functions, ops, src_values, src_slopes, previous, poly, outcome, p_vr, p_val,
-               p_order, vr_buf, val_buf, order_buf):
-    """Connection j at communication point k (spacing h): read the source, set the target with the input
-    derivatives its coupling gives, remember the polynomial that was set. False on a failure (outcome set)."""
-    kind, src, src_vr, dst, dst_vr, coupling, order = ops[j, 0], ops[j, 1], ops[j, 2], ops[j, 3], ops[j, 4], \
-        ops[j, 5], ops[j, 6]
-    if kind == 0:
-        value = src_values[src, k]
-    else:
-        vr_buf[0] = src_vr
-        status = call_set(functions[src, GET_REAL], components[src], p_vr, 1, p_val)
-        if status >= 2:
-            outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, src, src_vr
-            return False
-        value = val_buf[0]
-    if not np.isfinite(value):
-        outcome[0], outcome[1], outcome[2], outcome[3] = k, NOT_FINITE, src, src_vr
-        return False
-    d1, d2, orders = 0.0, 0.0, 0
-    if coupling == EXTRAPOLATE and k > 0:
-        d1, orders = (value - previous[j]) / h, 1
-    elif coupling == EXACT and kind == 0:
-        d1, orders = src_slopes[src, k], 1
-    elif coupling == EXACT:
-        for n in range(1, order + 1):
-            vr_buf[0] = src_vr
-            order_buf[0] = n
-            status = call_der(functions[src, GET_OUTPUT_DER], components[src], p_vr, 1, p_order, p_val)
-            if status >= 2:
-                outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, src, src_vr
-                return False
-            if n == 1:
-                d1 = val_buf[0]
-            else:
-                d2 = val_buf[0]
-        orders = order
-    if _set_input(functions, components, dst, dst_vr, value, d1, d2, orders, p_vr, p_val, p_order, val_buf, vr_buf,
-                  order_buf) >= 2:
-        outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, dst, dst_vr
-        return False
-    previous[j] = value
-    poly[j, 0], poly[j, 1], poly[j, 2], poly[j, 3] = value, d1, d2, orders
-    return True
-
-
 def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_values, src_slopes, log_vars, every,
           log, previous, outcome, vr_buf, val_buf, order_buf, fast, n_inner, poly):
     """Communication points k_begin .. k_end-1. Written once: run as Python with ctypes callers, or compiled
     by numba with the same code and intrinsic callers (``_compile_numba``).
 
-    Multi-rate: FMUs with ``fast[f] = 1`` step ``n_inner`` times per step of h. Between their sub-steps the
-    inputs they receive are set again: from a fast source, read anew (``ops[j, 7] = 2``); from a slow source or
-    an excitation, the polynomial set at t_k evaluated at the sub-step time (``ops[j, 7] = 1``)."""
+    Multi-rate: FMUs with ``fast[f] = 1`` step ``n_inner`` times per step of h. Before each of their sub-steps
+    i > 0 the inputs they receive are set again: from a fast source, read anew (``ops[j, 7] = 2``); from a
+    slow source or an excitation, the polynomial set at t_k evaluated at the sub-step (``ops[j, 7] = 1``).
+    ``poly[j]`` keeps (value, d1, d2, orders) as set at t_k."""
     p_vr, p_val, p_order = vr_buf.ctypes.data, val_buf.ctypes.data, order_buf.ctypes.data  # once per call
     h_inner = h / n_inner
     for k in range(k_begin, k_end):
         t = t0 + k * h
-        for j in range(ops.shape[0]):
-            spacing = h_inner if ops[j, 7] == 2 else h
-            if not _propagate(j, k, spacing, components, functions, ops, src_values, src_slopes, previous, poly,
-                              outcome, p_vr, p_val, p_order, vr_buf, val_buf, order_buf):
-                return
-        if k % every == 0:
-            row = k // every
-            for j in range(log_vars.shape[0]):
-                vr_buf[0] = log_vars[j, 1]
-                f = log_vars[j, 0]
-                status = call_set(functions[f, GET_REAL], components[f], p_vr, 1, p_val)
-                if status >= 2:
-                    outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, f, log_vars[j, 1]
-                    return
-                log[row, j] = val_buf[0]
-        if k == n_points - 1:
-            outcome[0] = k + 1
-            return
-        for f in range(components.shape[0]):
-            if fast[f] == 0:
-                status = call_step(functions[f, DO_STEP], components[f], t, h, 1)
-                if status >= 2:
-                    outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, f, -1
-                    return
-        for i in range(n_inner if n_inner > 1 else 0):
-            if i > 0:
-                dt = i * h_inner
-                for j in range(ops.shape[0]):
-                    if ops[j, 7] == 2:
-                        if not _propagate(j, k, h_inner, components, functions, ops, src_values, src_slopes,
-                                          previous, poly, outcome, p_vr, p_val, p_order, vr_buf, val_buf, order_buf):
+        for i in range(n_inner):
+            dt = i * h_inner
+            for j in range(ops.shape[0]):
+                kind, src, src_vr, dst, dst_vr, coupling, order, inner = ops[j, 0], ops[j, 1], ops[j, 2], \
+                    ops[j, 3], ops[j, 4], ops[j, 5], ops[j, 6], ops[j, 7]
+                if i > 0 and inner == 0:
+                    continue
+                if i > 0 and inner == 1:
+                    value = poly[j, 0] + dt * (poly[j, 1] + 0.5 * dt * poly[j, 2])
+                    d1, d2, orders = poly[j, 1] + dt * poly[j, 2], poly[j, 2], int(poly[j, 3])
+                else:
+                    if kind == 0:
+                        value = src_values[src, k]
+                    else:
+                        vr_buf[0] = src_vr
+                        status = call_set(functions[src, GET_REAL], components[src], p_vr, 1, p_val)
+                        if status >= 2:
+                            outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, src, src_vr
                             return
-                    elif ops[j, 7] == 1:
-                        value = poly[j, 0] + dt * (poly[j, 1] + 0.5 * dt * poly[j, 2])
-                        if _set_input(functions, components, ops[j, 3], ops[j, 4], value, poly[j, 1] + dt * poly[j, 2],
-                                      poly[j, 2], int(poly[j, 3]), p_vr, p_val, p_order, val_buf, vr_buf,
-                                      order_buf) >= 2:
-                            outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, ops[j, 3], ops[j, 4]
-                            return
-            for f in range(components.shape[0]):
-                if fast[f] == 1:
-                    status = call_step(functions[f, DO_STEP], components[f], t + i * h_inner, h_inner, 1)
-                    if status >= 2:
-                        outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, f, -1
+                        value = val_buf[0]
+                    if not np.isfinite(value):
+                        outcome[0], outcome[1], outcome[2], outcome[3] = k, NOT_FINITE, src, src_vr
                         return
+                    d1, d2, orders = 0.0, 0.0, 0
+                    if coupling == EXTRAPOLATE and (k > 0 or i > 0):
+                        d1, orders = (value - previous[j]) / (h_inner if inner == 2 else h), 1
+                    elif coupling == EXACT and kind == 0:
+                        d1, orders = src_slopes[src, k], 1
+                    elif coupling == EXACT:
+                        for n in range(1, order + 1):
+                            vr_buf[0] = src_vr
+                            order_buf[0] = n
+                            status = call_der(functions[src, GET_OUTPUT_DER], components[src], p_vr, 1, p_order,
+                                              p_val)
+                            if status >= 2:
+                                outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, src, src_vr
+                                return
+                            if n == 1:
+                                d1 = val_buf[0]
+                            else:
+                                d2 = val_buf[0]
+                        orders = order
+                    previous[j] = value
+                    poly[j, 0], poly[j, 1], poly[j, 2], poly[j, 3] = value, d1, d2, orders
+                vr_buf[0] = dst_vr
+                val_buf[0] = value
+                status = call_set(functions[dst, SET_REAL], components[dst], p_vr, 1, p_val)
+                if status < 2 and orders >= 1:
+                    order_buf[0] = 1
+                    val_buf[0] = d1
+                    status = call_der(functions[dst, SET_INPUT_DER], components[dst], p_vr, 1, p_order, p_val)
+                if status < 2 and orders >= 2:
+                    order_buf[0] = 2
+                    val_buf[0] = d2
+                    status = call_der(functions[dst, SET_INPUT_DER], components[dst], p_vr, 1, p_order, p_val)
+                if status >= 2:
+                    outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, dst, dst_vr
+                    return
+            if i == 0:
+                if k % every == 0:
+                    row = k // every
+                    for j in range(log_vars.shape[0]):
+                        vr_buf[0] = log_vars[j, 1]
+                        f = log_vars[j, 0]
+                        status = call_set(functions[f, GET_REAL], components[f], p_vr, 1, p_val)
+                        if status >= 2:
+                            outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, f, log_vars[j, 1]
+                            return
+                        log[row, j] = val_buf[0]
+                if k == n_points - 1:
+                    outcome[0] = k + 1
+                    return
+                for f in range(components.shape[0]):
+                    if fast[f] == 0:
+                        status = call_step(functions[f, DO_STEP], components[f], t, h, 1)
+                        if status >= 2:
+                            outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, f, -1
+                            return
+            if n_inner > 1:
+                for f in range(components.shape[0]):
+                    if fast[f] == 1:
+                        status = call_step(functions[f, DO_STEP], components[f], t + dt, h_inner, 1)
+                        if status >= 2:
+                            outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, f, -1
+                            return
         outcome[0] = k + 1
 
 
@@ -189,10 +170,9 @@ def _compile_numba():
         from . import _intrinsics
         namespace = dict(globals(), call_set=_intrinsics.call_set, call_der=_intrinsics.call_der,
                          call_step=_intrinsics.call_step)
-        # the same code objects, with globals in which the callers are intrinsics and the helpers compiled
-        for fn in (_set_input, _propagate, _loop):
-            namespace[fn.__name__] = njit(cache=True)(pytypes.FunctionType(fn.__code__, namespace, fn.__name__))
-        _numba_loop = namespace["_loop"]
+        # the same code object, with globals in which the callers are intrinsics
+        compiled_source = pytypes.FunctionType(_loop.__code__, namespace, "_loop")
+        _numba_loop = njit(cache=True)(compiled_source)
     return _numba_loop
 
 

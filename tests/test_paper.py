@@ -98,3 +98,27 @@ def test_d_a_hold_error_shrinks_with_the_inner_rate(tmp_path):
     assert errors[0] > 0.5  # the D/A hold at 4096 Hz moves the true-displacement criteria by more than 0.5 pp
     assert errors[0] > errors[1] > errors[2] and errors[2] < 0.1, errors
     (tmp_path / "errors.json").write_text(json.dumps(errors))
+
+
+def test_a_rerun_of_a_sweep_skips_finished_runs(ci_sweep):
+    from orchestrator.sweep import run_sweep
+    before = {p: p.stat().st_mtime_ns for p in ci_sweep.glob("*/run.json")}
+    rows, failed = run_sweep(REPO / "scenarios" / "sweeps" / "ci.yaml", ci_sweep, jobs=1)
+    assert failed == 0 and len(rows) == 8
+    assert {p: p.stat().st_mtime_ns for p in ci_sweep.glob("*/run.json")} == before
+    assert (ci_sweep / "criteria.md").read_text().count("| 4 | nominal |") == 6
+
+
+@pytest.mark.parametrize("matrix, message", [
+    ("matrix: []", "expected a mapping"),
+    ("matrix: {case: []}", "non-empty list"),
+    ("matrix: {cas: [4]}", "did you mean 'case'"),
+    ("matrix: [{case: [4]}, {case: [4]}]", "appears twice"),
+])
+def test_bad_sweeps_are_refused(tmp_path, matrix, message):
+    from orchestrator.scenario import ScenarioError
+    from orchestrator.sweep import load_sweep
+    f = tmp_path / "bad.yaml"
+    f.write_text(matrix + "\n")
+    with pytest.raises(ScenarioError, match=message):
+        load_sweep(f)
