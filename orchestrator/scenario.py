@@ -23,9 +23,9 @@ from .master import Connection, System
 TAU = 1.0 / 4096.0
 TOP_KEYS = {"extends", "description", "tau", "stop_time", "benchmark", "values", "fmus", "excitations", "connections", "log",
             "evaluation", "output", "provenance"}
-FMU_KEYS = {"model", "fmu", "parameters", "use", "rate"}
+FMU_KEYS = {"model", "fmu", "parameters", "use", "rate", "map"}
 OUTPUT_KEYS = {"folder", "format", "plots"}
-LOG_KEYS = {"signals", "every"}
+LOG_KEYS = {"signals", "optional", "every"}
 EVALUATION_KEYS = {"criteria", "designated", "reference", "experimental", "tracking"}
 
 
@@ -51,8 +51,18 @@ def _suggest(key: str, known) -> str:
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 
+def _number_text(value: Any) -> Any:
+    """YAML 1.1 reads 1e-9 (no dot) as a string: a string that is a number is that number."""
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            pass
+    return value
+
+
 def _parse_scalar(text: str) -> Any:
-    return yaml.safe_load(text) if text.strip() else ""
+    return _number_text(yaml.safe_load(text)) if text.strip() else ""
 
 
 def apply_set(data: dict, assignment: str) -> None:
@@ -138,7 +148,13 @@ def resolve(data: dict, sets: list[str] = (), path: Path | None = None) -> dict:
             expanded = expand(data["benchmark"])
         except BenchmarkError as e:
             raise ScenarioError([f"{path}: {e}"]) from None
-        data = _merge(expanded, {k: v for k, v in data.items() if k != "benchmark"})
+        own = {k: v for k, v in data.items() if k != "benchmark"}
+        # an FMU entry naming its own model or file replaces the expanded one (a drop-in plant has its own
+        # parameters); any other entry is merged into it
+        replaced = {n: e for n, e in (own.get("fmus") or {}).items() if isinstance(e, dict) and ({"model", "fmu"} & set(e))}
+        for name in replaced:
+            expanded["fmus"].pop(name, None)
+        data = _merge(expanded, own)
         data["provenance"] = expanded["provenance"]
     for s in sets:
         if not s.startswith("benchmark."):
@@ -203,6 +219,7 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
     fmus_spec = data.get("fmus")
     fmus: dict[str, tuple[Path, dict]] = {}
     rates: dict[str, int] = {}
+    aliases: dict[str, dict[str, str]] = {}  # FMU -> {name the scenario uses: the FMU's variable}
     if not isinstance(fmus_spec, dict) or not fmus_spec:
         problem("fmus", "expected a mapping of at least one FMU")
         fmus_spec = {}
@@ -227,6 +244,7 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
         params.update(_resolve_refs(own, values, f"{where}.parameters", problems))
         flat: dict[str, Any] = {}
         for pname, pvalue in params.items():
+            pvalue = _number_text(pvalue)
             if not isinstance(pvalue, (int, float, bool, str, list)):
                 problem(f"{where}.parameters.{pname}", f"expected a number, boolean or list, got {pvalue!r}")
                 continue
@@ -250,6 +268,12 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
                 problem(f"{where}.model", f"'{spec['model']}' is not a built-in model"
                                           f"{_suggest(spec['model'], builtin_names())}")
                 continue
+        mapping = spec.get("map") or {}
+        if not (isinstance(mapping, dict) and all(isinstance(k, str) and isinstance(v, str) for k, v in mapping.items())):
+            problem(f"{where}.map", "expected a mapping of names the scenario uses to this FMU's variables, "
+                                    "e.g. {y_gc: cmd_m, x_m: lvdt}")
+        else:
+            aliases[name] = mapping
         rate = spec.get("rate", 1)
         if not (isinstance(rate, int) and not isinstance(rate, bool) and rate >= 1):
             problem(f"{where}.rate", f"expected a positive integer (steps per tau), got {rate!r}")
@@ -319,6 +343,13 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
     elif not _is_number(stop_time) or stop_time < tau:
         problem("stop_time", f"expected at least one step ({tau} s), got {stop_time!r}")
 
+    def rename(ref):
+        """plant.x_m -> plant.lvdt where the plant's map says so (a drop-in FMU with its own names)."""
+        if not isinstance(ref, str):
+            return ref
+        fmu, dot, var = ref.partition(".")
+        return f"{fmu}.{aliases[fmu].get(var, var)}" if dot and fmu in aliases else ref
+
     # connections
     connections = []
     conn_spec = data.get("connections", []) or []
@@ -339,7 +370,7 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
                                      f"{_suggest(src, list(sources) + list(fmus))}")
         if str(c["to"]).partition(".")[0] not in fmus:
             problem(f"{where}.to", f"'{c['to']}' is not fmu.variable of a known FMU")
-        connections.append(Connection(src, str(c["to"]), c.get("coupling")))
+        connections.append(Connection(rename(src), rename(str(c["to"])), c.get("coupling")))
 
     log_spec = data.get("log", {}) or {}
     for key in log_spec:
@@ -350,13 +381,18 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
         problem("log.every", f"expected a positive integer, got {every!r}")
         every = 1
     evaluation = data.get("evaluation", {"criteria": False}) or {"criteria": False}
+    if isinstance(evaluation, dict):
+        evaluation = {k: [rename(x) for x in v] if isinstance(v, list) else
+                      {kk: [rename(x) for x in vv] if isinstance(vv, list) else rename(vv) for kk, vv in v.items()}
+                      if isinstance(v, dict) else v for k, v in evaluation.items()}
     for key in evaluation:
         if key not in EVALUATION_KEYS:
             problem(f"evaluation.{key}", f"unknown key{_suggest(key, EVALUATION_KEYS)}")
-    signals = list(log_spec.get("signals", []))
+    signals = [rename(x) for x in log_spec.get("signals", [])]
+    optional = [rename(x) for x in log_spec.get("optional", [])]  # logged where the FMU has them
     if evaluation.get("criteria"):
-        needed = list(evaluation.get("designated", [])) + list(evaluation.get("reference", [])) + \
-            [v for v in (evaluation.get("experimental") or {}).values() if v]
+        needed = list(evaluation.get("designated", [])) + list(evaluation.get("reference", []))
+        optional += [v for v in (evaluation.get("experimental") or {}).values() if v]  # absent: that row is null
         if len(evaluation.get("designated", [])) != 3 or len(evaluation.get("reference", [])) != 3:
             problem("evaluation", "criteria need three 'designated' and three 'reference' floor displacements")
         signals += [s for s in needed if s not in signals]
@@ -374,6 +410,9 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
 
     if problems:
         raise ScenarioError(problems)
+    from .check import variables_of
+    signals += [x for x in optional if x.partition(".")[0] in fmus
+                and x.partition(".")[2] in variables_of(fmus[x.partition(".")[0]][0])]
     signals = list(dict.fromkeys(signals))  # each logged once, in the order first named
 
     n_points = int(math.floor(stop_time / tau + 1e-9)) + 1
@@ -389,5 +428,9 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
     data = dict(data, tau=tau, stop_time=stop_time)
     system = System(fmus=fmus, excitations=excitations, connections=connections, log=signals, tau=tau,
                     n_points=n_points, log_every=1, rates={k: v for k, v in rates.items() if v > 1})
+    from .check import check_system  # every FMU against what the scenario asks of it, before anything runs
+    fmu_problems = check_system(system)
+    if fmu_problems:
+        raise ScenarioError([f"{label}: {p}" for p in fmu_problems])
     return Scenario(path=path, data=data, system=system, evaluation=evaluation,
                     output=dict(output, every=every))

@@ -142,15 +142,17 @@ def expand(spec: dict) -> dict:
     ]
     log = ["numerical_substructure.x[1]", "numerical_substructure.x[2]", "numerical_substructure.x[3]",
            "numerical_substructure.a_d", "reference.x[1]", "reference.x[2]", "reference.x[3]",
-           "plant.x_m", "plant.x", "plant.F_m", "plant.f_a", "plant.F_MR", "plant.y_gc_applied"]
-    log += [f"controller.{name}" for name in CONTROLLER_LOG[controller]]
+           "plant.x_m", "plant.F_m"]
+    # the plant contract's diagnostics, and the controller's signals: logged where the FMUs have them
+    optional = ["plant.x", "plant.f_a", "plant.F_MR", "plant.y_gc_applied"]
+    optional += [f"controller.{name}" for name in CONTROLLER_LOG[controller]]
     return {
         "values": {"building": building, "command_filter": COMMAND_FILTER, "damper": damper, "damage": damage,
                    "specimen": specimen},
         "fmus": fmus,
         "excitations": {"ground": excitation_entry(spec.get("excitation", "chirp_0.1_40"))},
         "connections": connections,
-        "log": {"signals": log},
+        "log": {"signals": log, "optional": optional},
         "evaluation": {
             "criteria": True,
             "designated": ["numerical_substructure.x[1]", "numerical_substructure.x[2]", "numerical_substructure.x[3]"],

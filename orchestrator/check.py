@@ -1,0 +1,142 @@
+"""Pre-run check of every FMU a scenario names, against what the scenario asks of it.
+
+FMI version, co-simulation support, a binary for this platform, the variables the scenario connects, logs and
+sets (present, right causality and type), the units of connected variables where both ends declare one, and
+the communication step where an FMU cannot vary it. Every mismatch is one line; nothing runs while any
+remains.
+"""
+
+from __future__ import annotations
+
+import zipfile
+from functools import lru_cache
+from pathlib import Path
+
+from .scenario import _suggest as suggest
+
+PLATFORM_DIRS = {"linux64": "so", "darwin64": "dylib", "win64": "dll"}
+
+
+def fmi_platform() -> str:
+    from fmus.build import fmi_platform as platform
+    return platform()
+
+
+def describe(path: Path):
+    """(model description, problems) of an FMU file, without extracting it (read once per file version)."""
+    path = Path(path)
+    try:
+        stamp = path.stat().st_mtime_ns
+    except OSError:
+        return None, [f"{path}: file not found"]
+    md, problems = _describe(str(path), stamp)
+    return md, list(problems)
+
+
+@lru_cache(maxsize=64)
+def _describe(file: str, stamp: int):
+    from fmpy import read_model_description
+    path = Path(file)
+    try:
+        with zipfile.ZipFile(path) as z:
+            names = set(z.namelist())
+    except (OSError, zipfile.BadZipFile):
+        return None, (f"{path}: not an FMU (not a zip archive)",)
+    if "modelDescription.xml" not in names:
+        return None, (f"{path}: not an FMU (no modelDescription.xml in the archive)",)
+    try:
+        md = read_model_description(str(path), validate=False)
+    except Exception as e:  # fmpy raises several kinds for a broken XML
+        return None, (f"{path}: unreadable modelDescription.xml ({e})",)
+    problems = []
+    if md.fmiVersion != "2.0":
+        problems.append(f"{path}: FMI {md.fmiVersion}, but the master runs FMI 2.0 co-simulation FMUs")
+    elif md.coSimulation is None:
+        problems.append(f"{path}: supports Model Exchange only; the master needs Co-Simulation")
+    else:
+        platform = fmi_platform()
+        binary = f"binaries/{platform}/{md.coSimulation.modelIdentifier}.{PLATFORM_DIRS.get(platform, 'so')}"
+        if binary not in names:
+            have = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
+            problems.append(f"{path}: no binary for this platform ({binary} missing; has: {', '.join(have) or 'none'})")
+    return md, tuple(problems)
+
+
+def variables_of(path: Path) -> set[str]:
+    """The variable names of an FMU (empty if it cannot be read: check_system reports why)."""
+    md, _ = describe(path)
+    return {v.name for v in md.modelVariables} if md else set()
+
+
+def check_fmu(name: str, path: Path, parameters: dict, uses: dict[str, str], tau: float) -> list[str]:
+    """uses: variable -> "input" | "output" | "any" (what the scenario does with it)."""
+    md, problems = describe(path)
+    if md is None or problems:
+        return [f"FMU '{name}': {p}" for p in problems]
+    variables = {v.name: v for v in md.modelVariables}
+    for var, role in uses.items():
+        v = variables.get(var)
+        if v is None:
+            problems.append(f"FMU '{name}' ({Path(path).name}) has no variable '{var}'{suggest(var, variables)}")
+        elif role != "any" and v.causality != role:
+            problems.append(f"FMU '{name}': '{var}' is a{'n' if v.causality[0] in 'aeiou' else ''} {v.causality}; "
+                            f"the scenario uses it as an {role}")
+        elif v.type != "Real":
+            problems.append(f"FMU '{name}': '{var}' is {v.type}; only Real variables are connected and logged")
+    for var, value in parameters.items():
+        v = variables.get(var)
+        if v is None:
+            problems.append(f"FMU '{name}' ({Path(path).name}) has no parameter '{var}'{suggest(var, variables)}")
+        elif v.causality not in ("parameter", "input") or v.variability == "constant":
+            problems.append(f"FMU '{name}': '{var}' is a {v.variability} {v.causality} and cannot be set")
+        elif v.type == "Boolean" and not isinstance(value, bool):
+            problems.append(f"FMU '{name}': '{var}' is Boolean; got {value!r}")
+        elif v.type in ("Integer", "Enumeration") and (isinstance(value, bool) or not isinstance(value, int)):
+            problems.append(f"FMU '{name}': '{var}' is {v.type}; got {value!r}")
+        elif v.type == "Real" and (isinstance(value, bool) or not isinstance(value, (int, float))):
+            problems.append(f"FMU '{name}': '{var}' is Real; got {value!r}")
+    cs = md.coSimulation
+    step = md.defaultExperiment.stepSize if md.defaultExperiment else None
+    if not cs.canHandleVariableCommunicationStepSize and step and abs(float(step) - tau) > 1e-12 * tau:
+        problems.append(f"FMU '{name}': needs a fixed communication step of {step} s, the scenario steps it at {tau} s")
+    return problems
+
+
+def unit_of(path: Path, var: str) -> str | None:
+    md, _ = describe(path)
+    v = next((v for v in md.modelVariables if v.name == var), None) if md else None
+    return getattr(v, "unit", None) or (v.declaredType.unit if v is not None and v.declaredType is not None
+                                         and hasattr(v.declaredType, "unit") else None)
+
+
+def check_system(system) -> list[str]:
+    """Every problem of every FMU of a System, one line each."""
+    uses: dict[str, dict[str, str]] = {name: {} for name in system.fmus}
+
+    def use(ref: str, role: str) -> None:
+        fmu, _, var = ref.partition(".")
+        if fmu in uses and var:
+            current = uses[fmu].get(var)
+            uses[fmu][var] = role if current in (None, "any") else current
+
+    for c in system.connections:
+        if c.source not in system.excitations:
+            use(c.source, "output")
+        use(c.target, "input")
+    for ref in system.log:
+        if ref not in system.excitations:
+            use(ref, "any")
+    problems = []
+    for name, (path, parameters) in system.fmus.items():
+        step = system.tau / system.rates.get(name, 1)
+        problems += check_fmu(name, path, parameters, uses[name], step)
+    if problems:
+        return problems
+    for c in system.connections:  # units, where both ends declare one
+        if c.source in system.excitations:
+            continue
+        (sf, sv), (df, dv) = c.source.split(".", 1), c.target.split(".", 1)
+        a, b = unit_of(system.fmus[sf][0], sv), unit_of(system.fmus[df][0], dv)
+        if a and b and a != b:
+            problems.append(f"connection {c.source} -> {c.target}: unit {a} into unit {b}")
+    return problems
