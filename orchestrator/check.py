@@ -126,6 +126,10 @@ def check_system(system) -> list[str]:
     for ref in system.log:
         if ref not in system.excitations:
             use(ref, "any")
+    for il in system.interlocks:
+        for ref in (il.signal, il.minus):
+            if ref:
+                use(ref, "any")
     problems = []
     for name, (path, parameters) in system.fmus.items():
         step = system.tau / system.rates.get(name, 1)

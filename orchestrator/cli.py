@@ -43,6 +43,10 @@ def cmd_run(args) -> int:
         print(j_criteria.table(criteria))
     if criteria and "tracking" in criteria:
         print(tracking.table(criteria["tracking"]))
+    for il in record.get("interlocks", []):
+        if il["count"]:
+            print(f"rths: interlock {il['signal']} reached {il['limit']:g} at {il['count']} communication points "
+                  f"(first at t = {il['first_time']:.4f} s, {il['action']})", file=sys.stderr)
     print(f"results: {record['folder']}")
     if record["status"] != "complete":
         print(f"rths: run stopped early: {record['reason']}", file=sys.stderr)

@@ -26,19 +26,24 @@ import numpy as np
 HOLD, EXTRAPOLATE, EXACT = 0, 1, 2
 SET_REAL, GET_REAL, DO_STEP, SET_INPUT_DER, GET_OUTPUT_DER = range(5)
 # outcome[0] = communication points done, outcome[1] = what stopped the run, [2] = FMU, [3] = value reference
-DONE, FMI_ERROR, NOT_FINITE = 0, 1, 2
+DONE, FMI_ERROR, NOT_FINITE, INTERLOCK = 0, 1, 2, 3
+ABORT, WARN = 0, 1
 FMI_ERROR_STATUS = 3  # fmi2Error; Discard (2) is treated as an error as well, Warning (1) is not
 
 
 def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_values, src_slopes, log_vars, every,
-          log, previous, outcome, vr_buf, val_buf, order_buf, fast, n_inner, poly):
+          log, previous, outcome, vr_buf, val_buf, order_buf, fast, n_inner, poly, interlocks, limits, trips):
     """Communication points k_begin .. k_end-1. Written once: run as Python with ctypes callers, or compiled
     by numba with the same code and intrinsic callers (``_compile_numba``).
 
     Multi-rate: FMUs with ``fast[f] = 1`` step ``n_inner`` times per step of h. Before each of their sub-steps
     i > 0 the inputs they receive are set again: from a fast source, read anew (``ops[j, 7] = 2``); from a
     slow source or an excitation, the polynomial set at t_k evaluated at the sub-step (``ops[j, 7] = 1``).
-    ``poly[j]`` keeps (value, d1, d2, orders) as set at t_k."""
+    ``poly[j]`` keeps (value, d1, d2, orders) as set at t_k.
+
+    Interlocks, checked at every communication point: ``interlocks[m] = (fmu, vr, fmu2, vr2, action)`` trips
+    when |value (minus the second signal, if vr2 >= 0)| >= ``limits[m]``; ``trips[m]`` counts the points,
+    keeps the first and the value there; ``action`` ABORT stops the run at that point."""
     p_vr, p_val, p_order = vr_buf.ctypes.data, val_buf.ctypes.data, order_buf.ctypes.data  # once per call
     h_inner = h / n_inner
     for k in range(k_begin, k_end):
@@ -102,6 +107,25 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
                     outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, dst, dst_vr
                     return
             if i == 0:
+                for m in range(interlocks.shape[0]):
+                    value = 0.0
+                    for side in range(2):
+                        f, vr = interlocks[m, 2 * side], interlocks[m, 2 * side + 1]
+                        if vr < 0:
+                            continue
+                        vr_buf[0] = vr
+                        status = call_set(functions[f, GET_REAL], components[f], p_vr, 1, p_val)
+                        if status >= 2:
+                            outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, f, vr
+                            return
+                        value = value + val_buf[0] if side == 0 else value - val_buf[0]
+                    if abs(value) >= limits[m]:
+                        if trips[m, 0] == 0:
+                            trips[m, 1], trips[m, 2] = k, value
+                        trips[m, 0] += 1
+                        if interlocks[m, 4] == ABORT:
+                            outcome[0], outcome[1], outcome[2], outcome[3] = k, INTERLOCK, m, -1
+                            return
                 if k % every == 0:
                     row = k // every
                     for j in range(log_vars.shape[0]):

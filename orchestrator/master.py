@@ -44,6 +44,16 @@ class System:
     n_points: int                                # communication points t_k = k tau, k = 0 .. n_points-1
     log_every: int = 1
     rates: dict[str, int] = field(default_factory=dict)  # FMU -> steps per tau (1 if absent): one inner group
+    interlocks: list["Interlock"] = field(default_factory=list)
+
+
+@dataclass
+class Interlock:
+    """|signal (- minus)| >= limit at a communication point: abort the run there, or warn (count)."""
+    signal: str
+    limit: float
+    action: str = "abort"          # abort | warn
+    minus: str | None = None       # a tracking error: signal - minus
 
 
 @dataclass
@@ -55,6 +65,7 @@ class RunResult:
     reason: str = ""
     timings: dict[str, float] = field(default_factory=dict)
     coupling: list[dict] = field(default_factory=list)  # resolved connections, in execution order
+    interlocks: list[dict] = field(default_factory=list)  # each with its count and first trip
 
 
 def _split(ref: str) -> tuple[str, str]:
@@ -156,6 +167,26 @@ class Wiring:
             remaining.discard(ready[0])
         return [resolved[k] for k in done]
 
+    def interlock_table(self) -> tuple[np.ndarray, np.ndarray]:
+        table = np.zeros((len(self.system.interlocks), 5), dtype=np.int64)
+        limits = np.zeros(len(self.system.interlocks))
+        for m, il in enumerate(self.system.interlocks):
+            ends = []
+            for ref in (il.signal, il.minus):
+                if ref is None:
+                    ends += [0, -1]
+                    continue
+                name, var = _split(ref)
+                if name not in self.fmus:
+                    raise WiringError(f"interlock names unknown FMU '{name}' in '{ref}'")
+                v = self.fmus[name].variable(var)
+                if v.type != "Real":
+                    raise WiringError(f"interlock: '{ref}' is {v.type}; only Real signals are watched")
+                ends += [self.index[name], v.valueReference]
+            table[m] = (*ends, drivers.ABORT if il.action == "abort" else drivers.WARN)
+            limits[m] = il.limit
+        return table, limits
+
     def fmu_log(self) -> list[str]:
         """The logged signals the driver reads from FMUs (excitations are known up front)."""
         return [ref for ref in self.system.log if ref not in self.excitation_index]
@@ -191,6 +222,8 @@ def run(system: System, driver: str = "numba", progress=None) -> RunResult:
     fmus = load_fmus(system)
     wiring = Wiring(system, fmus)
     ops, log_vars = wiring.tables()
+    interlocks, limits = wiring.interlock_table()
+    trips = np.zeros((len(limits), 3))  # count, first point, value there
     stop_time = (system.n_points - 1) * system.tau
     try:
         for name, fmu in fmus.items():
@@ -218,9 +251,10 @@ def run(system: System, driver: str = "numba", progress=None) -> RunResult:
             while k < system.n_points:
                 k_end = min(k + CHUNK, system.n_points)
                 step(k, k_end, system.n_points, 0.0, system.tau, components, functions, ops, values, slopes,
-                     log_vars, system.log_every, log, previous, outcome, *buffers, wiring.fast, wiring.n_inner, poly)
+                     log_vars, system.log_every, log, previous, outcome, *buffers, wiring.fast, wiring.n_inner, poly,
+                     interlocks, limits, trips)
                 if outcome[1] != drivers.DONE:
-                    status, reason = "incomplete", _describe_failure(outcome, fmus, system.tau)
+                    status, reason = "incomplete", _describe_failure(outcome, fmus, system, trips)
                     break
                 k = int(outcome[0])
                 if progress:
@@ -242,14 +276,23 @@ def run(system: System, driver: str = "numba", progress=None) -> RunResult:
     timings["total_s"] = _time.perf_counter() - t_start
     coupling = [{"from": r["source"], "to": r["target"], "coupling": r["coupling"], "order": r["order"]}
                 for r in wiring.order]
+    tripped = [{"signal": il.signal if il.minus is None else f"{il.signal} - {il.minus}", "limit": il.limit,
+                "action": il.action, "count": int(trips[m, 0]),
+                "first_time": None if trips[m, 0] == 0 else float(trips[m, 1] * system.tau),
+                "first_value": None if trips[m, 0] == 0 else float(trips[m, 2])}
+               for m, il in enumerate(system.interlocks)]
     return RunResult(time=time, signals=signals, completed_points=completed, status=status, reason=reason,
-                     timings=timings, coupling=coupling)
+                     timings=timings, coupling=coupling, interlocks=tripped)
 
 
-def _describe_failure(outcome: np.ndarray, fmus: dict[str, LoadedFMU], tau: float) -> str:
+def _describe_failure(outcome: np.ndarray, fmus: dict[str, LoadedFMU], system: System, trips: np.ndarray) -> str:
     k, kind, f, vr = (int(x) for x in outcome)
+    where = f"at t = {k * system.tau:.6f} s (step {k})"
+    if kind == drivers.INTERLOCK:
+        il = system.interlocks[f]
+        what = il.signal if il.minus is None else f"{il.signal} - {il.minus}"
+        return f"interlock tripped: |{what}| = {abs(trips[f, 2]):.6g} reached the limit {il.limit:g} {where}"
     fmu = list(fmus.values())[f] if 0 <= f < len(fmus) else None
-    where = f"at t = {k * tau:.6f} s (step {k})"
     if fmu is None:
         return f"stopped {where}"
     var = next((v.name for v in fmu.description.modelVariables if v.valueReference == vr and v.type == "Real"), None)

@@ -86,6 +86,7 @@ def write(folder: Path, scenario, result, criteria: dict | None, fmus_info: dict
         "log_every": every,
         "scenario": scenario.data,
         "coupling": result.coupling,
+        "interlocks": result.interlocks,
         "fmus": fmus_info,
         "packages": _versions(),
         "python": sys.version.split()[0],
@@ -161,6 +162,12 @@ def report(folder: Path, run: dict, criteria: dict | None) -> None:
         lines += ["## Peak tracking errors (seed-method.md Eq. 64)", "", tracking.table(criteria["tracking"]), ""]
     for png in run["plots"]:
         lines += [f"![{png}]({png})", ""]
+    if run.get("interlocks"):
+        lines += ["## Interlocks", "", "| signal | limit | action | points reached | first at (s) |", "|---|---|---|---|---|"]
+        for i in run["interlocks"]:
+            first = "–" if i["first_time"] is None else f"{i['first_time']:.4f}"
+            lines.append(f"| {i['signal']} | {i['limit']:g} | {i['action']} | {i['count']} | {first} |")
+        lines.append("")
     lines += ["## Coupling", "", "| from | to | coupling |", "|---|---|---|"]
     lines += [f"| {c['from']} | {c['to']} | {c['coupling']}" + (f" (order {c['order']})" if c["order"] else "") + " |"
               for c in run["coupling"]]

@@ -9,6 +9,7 @@ from __future__ import annotations
 import copy
 import difflib
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -18,11 +19,12 @@ import yaml
 
 from . import excitation as exc
 from .benchmark.expand import BenchmarkError, expand
-from .master import Connection, System
+from .master import Connection, Interlock, System
 
 TAU = 1.0 / 4096.0
 TOP_KEYS = {"extends", "description", "tau", "stop_time", "benchmark", "values", "fmus", "excitations", "connections", "log",
-            "evaluation", "output", "provenance"}
+            "evaluation", "output", "provenance", "interlocks"}
+INTERLOCK_KEYS = {"signal", "minus", "limit", "action", "optional"}
 FMU_KEYS = {"model", "fmu", "parameters", "use", "rate", "map"}
 OUTPUT_KEYS = {"folder", "format", "plots"}
 LOG_KEYS = {"signals", "optional", "every"}
@@ -51,18 +53,17 @@ def _suggest(key: str, known) -> str:
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 
-def _number_text(value: Any) -> Any:
-    """YAML 1.1 reads 1e-9 (no dot) as a string: a string that is a number is that number."""
-    if isinstance(value, str):
-        try:
-            return float(value)
-        except ValueError:
-            pass
-    return value
+class _Loader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):
+    """YAML 1.1 reads 1e-9 (no dot) as a string; engineers write it everywhere: read it as the number."""
+
+
+_Loader.add_implicit_resolver("tag:yaml.org,2002:float", re.compile(
+    r"^[-+]?(?:[0-9][0-9_]*\.[0-9_]*(?:[eE][-+]?[0-9]+)?|[0-9][0-9_]*[eE][-+]?[0-9]+|\.[0-9_]+(?:[eE][-+]?[0-9]+)?)$"),
+    list("-+0123456789."))
 
 
 def _parse_scalar(text: str) -> Any:
-    return _number_text(yaml.safe_load(text)) if text.strip() else ""
+    return yaml.load(text, Loader=_Loader) if text.strip() else ""
 
 
 def apply_set(data: dict, assignment: str) -> None:
@@ -113,7 +114,7 @@ def read_yaml(path: Path, _chain: tuple = ()) -> dict:
         raise ScenarioError([f"{path}: cannot read the scenario ({e.strerror if isinstance(e, OSError) else e})"]) \
             from None
     try:
-        data = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+        data = yaml.load(text, Loader=_Loader)
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         where = f" line {mark.line + 1}, column {mark.column + 1}" if mark else ""
@@ -244,7 +245,6 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
         params.update(_resolve_refs(own, values, f"{where}.parameters", problems))
         flat: dict[str, Any] = {}
         for pname, pvalue in params.items():
-            pvalue = _number_text(pvalue)
             if not isinstance(pvalue, (int, float, bool, str, list)):
                 problem(f"{where}.parameters.{pname}", f"expected a number, boolean or list, got {pvalue!r}")
                 continue
@@ -401,6 +401,34 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
         problem("evaluation.tracking", "expected a mapping label: [response signal, desired signal]")
     else:
         signals += [s for pair in tracking.values() for s in pair if s not in signals]
+    interlocks = []
+    il_spec = data.get("interlocks") or []
+    if not isinstance(il_spec, list):
+        problem("interlocks", "expected a list of {signal, limit, action}")
+        il_spec = []
+    for m, il in enumerate(il_spec):
+        where = f"interlocks[{m}]"
+        if not isinstance(il, dict):
+            problem(where, "expected {signal: fmu.variable, limit: number, action: abort | warn}")
+            continue
+        for key in il:
+            if key not in INTERLOCK_KEYS:
+                problem(f"{where}.{key}", f"unknown key{_suggest(key, INTERLOCK_KEYS)}")
+        refs = [rename(il.get("signal")), rename(il.get("minus"))]
+        if not isinstance(refs[0], str) or refs[0].partition(".")[0] not in fmus:
+            problem(f"{where}.signal", f"expected fmu.variable of a known FMU, got {il.get('signal')!r}")
+            continue
+        if refs[1] is not None and (not isinstance(refs[1], str) or refs[1].partition(".")[0] not in fmus):
+            problem(f"{where}.minus", f"expected fmu.variable of a known FMU, got {il.get('minus')!r}")
+            continue
+        if not _is_number(il.get("limit")) or il["limit"] <= 0:
+            problem(f"{where}.limit", f"expected a positive number, got {il.get('limit')!r}")
+            continue
+        if il.get("action", "abort") not in ("abort", "warn"):
+            problem(f"{where}.action", f"expected abort or warn, got {il.get('action')!r}")
+            continue
+        interlocks.append((Interlock(refs[0], float(il["limit"]), il.get("action", "abort"), refs[1]),
+                           bool(il.get("optional", False))))
     output = {"folder": "runs/latest", "format": "parquet", "plots": True, **(data.get("output") or {})}
     for key in output:
         if key not in OUTPUT_KEYS:
@@ -415,6 +443,14 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
                 and x.partition(".")[2] in variables_of(fmus[x.partition(".")[0]][0])]
     signals = list(dict.fromkeys(signals))  # each logged once, in the order first named
 
+    def present(ref):
+        fmu, _, var = ref.partition(".")
+        return var in variables_of(fmus[fmu][0])
+
+    # an optional interlock watches a diagnostic where the FMU has it (a drop-in plant may not)
+    interlocks = [il for il, optional in interlocks if not optional or (present(il.signal) and
+                                                                       (il.minus is None or present(il.minus)))]
+
     n_points = int(math.floor(stop_time / tau + 1e-9)) + 1
     t_grid = np.arange(n_points) * tau
     excitations = {}
@@ -427,7 +463,8 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
             excitations[f"{name}.{channel}" if channel else name] = (signal.values, signal.slopes)
     data = dict(data, tau=tau, stop_time=stop_time)
     system = System(fmus=fmus, excitations=excitations, connections=connections, log=signals, tau=tau,
-                    n_points=n_points, log_every=1, rates={k: v for k, v in rates.items() if v > 1})
+                    n_points=n_points, log_every=1, rates={k: v for k, v in rates.items() if v > 1},
+                    interlocks=interlocks)
     from .check import check_system  # every FMU against what the scenario asks of it, before anything runs
     fmu_problems = check_system(system)
     if fmu_problems:

@@ -153,6 +153,8 @@ def expand(spec: dict) -> dict:
         "excitations": {"ground": excitation_entry(spec.get("excitation", "chirp_0.1_40"))},
         "connections": connections,
         "log": {"signals": log, "optional": optional},
+        # the benchmark's behaviour: the plant clips the actuator force and the run goes on; clips are counted
+        "interlocks": [{"signal": "plant.f_a", "limit": 8900.0, "action": "warn", "optional": True}],
         "evaluation": {
             "criteria": True,
             "designated": ["numerical_substructure.x[1]", "numerical_substructure.x[2]", "numerical_substructure.x[3]"],
