@@ -8,6 +8,7 @@ Format::
     name: plant
     description: one line
     max_output_derivative_order: 1       # optional, default 0
+    can_interpolate_inputs: false        # optional, default true (a model that samples its inputs once per step)
     variables:
       - {name: y_gc, causality: input, unit: m, start: 0, description: actuator command}
       - {name: M, shape: [3, 3], causality: parameter, unit: kg, start: [[...], ...]}
@@ -92,6 +93,7 @@ class Model:
     folder: Path
     variables: list[Variable]
     max_output_derivative_order: int
+    can_interpolate_inputs: bool = True
 
     @property
     def guid(self) -> str:
@@ -100,7 +102,8 @@ class Model:
 
     def interface_text(self) -> str:
         return "\n".join(repr((v.name, v.causality, v.variability, v.type, v.vr, v.unit, v.start, v.der_of,
-                               v.depends)) for v in self.variables) + f"\n{self.max_output_derivative_order}"
+                               v.depends)) for v in self.variables) + f"\n{self.max_output_derivative_order}" + \
+            ("" if self.can_interpolate_inputs else "\nno input interpolation")
 
     def of_type(self, type_: str) -> list[Variable]:
         return [v for v in self.variables if v.type == type_]
@@ -225,7 +228,8 @@ def load_model(folder: Path | str) -> Model:
                          _element_names(d, _shape_of(declared, d, path))]))
             vr += 1
     model = Model(name=spec["name"], description=spec.get("description", ""), folder=folder,
-                  variables=variables, max_output_derivative_order=int(spec.get("max_output_derivative_order", 0)))
+                  variables=variables, max_output_derivative_order=int(spec.get("max_output_derivative_order", 0)),
+                  can_interpolate_inputs=bool(spec.get("can_interpolate_inputs", True)))
     _check(model, path)
     return model
 
@@ -349,7 +353,7 @@ def generate_model_description(model: Model) -> str:
         f'  description={quoteattr(model.description)} generationTool="rths fmus"',
         '  variableNamingConvention="structured" numberOfEventIndicators="0">',
         f'  <CoSimulation modelIdentifier="{model.name}" canHandleVariableCommunicationStepSize="true"',
-        '    canInterpolateInputs="true" '
+        f'    canInterpolateInputs="{str(model.can_interpolate_inputs).lower()}" '
         f'maxOutputDerivativeOrder="{model.max_output_derivative_order}" canGetAndSetFMUstate="true"',
         '    canSerializeFMUstate="true" canNotUseMemoryManagementFunctions="true"'
         ' providesDirectionalDerivative="false">',

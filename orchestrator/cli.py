@@ -37,8 +37,15 @@ def cmd_run(args) -> int:
         scenario.output["format"] = "csv"
     if args.no_plots:
         scenario.output["plots"] = False
+    realtime = {"max_misses": args.max_misses} if args.realtime else None
     record, criteria = run_scenario(scenario, Path(args.out) if args.out else None, args.driver,
-                                    progress=None if args.quiet else _progress_bar(Path(args.scenario).stem))
+                                    progress=None if args.quiet else _progress_bar(Path(args.scenario).stem),
+                                    realtime=realtime)
+    if args.realtime and "realtime" in record["timings"]:
+        rt = record["timings"]["realtime"]
+        print(f"real time: {rt['missed']} of {rt['steps']} deadlines missed; compute p50/p99/max "
+              f"{rt['compute_us']['p50']:.1f}/{rt['compute_us']['p99']:.1f}/{rt['compute_us']['max']:.1f} µs, "
+              f"lateness p99/max {rt['lateness_us']['p99']:.1f}/{rt['lateness_us']['max']:.1f} µs")
     if criteria and "measured" in criteria:
         print(j_criteria.table(criteria))
     if criteria and "tracking" in criteria:
@@ -71,6 +78,31 @@ def cmd_compare(args) -> int:
                                parse_tolerances(args.tol), args.on, select, where=args.baseline)
     print(markdown(checks, problems))
     return EXIT_OUTSIDE_TOLERANCE if problems or not checks or not all(c.ok for c in checks) else EXIT_OK
+
+
+def cmd_rig_emulator(args) -> int:
+    from .rig import Emulator
+    from .runner import load_scenario
+    scenario = load_scenario(Path(args.scenario), args.set)
+    if "plant" not in scenario.system.fmus:
+        print(f"rths: {args.scenario}: the scenario has no FMU named 'plant'", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    path, parameters = scenario.system.fmus["plant"]
+    parameters = {k: v for k, v in parameters.items() if k != "command_input"}  # each run's first command says
+    try:
+        emulator = Emulator(path, parameters, args.port, args.host)
+    except OSError as e:
+        print(f"rths: cannot listen on udp {args.host}:{args.port} ({e.strerror})", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print(f"rig emulator: the plant of {args.scenario} ({path.name}) on udp {args.host}:{emulator.port}; Ctrl-C stops",
+          flush=True)
+    try:
+        emulator.serve()
+    except KeyboardInterrupt:
+        print(f"rig emulator: stopped after {emulator.runs} runs", file=sys.stderr)
+    finally:
+        emulator.close()
+    return EXIT_OK
 
 
 def cmd_fmus_build(args) -> int:
@@ -108,8 +140,8 @@ def cmd_fmus_readme(args) -> int:
 def cmd_fmus_reference(args) -> int:
     from fmus.model import find_model
     from fmus.build import builtin_names
-    from fmus.reference import write_reference
-    for name in args.names or builtin_names():
+    from fmus.reference import experiment_path, write_reference
+    for name in args.names or [n for n in builtin_names() if experiment_path(find_model(n)).exists()]:
         print(f"wrote {write_reference(find_model(name))}")
     return EXIT_OK
 
@@ -137,6 +169,10 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--csv", action="store_true", help="store time histories as CSV instead of Parquet")
     r.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--realtime", action="store_true",
+                   help="pace the steps to the wall clock (absolute deadlines); timing statistics in run.json")
+    r.add_argument("--max-misses", type=int, default=10, metavar="N",
+                   help="with --realtime: stop after N consecutive missed deadlines (default 10)")
     r.set_defaults(func=cmd_run)
     sw = sub.add_parser("sweep", help="run a matrix of benchmark runs and tabulate J1-J9")
     sw.add_argument("sweep", help="sweep YAML file")
@@ -153,6 +189,13 @@ def parser() -> argparse.ArgumentParser:
     cp.add_argument("--select", action="append", default=[], metavar="COLUMN=VALUE",
                     help="compare only rows (of both tables) with this coordinate value (repeatable)")
     cp.set_defaults(func=cmd_compare)
+    rig = sub.add_parser("rig-emulator", help="serve a virtual plant behind the rig_bridge UDP protocol")
+    rig.add_argument("--port", type=int, default=47000, help="UDP port (default 47000; 0 picks a free one)")
+    rig.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
+    rig.add_argument("--scenario", default=str(Path(__file__).resolve().parents[1] / "scenarios" / "default.yaml"),
+                     help="the scenario whose plant entry is served (default: scenarios/default.yaml)")
+    rig.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", help="override a scenario scalar")
+    rig.set_defaults(func=cmd_rig_emulator)
     f = sub.add_parser("fmus", help="build, list and inspect the built-in FMUs")
     fsub = f.add_subparsers(dest="fmus_command", required=True)
     b = fsub.add_parser("build", help="build every FMU (only those whose sources changed)")

@@ -215,8 +215,57 @@ def load_fmus(system: System) -> dict[str, LoadedFMU]:
     return {name: read_fmu(name, path) for name, (path, _) in system.fmus.items()}
 
 
-def run(system: System, driver: str = "numba", progress=None) -> RunResult:
-    """Run a system to its end or to the first failure; what was computed is always returned."""
+class RealTimePacer:
+    """Paces communication steps to the monotonic clock: step k must be done by start + (k+1) tau (absolute
+    deadlines: no drift). Records each step's compute time and lateness; gives up after ``max_misses``
+    consecutive missed deadlines."""
+
+    EDGES_US = [0, 5, 10, 20, 50, 100, 150, 200, 250, 500, 1000, 1e12]
+
+    def __init__(self, tau: float, n_points: int, max_misses: int = 10):
+        self.tau_ns, self.max_misses = tau * 1e9, max_misses
+        self.compute = np.zeros(n_points, dtype=np.int64)
+        self.late = np.zeros(n_points, dtype=np.int64)
+        self.done = 0
+        self.consecutive = 0
+        self.start = _time.monotonic_ns()
+
+    def begin(self) -> int:
+        return _time.monotonic_ns()
+
+    def end(self, k: int, began: int) -> bool:
+        """After step k; waits for its deadline. False when too many deadlines in a row were missed."""
+        now = _time.monotonic_ns()
+        deadline = self.start + int(round((k + 1) * self.tau_ns))
+        self.compute[k], self.late[k] = now - began, max(0, now - deadline)
+        self.done = k + 1
+        if now > deadline:
+            self.consecutive += 1
+            return self.consecutive < self.max_misses
+        self.consecutive = 0
+        if deadline - now > 400_000:  # sleep coarsely, then spin: the OS wakes a sleeper late
+            _time.sleep((deadline - now - 300_000) * 1e-9)
+        while _time.monotonic_ns() < deadline:
+            pass
+        return True
+
+    def summary(self) -> dict:
+        compute, late = self.compute[:self.done] / 1e3, self.late[:self.done] / 1e3
+
+        def stats(x):
+            return {"p50": float(np.percentile(x, 50)), "p99": float(np.percentile(x, 99)), "max": float(x.max())} \
+                if len(x) else {}
+        return {"steps": self.done, "missed": int(np.count_nonzero(self.late[:self.done])),
+                "max_consecutive_allowed": self.max_misses, "compute_us": stats(compute), "lateness_us": stats(late),
+                "histogram_edges_us": self.EDGES_US[:-1] + ["inf"],
+                "compute_histogram": np.histogram(compute, self.EDGES_US)[0].tolist(),
+                "lateness_histogram": np.histogram(late, self.EDGES_US)[0].tolist()}
+
+
+def run(system: System, driver: str = "numba", progress=None, realtime: dict | None = None) -> RunResult:
+    """Run a system to its end or to the first failure; what was computed is always returned.
+
+    realtime: {"max_misses": N} paces the steps to the wall clock (``RealTimePacer``)."""
     timings: dict[str, float] = {}
     t_start = _time.perf_counter()
     fmus = load_fmus(system)
@@ -247,22 +296,35 @@ def run(system: System, driver: str = "numba", progress=None) -> RunResult:
         reason, status = "", "complete"
         t_loop = _time.perf_counter()
         k = 0
+        args = (components, functions, ops, values, slopes, log_vars, system.log_every, log, previous, outcome, *buffers,
+                wiring.fast, wiring.n_inner, poly, interlocks, limits, trips)
+        pacer = None
+        if realtime is not None:
+            step(0, 0, system.n_points, 0.0, system.tau, *args)  # no step: loads the compiled loop before the clock
+            pacer = RealTimePacer(system.tau, system.n_points, **realtime)
         try:
             while k < system.n_points:
-                k_end = min(k + CHUNK, system.n_points)
-                step(k, k_end, system.n_points, 0.0, system.tau, components, functions, ops, values, slopes,
-                     log_vars, system.log_every, log, previous, outcome, *buffers, wiring.fast, wiring.n_inner, poly,
-                     interlocks, limits, trips)
+                k_end = min(k + (1 if pacer else CHUNK), system.n_points)
+                began = pacer.begin() if pacer else 0
+                step(k, k_end, system.n_points, 0.0, system.tau, *args)
                 if outcome[1] != drivers.DONE:
                     status, reason = "incomplete", _describe_failure(outcome, fmus, system, trips)
                     break
                 k = int(outcome[0])
-                if progress:
+                if pacer and not pacer.end(k - 1, began):
+                    status = "incomplete"
+                    reason = (f"real time lost: {pacer.max_misses} consecutive deadlines missed at t = "
+                              f"{k * system.tau:.6f} s (step {k}); the last step took {pacer.compute[k - 1] / 1e3:.0f} µs "
+                              f"of {system.tau * 1e6:.0f} µs")
+                    break
+                if progress and (not pacer or k % CHUNK == 0 or k == system.n_points):
                     progress(k, system.n_points)
         except KeyboardInterrupt:
             status, reason = "incomplete", f"interrupted (Ctrl-C) at t = {k * system.tau:.6f} s, step {k}"
             outcome[0] = k
         timings["loop_s"] = _time.perf_counter() - t_loop
+        if pacer:
+            timings["realtime"] = pacer.summary()
         completed = int(outcome[0])
     finally:
         for fmu in fmus.values():

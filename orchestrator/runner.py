@@ -20,7 +20,8 @@ def load_scenario(source, sets=()) -> Scenario:
     return load(source, sets, builtin_fmu=builtin_fmu)
 
 
-def run_scenario(scenario: Scenario, out: Path | None = None, driver: str = "numba", progress=None):
+def run_scenario(scenario: Scenario, out: Path | None = None, driver: str = "numba", progress=None,
+                 realtime: dict | None = None):
     """Returns (run record, criteria or None). Raises ScenarioError for input that cannot run.
 
     criteria (criteria.json) holds J1-J9 per displacement choice when evaluation.criteria is on, and the
@@ -32,7 +33,7 @@ def run_scenario(scenario: Scenario, out: Path | None = None, driver: str = "num
             fmu = read_fmu(name, path)
             fmus_info[name] = {"path": str(path), "guid": fmu.guid, "sha256": fmu.sha256()}
         results.start(folder, scenario)
-        result = run(scenario.system, driver=driver, progress=progress)
+        result = run(scenario.system, driver=driver, progress=progress, realtime=realtime)
     except (WiringError, FMUError) as e:
         raise ScenarioError([f"{scenario.path or '<scenario>'}: {e}"]) from None
     criteria = None

@@ -9,7 +9,7 @@ import pytest
 
 from fmus.build import builtin_names
 from fmus.model import find_model
-from fmus.reference import read_reference, run_experiment
+from fmus.reference import experiment_path, read_reference, run_experiment
 
 
 @pytest.mark.parametrize("name", builtin_names())
@@ -27,6 +27,10 @@ def test_fmu_rebuilt_from_its_sources_reproduces_the_reference(built, name, tmp_
         for f in sorted(unzipped.rglob("*")):
             z.write(f, f.relative_to(unzipped).as_posix())
     model = find_model(name)
+    if not experiment_path(model).exists():  # the rig bridge: no model, so no reference; it must validate
+        from fmpy.validation import validate_fmu
+        assert validate_fmu(str(rebuilt)) == []
+        return
     stored, now = read_reference(model), run_experiment(model, fmu=rebuilt)
     for column in list(stored)[1:]:
         scale = np.max(np.abs(stored[column])) or 1.0

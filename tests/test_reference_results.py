@@ -5,10 +5,16 @@ import pytest
 
 from fmus.build import builtin_names
 from fmus.model import find_model
-from fmus.reference import read_reference, run_experiment
+from fmus.reference import experiment_path, read_reference, run_experiment
+
+WITH_EXPERIMENT = [n for n in builtin_names() if experiment_path(find_model(n)).exists()]
 
 
-@pytest.mark.parametrize("name", builtin_names())
+def test_every_model_but_the_rig_bridge_has_a_reference_experiment():
+    assert set(builtin_names()) - set(WITH_EXPERIMENT) == {"rig_bridge"}  # it has no model: a rig answers
+
+
+@pytest.mark.parametrize("name", WITH_EXPERIMENT)
 def test_model_reproduces_its_reference_result(name):
     model = find_model(name)
     stored, now = read_reference(model), run_experiment(model)

@@ -210,9 +210,13 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     return c;
 }
 
+/* The default hook; a model that holds outside resources defines its own (GCC/Clang weak symbol). */
+__attribute__((weak)) void model_free(Instance *c) { (void)c; }
+
 void fmi2FreeInstance(fmi2Component comp) {
     Instance *c = comp;
     if (!c) return;
+    model_free(c);
     free(c->model);
     free(c->name);
     free(c);

@@ -56,6 +56,8 @@ void model_derivatives(Instance *c);
 /* Discrete updates at the end of each sub-step (c->s.time is the new time); end_of_step marks the
  * end of the communication step. Called before the outputs are computed. */
 void model_event(Instance *c, bool end_of_step);
+/* Optional: release what the model holds outside the instance (a socket, a file); the default does nothing. */
+void model_free(Instance *c);
 /* d^order(output vr)/dt^order at the current time; false where the model does not know it. */
 bool model_output_derivative(Instance *c, int vr, int order, double *value);
 

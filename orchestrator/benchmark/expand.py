@@ -8,6 +8,7 @@
       controller: adaptive_smc         # adaptive_smc | smc (V-SMC) | pi_p (the benchmark's sample controller)
       configuration: paper             # paper | paper_calibrated (seed-method.md §5.9)
       command_coupling: u              # u: the plant applies the command filter to the adjusted command
+                                       # u_held: the same, u held over each step (a plant sampling it once)
                                        # y_gc_held: the actuator command y_gc, held over each step (a D/A)
       inner_rate: 1                    # controller and plant exchange N times per step of tau (multi-rate)
 
@@ -34,7 +35,7 @@ STRUCTURES = {
 RECORDS = {"elcentro": "elcentro.csv", "kobe": "kobe.csv", "morgan": "morgan.csv"}
 CHIRPS = {"chirp_0.1_40": {"f1": 0.1, "f2": 40.0, "T": 90.0}, "chirp_0_10": {"f1": 0.0, "f2": 10.0, "T": 90.0}}
 CONTROLLERS = ("adaptive_smc", "smc", "pi_p")
-COMMAND_COUPLINGS = ("u", "y_gc_held")
+COMMAND_COUPLINGS = ("u", "u_held", "y_gc_held")
 CONTROLLER_LOG = {  # what is stored of each controller (criteria signals are added by the loader)
     "adaptive_smc": ["x_hat", "v_hat", "u", "y_gc", "E", "Phi", "alpha_hat1", "alpha_hat2"],
     "smc": ["x_hat", "v_hat", "u", "y_gc", "E", "Phi"],
@@ -107,7 +108,7 @@ def expand(spec: dict) -> dict:
     damper = {"damper": structure["damper"], "k_d": configuration["k_d"], "voltage": 1.0}
     damage = {"damage": structure["damage"], "t_damage": 14.0, "damage_factor": 0.1}
     specimen = {"k_e": drawn["k_e"]}
-    plant_parameters = {"command_input": 1 if command == "u" else 0, "beta1": drawn["beta1"], "beta2": drawn["beta2"],
+    plant_parameters = {"command_input": 0 if command == "y_gc_held" else 1, "beta1": drawn["beta1"], "beta2": drawn["beta2"],
                         "a3": drawn["a3"], "noise_seed_x": noise["x"], "noise_seed_F": noise["F"]}
     controller_entry = {"model": controller}
     if controller == "adaptive_smc":
@@ -137,8 +138,8 @@ def expand(spec: dict) -> dict:
         {"from": "plant.F_m", "to": "numerical_substructure.F_m", "coupling": "hold"},
         *({"from": src, "to": dst, "coupling": "hold" if controller == "pi_p" else "exact"} for src, dst in designated),
         {"from": "plant.x_m", "to": "controller.x_m", "coupling": "hold" if controller == "pi_p" else "extrapolate"},
-        {"from": "controller.u", "to": "plant.u", "coupling": "extrapolate"} if command == "u" else
-        {"from": "controller.y_gc", "to": "plant.y_gc", "coupling": "hold"},
+        {"from": "controller.y_gc", "to": "plant.y_gc", "coupling": "hold"} if command == "y_gc_held" else
+        {"from": "controller.u", "to": "plant.u", "coupling": "extrapolate" if command == "u" else "hold"},
     ]
     log = ["numerical_substructure.x[1]", "numerical_substructure.x[2]", "numerical_substructure.x[3]",
            "numerical_substructure.a_d", "reference.x[1]", "reference.x[2]", "reference.x[3]",

@@ -1,0 +1,30 @@
+"""Jitter of a whole El Centro run in real time (rths run --realtime): 168,674 steps paced at 4096 Hz.
+
+    python benchmarks/realtime_jitter.py
+
+Prints and writes build/benchmarks/realtime_jitter.json: per-step compute time and lateness (p50, p99, max),
+missed deadlines and the histograms. Takes the record's 41 s.
+"""
+
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def main() -> None:
+    with tempfile.TemporaryDirectory() as out:
+        subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(REPO / "scenarios" / "elcentro_case4_damaged.yaml"),
+                        "--realtime", "--max-misses", "1000000", "--no-plots", "--quiet", "--out", out], check=True, cwd=REPO)
+        rt = json.loads((Path(out) / "run.json").read_text())["timings"]["realtime"]
+    print(json.dumps(rt, indent=2))
+    target = REPO / "build" / "benchmarks"
+    target.mkdir(parents=True, exist_ok=True)
+    (target / "realtime_jitter.json").write_text(json.dumps(rt, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
