@@ -41,7 +41,7 @@ TAU = 1.0 / 4096.0
 CAUSALITIES = {"parameter": "p", "calculatedParameter": "c", "input": "i", "output": "o", "local": "l"}
 TYPES = ("Real", "Integer", "Boolean")
 KEYS = {"name", "causality", "variability", "type", "unit", "start", "min", "max", "description", "shape", "der",
-        "depends"}
+        "depends", "optional"}
 
 # SI base-unit exponents of the units the models use, for <UnitDefinitions>.
 YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml when PyYAML has it: 10x faster
@@ -73,6 +73,7 @@ class Variable:
     max: float | None
     description: str
     der_of: str | None = None           # FMI name of the state this is the derivative of
+    optional: bool = False              # an input a scenario may leave unconnected (it keeps its start value)
     depends: list[str] = field(default_factory=list)  # input FMI names (outputs only)
 
     @property
@@ -101,8 +102,9 @@ class Model:
         return "{" + str(uuid.UUID(digest[:32])) + "}"
 
     def interface_text(self) -> str:
-        return "\n".join(repr((v.name, v.causality, v.variability, v.type, v.vr, v.unit, v.start, v.der_of,
-                               v.depends)) for v in self.variables) + f"\n{self.max_output_derivative_order}" + \
+        rows = [repr((v.name, v.causality, v.variability, v.type, v.vr, v.unit, v.start, v.der_of, v.depends)
+                     + ((True,) if v.optional else ())) for v in self.variables]
+        return "\n".join(rows) + f"\n{self.max_output_derivative_order}" + \
             ("" if self.can_interpolate_inputs else "\nno input interpolation")
 
     def of_type(self, type_: str) -> list[Variable]:
@@ -223,7 +225,7 @@ def load_model(folder: Path | str) -> Model:
                 start=number(start, type_, f"{path}: {fmi_name}"),
                 min=number(entry.get("min"), type_, f"{path}: {fmi_name}"),
                 max=number(entry.get("max"), type_, f"{path}: {fmi_name}"),
-                description=entry.get("description", ""), der_of=der_name,
+                description=entry.get("description", ""), der_of=der_name, optional=bool(entry.get("optional", False)),
                 depends=[v for d in entry.get("depends", []) for v, _ in
                          _element_names(d, _shape_of(declared, d, path))]))
             vr += 1
@@ -371,8 +373,11 @@ def generate_model_description(model: Model) -> str:
                       ("logStatusWarning", "warnings"), ("logStatusError", "errors"),
                       ("logStatusFatal", "fatal errors"), ("logAll", "everything")):
         out.append(f'    <Category name="{cat}" description="{text}"/>')
-    out += ["  </LogCategories>",
-            f'  <DefaultExperiment startTime="0" stepSize="{TAU!r}"/>', "  <ModelVariables>"]
+    optional = " ".join(v.name for v in model.variables if v.causality == "input" and v.optional)
+    out += ["  </LogCategories>", f'  <DefaultExperiment startTime="0" stepSize="{TAU!r}"/>',
+            # which inputs may stay unconnected: every other input must be wired or given a value
+            "  <VendorAnnotations>", '    <Tool name="rths">', f'      <OptionalInputs names="{optional}"/>',
+            "    </Tool>", "  </VendorAnnotations>", "  <ModelVariables>"]
     for k, v in enumerate(model.variables, start=1):
         attrs = (f'name={quoteattr(v.name)} valueReference="{v.vr}" causality="{v.causality}" '
                  f'variability="{v.variability}"')

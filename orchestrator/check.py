@@ -29,8 +29,13 @@ def describe(path: Path):
         stamp = path.stat().st_mtime_ns
     except OSError:
         return None, [f"{path}: file not found"]
-    md, problems = _describe(str(path), stamp)
+    md, problems, _ = _describe(str(path), stamp)
     return md, list(problems)
+
+
+def optional_inputs(path: Path) -> frozenset:
+    path = Path(path)
+    return _describe(str(path), path.stat().st_mtime_ns)[2]
 
 
 @lru_cache(maxsize=64)
@@ -41,13 +46,14 @@ def _describe(file: str, stamp: int):
         with zipfile.ZipFile(path) as z:
             names = set(z.namelist())
     except (OSError, zipfile.BadZipFile):
-        return None, (f"{path}: not an FMU (not a zip archive)",)
+        return None, (f"{path}: not an FMU (not a zip archive)",), frozenset()
     if "modelDescription.xml" not in names:
-        return None, (f"{path}: not an FMU (no modelDescription.xml in the archive)",)
+        return None, (f"{path}: not an FMU (no modelDescription.xml in the archive)",), frozenset()
     try:
         md = read_model_description(str(path), validate=False)
+        optional = frozenset(_optional_inputs(path))
     except Exception as e:  # fmpy raises several kinds for a broken XML
-        return None, (f"{path}: unreadable modelDescription.xml ({e})",)
+        return None, (f"{path}: unreadable modelDescription.xml ({e})",), frozenset()
     problems = []
     if md.fmiVersion != "2.0":
         problems.append(f"{path}: FMI {md.fmiVersion}, but the master runs FMI 2.0 co-simulation FMUs")
@@ -59,7 +65,16 @@ def _describe(file: str, stamp: int):
         if binary not in names:
             have = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
             problems.append(f"{path}: no binary for this platform ({binary} missing; has: {', '.join(have) or 'none'})")
-    return md, tuple(problems)
+    return md, tuple(problems), optional
+
+
+def _optional_inputs(path: Path) -> set[str]:
+    """Inputs the FMU declares optional (vendor annotation of the rths build tool); other FMUs declare none."""
+    import xml.etree.ElementTree as ET
+    with zipfile.ZipFile(path) as z:
+        root = ET.fromstring(z.read("modelDescription.xml"))
+    node = root.find("./VendorAnnotations/Tool[@name='rths']/OptionalInputs")
+    return set((node.get("names") or "").split()) if node is not None else set()
 
 
 def variables_of(path: Path) -> set[str]:
@@ -95,6 +110,12 @@ def check_fmu(name: str, path: Path, parameters: dict, uses: dict[str, str], tau
             problems.append(f"FMU '{name}': '{var}' is {v.type}; got {value!r}")
         elif v.type == "Real" and (isinstance(value, bool) or not isinstance(value, (int, float))):
             problems.append(f"FMU '{name}': '{var}' is Real; got {value!r}")
+    connected = {var for var, role in uses.items() if role == "input"}
+    for v in md.modelVariables:
+        if v.causality == "input" and v.name not in connected and v.name not in parameters \
+                and v.name not in optional_inputs(path):
+            problems.append(f"FMU '{name}': input '{v.name}' is not connected (connect it, or give its value under "
+                            f"the FMU's parameters)")
     cs = md.coSimulation
     step = md.defaultExperiment.stepSize if md.defaultExperiment else None
     if not cs.canHandleVariableCommunicationStepSize and step and abs(float(step) - tau) > 1e-12 * tau:

@@ -6,8 +6,8 @@ max_output_derivative_order: 1
 variables:
   # command path
   - {name: command_input, causality: parameter, type: Integer, start: 0, min: 0, max: 1, description: "which input drives the actuator: 0 = y_gc, 1 = u through the command filter"}
-  - {name: y_gc, causality: input, unit: m, start: 0, description: actuator command (used when command_input = 0)}
-  - {name: u, causality: input, unit: m/s2, start: 0, description: adjusted command of the controller (used when command_input = 1)}
+  - {name: y_gc, causality: input, unit: m, start: 0, optional: true, description: actuator command (used when command_input = 0)}
+  - {name: u, causality: input, unit: m/s2, start: 0, optional: true, description: adjusted command of the controller (used when command_input = 1)}
   - {name: d1, causality: parameter, unit: 1/s2, start: 53354, description: command filter (d3 s + 1)/(d1 d2 s + d1)}
   - {name: d2, causality: parameter, unit: s, start: 1.0595e-4, min: 1e-12, description: command filter}
   - {name: d3, causality: parameter, unit: s, start: 2.1072e-2, description: command filter}

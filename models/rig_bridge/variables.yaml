@@ -9,8 +9,8 @@ variables:
   - {name: port, type: Integer, causality: parameter, start: 47000, min: 1, max: 65535, description: UDP port of the rig controller}
   - {name: timeout, causality: parameter, unit: s, start: 0.5, min: 1e-6, description: "longest wait for the reply to one step's command"}
   - {name: command_input, type: Integer, causality: parameter, start: 0, min: 0, max: 1, description: "0: send y_gc, 1: send the adjusted command u"}
-  - {name: y_gc, causality: input, unit: m, start: 0, description: actuator command (command_input = 0)}
-  - {name: u, causality: input, unit: m/s2, start: 0, description: adjusted command (command_input = 1)}
+  - {name: y_gc, causality: input, unit: m, start: 0, optional: true, description: actuator command (command_input = 0)}
+  - {name: u, causality: input, unit: m/s2, start: 0, optional: true, description: adjusted command (command_input = 1)}
   - {name: measured, shape: [4], causality: local, start: [0, 0, 0, 0], description: "the last reply: x_m, F_m, x, f_a"}
   - {name: x_m, causality: output, unit: m, description: measured displacement (LVDT)}
   - {name: F_m, causality: output, unit: N, description: measured force (load cell)}
