@@ -25,10 +25,10 @@ def emulator():
     proc.wait()
 
 
-def bridge_scenario(tmp_path, port, timeout=0.5):
+def bridge_scenario(tmp_path, port, timeout=0.5, stop_time=STOP):
     path = tmp_path / "bridge.yaml"
     path.write_text(json.dumps({
-        "extends": str(REPO / "scenarios" / "default.yaml"), "stop_time": STOP,
+        "extends": str(REPO / "scenarios" / "default.yaml"), "stop_time": stop_time,
         "benchmark": {"command_coupling": "u_held"},
         "fmus": {"plant": {"model": "rig_bridge", "parameters": {"port": port, "command_input": 1,
                                                                   "timeout": timeout}}}}))
@@ -58,10 +58,12 @@ def test_bridge_and_emulator_give_the_built_in_plants_criteria(tmp_path, emulato
 
 def test_killing_the_rig_mid_run_stops_cleanly_with_partial_results(tmp_path, emulator):
     proc, port = emulator
-    run = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", str(bridge_scenario(tmp_path, port, 0.2)),
+    # the whole 90 s chirp: far longer than the 2 s after which the rig goes away
+    run = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run",
+                            str(bridge_scenario(tmp_path, port, 0.2, stop_time=90.0)),
                             "--out", str(tmp_path / "killed"), "--no-plots", "--quiet"], cwd=REPO,
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(3.0)
+    time.sleep(2.0)
     proc.kill()
     out, err = run.communicate(timeout=60)
     assert run.returncode == 1 and "Traceback" not in err
