@@ -58,12 +58,15 @@ def test_bridge_and_emulator_give_the_built_in_plants_criteria(tmp_path, emulato
 
 def test_killing_the_rig_mid_run_stops_cleanly_with_partial_results(tmp_path, emulator):
     proc, port = emulator
-    # the whole 90 s chirp: far longer than the 2 s after which the rig goes away
+    # the whole 90 s chirp: far longer than the second after which the rig goes away
     run = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run",
                             str(bridge_scenario(tmp_path, port, 0.2, stop_time=90.0)),
                             "--out", str(tmp_path / "killed"), "--no-plots", "--quiet"], cwd=REPO,
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(2.0)
+    started = time.monotonic()
+    while not (tmp_path / "killed" / "run.json").exists() and time.monotonic() - started < 60:
+        time.sleep(0.05)  # run.json appears when the run starts stepping
+    time.sleep(1.0)
     proc.kill()
     out, err = run.communicate(timeout=60)
     assert run.returncode == 1 and "Traceback" not in err
