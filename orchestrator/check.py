@@ -83,19 +83,20 @@ def variables_of(path: Path) -> set[str]:
     return {v.name for v in md.modelVariables} if md else set()
 
 
-def check_fmu(name: str, path: Path, parameters: dict, uses: dict[str, str], tau: float) -> list[str]:
-    """uses: variable -> "input" | "output" | "any" (what the scenario does with it)."""
+def check_fmu(name: str, path: Path, parameters: dict, uses: dict[str, set], tau: float) -> list[str]:
+    """uses: variable -> the roles the scenario gives it: "input", "output", "any" (logged or watched)."""
     md, problems = describe(path)
     if md is None or problems:
         return [f"FMU '{name}': {p}" for p in problems]
     variables = {v.name: v for v in md.modelVariables}
-    for var, role in uses.items():
+    for var, roles in uses.items():
         v = variables.get(var)
+        wrong = sorted(r for r in roles if r != "any" and v is not None and v.causality != r)
         if v is None:
             problems.append(f"FMU '{name}' ({Path(path).name}) has no variable '{var}'{suggest(var, variables)}")
-        elif role != "any" and v.causality != role:
+        elif wrong:
             problems.append(f"FMU '{name}': '{var}' is a{'n' if v.causality[0] in 'aeiou' else ''} {v.causality}; "
-                            f"the scenario uses it as an {role}")
+                            f"the scenario uses it as an {wrong[0]}")
         elif v.type != "Real":
             problems.append(f"FMU '{name}': '{var}' is {v.type}; only Real variables are connected and logged")
     for var, value in parameters.items():
@@ -110,7 +111,7 @@ def check_fmu(name: str, path: Path, parameters: dict, uses: dict[str, str], tau
             problems.append(f"FMU '{name}': '{var}' is {v.type}; got {value!r}")
         elif v.type == "Real" and (isinstance(value, bool) or not isinstance(value, (int, float))):
             problems.append(f"FMU '{name}': '{var}' is Real; got {value!r}")
-    connected = {var for var, role in uses.items() if role == "input"}
+    connected = {var for var, roles in uses.items() if "input" in roles}
     for v in md.modelVariables:
         if v.causality == "input" and v.name not in connected and v.name not in parameters \
                 and v.name not in optional_inputs(path):
@@ -132,13 +133,12 @@ def unit_of(path: Path, var: str) -> str | None:
 
 def check_system(system) -> list[str]:
     """Every problem of every FMU of a System, one line each."""
-    uses: dict[str, dict[str, str]] = {name: {} for name in system.fmus}
+    uses: dict[str, dict[str, set]] = {name: {} for name in system.fmus}
 
     def use(ref: str, role: str) -> None:
         fmu, _, var = ref.partition(".")
         if fmu in uses and var:
-            current = uses[fmu].get(var)
-            uses[fmu][var] = role if current in (None, "any") else current
+            uses[fmu].setdefault(var, set()).add(role)
 
     for c in system.connections:
         if c.source not in system.excitations:

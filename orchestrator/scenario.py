@@ -57,6 +57,18 @@ class _Loader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):
     """YAML 1.1 reads 1e-9 (no dot) as a string; engineers write it everywhere: read it as the number."""
 
 
+def _mapping_without_duplicates(loader, node, deep=False):
+    keys = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in keys:
+            mark = key_node.start_mark
+            raise yaml.constructor.ConstructorError(None, None, f"duplicate key '{key}' (line {mark.line + 1})", mark)
+        keys.add(key)
+    return loader.construct_mapping(node, deep=deep)
+
+
+_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _mapping_without_duplicates)
 _Loader.add_implicit_resolver("tag:yaml.org,2002:float", re.compile(
     r"^[-+]?(?:[0-9][0-9_]*\.[0-9_]*(?:[eE][-+]?[0-9]+)?|[0-9][0-9_]*[eE][-+]?[0-9]+|\.[0-9_]+(?:[eE][-+]?[0-9]+)?)$"),
     list("-+0123456789."))
@@ -290,8 +302,9 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
     exc_params: dict[str, tuple[str, dict]] = {}
     for name, spec in exc_spec.items():
         where = f"excitations.{name}"
-        if name in fmus:
+        if name in fmus_spec:
             problem(where, f"'{name}' is also an FMU name; names must be unique")
+            continue
         kind = spec.get("type") if isinstance(spec, dict) else None
         if kind not in exc.KINDS:
             problem(where, f"type must be one of {sorted(exc.KINDS)}{_suggest(kind, exc.KINDS) if kind else ''}")
@@ -334,11 +347,13 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
         if duration is not None:
             durations[name] = duration
         exc_params[name] = (kind, params)
-    sources = {f"{name}.{ch}" if ch else name for name, spec in exc_spec.items() if isinstance(spec, dict)
-               for ch in exc.CHANNELS.get(spec.get("type"), ("",))}
+    sources = {f"{name}.{ch}" if ch else name for name, (kind, _) in exc_params.items()
+               for ch in exc.CHANNELS.get(kind, ("",))}
 
     stop_time = data.get("stop_time", max(durations.values()) if durations else None)
-    if stop_time is None:
+    if stop_time is None and len(exc_params) < len(exc_spec):
+        stop_time = tau  # an excitation with a problem of its own (reported) would have given it
+    elif stop_time is None:
         problem("stop_time", "no excitation gives a duration: set stop_time")
     elif not _is_number(stop_time) or stop_time < tau:
         problem("stop_time", f"expected at least one step ({tau} s), got {stop_time!r}")
@@ -365,10 +380,13 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
             if key not in ("from", "to", "coupling"):
                 problem(f"{where}.{key}", f"unknown key{_suggest(key, ('from', 'to', 'coupling'))}")
         src = str(c["from"])
-        if src not in sources and (src.partition(".")[0] not in fmus or src.partition(".")[0] in exc_spec):
+        head = src.partition(".")[0]
+        # an FMU or excitation entry with a problem of its own is still a name connections may use (no cascade)
+        valid_excitation = head in exc_params
+        if src not in sources and (head not in fmus_spec and head not in exc_spec or valid_excitation):
             problem(f"{where}.from", f"'{src}' is neither an excitation signal nor fmu.variable of a known FMU"
                                      f"{_suggest(src, list(sources) + list(fmus))}")
-        if str(c["to"]).partition(".")[0] not in fmus:
+        if str(c["to"]).partition(".")[0] not in fmus_spec:
             problem(f"{where}.to", f"'{c['to']}' is not fmu.variable of a known FMU")
         connections.append(Connection(rename(src), rename(str(c["to"])), c.get("coupling")))
 
@@ -415,10 +433,10 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
             if key not in INTERLOCK_KEYS:
                 problem(f"{where}.{key}", f"unknown key{_suggest(key, INTERLOCK_KEYS)}")
         refs = [rename(il.get("signal")), rename(il.get("minus"))]
-        if not isinstance(refs[0], str) or refs[0].partition(".")[0] not in fmus:
+        if not isinstance(refs[0], str) or refs[0].partition(".")[0] not in fmus_spec:
             problem(f"{where}.signal", f"expected fmu.variable of a known FMU, got {il.get('signal')!r}")
             continue
-        if refs[1] is not None and (not isinstance(refs[1], str) or refs[1].partition(".")[0] not in fmus):
+        if refs[1] is not None and (not isinstance(refs[1], str) or refs[1].partition(".")[0] not in fmus_spec):
             problem(f"{where}.minus", f"expected fmu.variable of a known FMU, got {il.get('minus')!r}")
             continue
         if not _is_number(il.get("limit")) or il["limit"] <= 0:
@@ -469,5 +487,10 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
     fmu_problems = check_system(system)
     if fmu_problems:
         raise ScenarioError([f"{label}: {p}" for p in fmu_problems])
+    from .master import Wiring, WiringError, load_fmus
+    try:  # loops, doubly driven inputs, couplings the ends cannot do: before anything runs or is written
+        Wiring(system, load_fmus(system))
+    except WiringError as e:
+        raise ScenarioError([f"{label}: {e}"]) from None
     return Scenario(path=path, data=data, system=system, evaluation=evaluation,
                     output=dict(output, every=every))
