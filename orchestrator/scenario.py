@@ -245,7 +245,11 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
             if key not in FMU_KEYS:
                 problem(f"{where}.{key}", f"unknown key{_suggest(key, FMU_KEYS)}")
         params: dict[str, Any] = {}
-        for group in spec.get("use", []) or []:
+        use = spec.get("use", []) or []
+        if not isinstance(use, list) or not all(isinstance(g, str) for g in use):
+            problem(f"{where}.use", "expected a list of group names of 'values'")
+            use = []
+        for group in use:
             if group not in values or not isinstance(values[group], dict):
                 problem(f"{where}.use", f"'{group}' is not a group in 'values'{_suggest(group, values)}")
             else:
@@ -266,6 +270,9 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
                 problem(f"{where}.parameters.{pname}", "expected a number or a (nested) list of numbers")
         if ("model" in spec) == ("fmu" in spec):
             problem(where, "give exactly one of 'model' (a built-in model) or 'fmu' (a path to a .fmu)")
+            continue
+        if not isinstance(spec.get("model", spec.get("fmu")), str):
+            problem(f"{where}.{'model' if 'model' in spec else 'fmu'}", "expected a name or a path")
             continue
         if "fmu" in spec:
             fmu_file = (base_dir / str(spec["fmu"])).resolve()
@@ -306,6 +313,7 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
             problem(where, f"'{name}' is also an FMU name; names must be unique")
             continue
         kind = spec.get("type") if isinstance(spec, dict) else None
+        kind = kind if isinstance(kind, str) else None
         if kind not in exc.KINDS:
             problem(where, f"type must be one of {sorted(exc.KINDS)}{_suggest(kind, exc.KINDS) if kind else ''}")
             continue
@@ -388,9 +396,26 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
                                      f"{_suggest(src, list(sources) + list(fmus))}")
         if str(c["to"]).partition(".")[0] not in fmus_spec:
             problem(f"{where}.to", f"'{c['to']}' is not fmu.variable of a known FMU")
+        if not isinstance(c.get("coupling"), (str, type(None))):
+            problem(f"{where}.coupling", f"expected hold, extrapolate or exact, got {c['coupling']!r}")
+            continue
         connections.append(Connection(rename(src), rename(str(c["to"])), c.get("coupling")))
 
-    log_spec = data.get("log", {}) or {}
+    def section(key: str, kind: type, default):
+        value = data.get(key, default)
+        value = default if value is None else value
+        if not isinstance(value, kind):
+            problem(key, f"expected a {'mapping' if kind is dict else 'list'}, got {value!r}")
+            return default
+        return value
+
+    def names(value, where: str) -> list[str]:
+        if not isinstance(value, list) or not all(isinstance(x, str) for x in value):
+            problem(where, "expected a list of signal names fmu.variable")
+            return []
+        return value
+
+    log_spec = section("log", dict, {})
     for key in log_spec:
         if key not in LOG_KEYS:
             problem(f"log.{key}", f"unknown key{_suggest(key, LOG_KEYS)}")
@@ -398,16 +423,21 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
     if not isinstance(every, int) or isinstance(every, bool) or every < 1:
         problem("log.every", f"expected a positive integer, got {every!r}")
         every = 1
-    evaluation = data.get("evaluation", {"criteria": False}) or {"criteria": False}
-    if isinstance(evaluation, dict):
-        evaluation = {k: [rename(x) for x in v] if isinstance(v, list) else
-                      {kk: [rename(x) for x in vv] if isinstance(vv, list) else rename(vv) for kk, vv in v.items()}
-                      if isinstance(v, dict) else v for k, v in evaluation.items()}
+    evaluation = section("evaluation", dict, {}) or {"criteria": False}
+    for key in ("designated", "reference"):
+        evaluation[key] = names(evaluation.get(key, []), f"evaluation.{key}")
+    if not isinstance(evaluation.get("experimental") or {}, dict) or \
+            not all(isinstance(v, (str, type(None))) for v in (evaluation.get("experimental") or {}).values()):
+        problem("evaluation.experimental", "expected {estimated: signal, measured: signal, true: signal}")
+        evaluation["experimental"] = {}
+    evaluation = {k: [rename(x) for x in v] if isinstance(v, list) else
+                  {kk: [rename(x) for x in vv] if isinstance(vv, list) else rename(vv) for kk, vv in v.items()}
+                  if isinstance(v, dict) else v for k, v in evaluation.items()}
     for key in evaluation:
         if key not in EVALUATION_KEYS:
             problem(f"evaluation.{key}", f"unknown key{_suggest(key, EVALUATION_KEYS)}")
-    signals = [rename(x) for x in log_spec.get("signals", [])]
-    optional = [rename(x) for x in log_spec.get("optional", [])]  # logged where the FMU has them
+    signals = [rename(x) for x in names(log_spec.get("signals", []), "log.signals")]
+    optional = [rename(x) for x in names(log_spec.get("optional", []), "log.optional")]  # where the FMU has them
     if evaluation.get("criteria"):
         needed = list(evaluation.get("designated", [])) + list(evaluation.get("reference", []))
         optional += [v for v in (evaluation.get("experimental") or {}).values() if v]  # absent: that row is null
@@ -447,7 +477,7 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
             continue
         interlocks.append((Interlock(refs[0], float(il["limit"]), il.get("action", "abort"), refs[1]),
                            bool(il.get("optional", False))))
-    output = {"folder": "runs/latest", "format": "parquet", "plots": True, **(data.get("output") or {})}
+    output = {"folder": "runs/latest", "format": "parquet", "plots": True, **section("output", dict, {})}
     for key in output:
         if key not in OUTPUT_KEYS:
             problem(f"output.{key}", f"unknown key{_suggest(key, OUTPUT_KEYS)}")
