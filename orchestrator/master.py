@@ -262,10 +262,15 @@ class RealTimePacer:
                 "lateness_histogram": np.histogram(late, self.EDGES_US)[0].tolist()}
 
 
-def run(system: System, driver: str = "numba", progress=None, realtime: dict | None = None) -> RunResult:
+def run(system: System, driver: str = "numba", progress=None, realtime: dict | None = None,
+        log_file: Path | None = None, outcome: np.ndarray | None = None) -> RunResult:
     """Run a system to its end or to the first failure; what was computed is always returned.
 
-    realtime: {"max_misses": N} paces the steps to the wall clock (``RealTimePacer``)."""
+    realtime: {"max_misses": N} paces the steps to the wall clock (``RealTimePacer``).
+    log_file: keep the full-rate log in this memory-mapped .npy file instead of memory (long runs; and a
+    process watching this one can read what was logged if it dies); the signals are then views of it.
+    outcome: four int64 the loop keeps current at every step (points done, what stopped it, FMU, value
+    reference), e.g. in memory shared with a watching process."""
     timings: dict[str, float] = {}
     t_start = _time.perf_counter()
     fmus = load_fmus(system)
@@ -281,12 +286,15 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
         components = np.array([f.component for f in fmus.values()], dtype=np.int64)
         functions = np.array([f.function_addresses() for f in fmus.values()], dtype=np.int64)
         n_rows = (system.n_points - 1) // system.log_every + 1
-        log = np.full((n_rows, len(log_vars)), np.nan)
+        shape = (n_rows, len(log_vars))
+        log = np.lib.format.open_memmap(log_file, mode="w+", dtype=np.float64, shape=shape) if log_file \
+            else np.zeros(shape)
         values = np.array([system.excitations[n][0] for n in system.excitations]).reshape(-1, system.n_points)
         slopes = np.array([system.excitations[n][1] for n in system.excitations]).reshape(-1, system.n_points)
         previous = np.zeros(len(ops))
         poly = np.zeros((len(ops), 4))  # value, d1, d2, orders set at t_k (multi-rate sub-steps evaluate it)
-        outcome = np.zeros(4, dtype=np.int64)
+        outcome = np.zeros(4, dtype=np.int64) if outcome is None else outcome
+        outcome[:] = 0
         buffers = np.zeros(1, dtype=np.uint32), np.zeros(1), np.zeros(1, dtype=np.int32)
         step = drivers.DRIVERS[driver]
         if driver == "numba":
@@ -332,7 +340,7 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
     # rows of the communication points that completed (each is logged before its step)
     rows = min(n_rows, (completed + system.log_every - 1) // system.log_every)
     time = np.arange(n_rows)[:rows] * system.log_every * system.tau
-    logged = {ref: log[:rows, j].copy() for j, ref in enumerate(wiring.fmu_log())}
+    logged = {ref: log[:rows, j] if log_file else log[:rows, j].copy() for j, ref in enumerate(wiring.fmu_log())}
     signals = {ref: logged[ref] if ref in logged else system.excitations[ref][0][::system.log_every][:rows].copy()
                for ref in system.log}
     timings["total_s"] = _time.perf_counter() - t_start
@@ -361,7 +369,7 @@ def _describe_failure(outcome: np.ndarray, fmus: dict[str, LoadedFMU], system: S
     if kind == drivers.NOT_FINITE:
         return f"FMU '{fmu.name}' output {var} is not finite {where}"
     what = "fmi2DoStep" if vr < 0 else f"access to {var}"
-    return f"FMU '{fmu.name}' returned an error in {what} {where}: {fmu.last_error()}"
+    return f"FMU '{fmu.name}' failed in {what} {where}: {fmu.last_error()}"
 
 
 __all__ = ["System", "Connection", "RunResult", "run", "WiringError", "FMUError"]

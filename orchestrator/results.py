@@ -44,6 +44,14 @@ def _jsonable(x):
     raise TypeError(f"not JSON serialisable: {type(x)}")
 
 
+def mark_incomplete(folder: Path, scenario, reason: str) -> None:
+    """Best effort (the disk may be full): run.json says the folder is incomplete, and why."""
+    try:
+        _write_json(folder / "run.json", {"status": "incomplete", "reason": reason, "scenario": scenario.data})
+    except OSError:
+        pass
+
+
 def start(folder: Path, scenario) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     _write_json(folder / "run.json", {"status": "running", "scenario": scenario.data})

@@ -55,7 +55,7 @@ def test_a_failing_fmu_stops_the_run_cleanly_and_keeps_the_results(tmp_path):
     # a plant without mass diverges: the FMU reports a non-finite state and the run stops there
     scenario = load_scenario(REPO / "scenarios" / "default.yaml", SHORT + ["fmus.plant.parameters.m_e=1e-9"])
     record, criteria = run_scenario(scenario, tmp_path)
-    assert record["status"] == "incomplete" and "returned an error" in record["reason"]
+    assert record["status"] == "incomplete" and "failed in fmi2DoStep" in record["reason"]
     assert "became inf" in record["reason"] and "t = " in record["reason"]  # names the state and the time
     assert criteria is None
     saved = pd.read_parquet(tmp_path / "timeseries.parquet")

@@ -56,14 +56,25 @@ static fmi2Status fail(Instance *c, const char *fmt, ...) {
     return fmi2Error;
 }
 
-void rt_fail(Instance *c, const char *fmt, ...) {
+static void model_failed(Instance *c, bool fatal, const char *fmt, va_list args) {
     char message[1024];
+    vsnprintf(message, sizeof message, fmt, args);
+    rt_log(c, fatal ? fmi2Fatal : fmi2Error, "logStatusError", "%s at t = %.9g s", message, c->s.time);
+    c->s.mode = fatal ? MODE_FATAL : MODE_ERROR;
+}
+
+void rt_fail(Instance *c, const char *fmt, ...) {
     va_list args;
     va_start(args, fmt);
-    vsnprintf(message, sizeof message, fmt, args);
+    model_failed(c, false, fmt, args);
     va_end(args);
-    rt_log(c, fmi2Error, "logStatusError", "%s at t = %.9g s", message, c->s.time);
-    c->s.mode = MODE_ERROR;
+}
+
+void rt_fatal(Instance *c, const char *fmt, ...) {
+    va_list args;
+    va_start(args, fmt);
+    model_failed(c, true, fmt, args);
+    va_end(args);
 }
 
 static fmi2Status fail_mode(Instance *c, const char *function) {
@@ -454,6 +465,7 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real t, fmi2Real h, fmi2Boolean no
         c->s.time = k == n - 1 ? t + h : t + h * (k + 1) / n;
         model_event(c, k == n - 1);
         if (c->s.mode == MODE_ERROR) return fmi2Error; /* the model called rt_fail */
+        if (c->s.mode == MODE_FATAL) return fmi2Fatal; /* ... or rt_fatal */
         for (int j = 0; j < N_STATES; j++) {
             double x = c->s.r[STATE_VR[j]];
             if (!isfinite(x)) {

@@ -71,6 +71,8 @@ void rt_log(const Instance *c, fmi2Status status, const char *category, const ch
 /* A condition the model cannot continue from: logs the message as an error (with the time appended) and
  * puts the instance in the error state; the current fmi2DoStep returns fmi2Error. */
 void rt_fail(Instance *c, const char *fmt, ...);
+/* The same for a condition after which the instance is unusable (fmi2Fatal). */
+void rt_fatal(Instance *c, const char *fmt, ...);
 
 /* Seeded normal random numbers. RtRandom holds all the state (it is saved with the FMU state). */
 typedef struct { uint64_t s[4]; } RtRandom;

@@ -1,0 +1,23 @@
+/* Fails on purpose at t_fault: a NaN output, a crash of the whole process, fmi2Error or fmi2Fatal. */
+#include <math.h>
+#include <signal.h>
+
+#include "runtime.h"
+
+const size_t model_state_size = 0;
+
+void model_init(Instance *c) { (void)c; }
+void model_derivatives(Instance *c) { (void)c; }
+bool model_output_derivative(Instance *c, int vr, int order, double *value) {
+    (void)c, (void)vr, (void)order, (void)value;
+    return false;
+}
+
+void model_outputs(Instance *c) { R(y) = INT(fault) == 1 && c->s.time >= R(t_fault) ? NAN : c->s.time; }
+
+void model_event(Instance *c, bool end_of_step) {
+    if (!end_of_step || c->s.time < R(t_fault)) return;
+    if (INT(fault) == 2) raise(SIGSEGV); /* what a buggy FMU does to its importer */
+    if (INT(fault) == 3) rt_fail(c, "the faulty model fails as asked");
+    if (INT(fault) == 4) rt_fatal(c, "the faulty model fails fatally as asked");
+}
