@@ -122,3 +122,18 @@ def test_bad_sweeps_are_refused(tmp_path, matrix, message):
     f.write_text(matrix + "\n")
     with pytest.raises(ScenarioError, match=message):
         load_sweep(f)
+
+
+def test_a_sweep_run_is_bit_identical_to_the_same_run_made_directly(ci_sweep, tmp_path):
+    """Determinism across executors: a run in the sweep's process pool against the same scenario in-process."""
+    import pandas as pd
+
+    from orchestrator.sweep import load_sweep, run_id
+    _, runs = load_sweep(REPO / "scenarios" / "sweeps" / "ci.yaml")
+    first = runs[0]
+    scenario = load_scenario(first["scenario"])
+    scenario.output["plots"] = False
+    _, criteria = run_scenario(scenario, tmp_path / "direct")
+    pooled = ci_sweep / run_id(first["coords"])
+    assert json.loads((pooled / "criteria.json").read_text()) == json.loads(json.dumps(criteria))
+    assert pd.read_parquet(pooled / "timeseries.parquet").equals(pd.read_parquet(tmp_path / "direct" / "timeseries.parquet"))
