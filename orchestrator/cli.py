@@ -65,7 +65,8 @@ def cmd_sweep(args) -> int:
     from .sweep import run_sweep
     out = Path(args.out) if args.out else Path("runs") / Path(args.sweep).stem
     rows, failed = run_sweep(Path(args.sweep), out, args.jobs,
-                             progress=None if args.quiet else _progress_bar(Path(args.sweep).stem, unit="run", delay=0))
+                             progress=None if args.quiet else _progress_bar(Path(args.sweep).stem, unit="run", delay=0),
+                             executor=args.executor, address=args.address)
     print((out / "criteria.md").read_text())
     print(f"{len(rows) - failed} of {len(rows)} runs complete; table: {out / 'criteria.csv'}")
     return EXIT_FAILED if failed else EXIT_OK
@@ -181,6 +182,10 @@ def parser() -> argparse.ArgumentParser:
     sw.add_argument("--out", help="sweep folder (default: runs/<sweep name>); finished runs are not run again")
     sw.add_argument("--jobs", type=int, help="worker processes (default: the number of cores)")
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
+    sw.add_argument("--executor", choices=("local", "dask"), default="local",
+                    help="local process pool (default) or a dask.distributed cluster")
+    sw.add_argument("--address", help="with --executor dask: the scheduler, e.g. tcp://host:8786 (default: a "
+                                      "LocalCluster of --jobs workers)")
     sw.set_defaults(func=cmd_sweep)
     cp = sub.add_parser("compare", help="compare a criteria table with a baseline; exit 3 outside tolerance")
     cp.add_argument("results", help="criteria.csv or a sweep folder")

@@ -29,7 +29,7 @@ from .benchmark.criteria import NAMES
 from .benchmark.expand import KEYS as BENCHMARK_KEYS
 from .scenario import ScenarioError, _suggest, read_yaml
 
-SWEEP_KEYS = {"description", "benchmark", "scenario", "matrix"}
+SWEEP_KEYS = {"description", "benchmark", "scenario", "matrix", "perturbations"}
 CHOICES = ("estimated", "measured", "true")
 DEFAULT_LOG_EVERY = 16  # sweeps store decimated histories; criteria are computed at full rate
 
@@ -48,6 +48,9 @@ def load_sweep(path: Path) -> tuple[list[str], list[dict]]:
         raise ScenarioError(problems + [f"{path}: matrix: expected a mapping coordinate: [values] (or a list of them)"])
     fixed = data.get("benchmark") or {}
     shared = data.get("scenario") or {}
+    drawn = _perturbation_seeds(data.get("perturbations"), path, problems)
+    if drawn is not None:  # Monte Carlo: every block's plants are the nominal one (if listed) and the drawn ones
+        blocks = [dict(b, plant=[p for p in b.get("plant", []) if p == "nominal"] + drawn) for b in blocks]
     names: list[str] = []
     runs: list[dict] = []
     for b, block in enumerate(blocks):
@@ -77,6 +80,78 @@ def load_sweep(path: Path) -> tuple[list[str], list[dict]]:
         dup = sorted({i for i in ids if ids.count(i) > 1})[0]
         raise ScenarioError([f"{path}: matrix: run {dup} appears twice (blocks overlap)"])
     return names, runs
+
+
+def _perturbation_seeds(spec, path, problems: list[str]) -> list[int] | None:
+    """perturbations: {count: N, seed: S} -> N perturbation seeds drawn from numpy's SeedSequence(S)."""
+    if spec is None:
+        return None
+    if not (isinstance(spec, dict) and set(spec) == {"count", "seed"} and all(
+            isinstance(spec[k], int) and not isinstance(spec[k], bool) and spec[k] >= (1 if k == "count" else 0)
+            for k in spec)):
+        problems.append(f"{path}: perturbations: expected {{count: N >= 1, seed: S >= 0}}, got {spec!r}")
+        return None
+    import numpy as np
+    return [int(x) for x in np.random.SeedSequence(spec["seed"]).generate_state(spec["count"], dtype=np.uint32)]
+
+
+def statistics(names: list[str], rows: list[dict]) -> list[dict]:
+    """Per group of the other coordinates, the perturbed plants' criteria: mean, std, percentiles, range."""
+    import numpy as np
+    others = [k for k in names if k != "plant"]
+    groups: dict[tuple, list[dict]] = {}
+    for r in rows:
+        if r["status"] == "complete" and r.get("plant") != "nominal":
+            groups.setdefault(tuple(r[k] for k in others), []).append(r)
+    out = []
+    for key, members in groups.items():
+        for column in criteria_columns():
+            values = np.array([float(m[column]) for m in members if m[column] not in ("", None)])
+            if len(values):
+                p5, p50, p95 = np.percentile(values, [5, 50, 95])
+                out.append({**dict(zip(others, key)), "criterion": column, "plants": len(values),
+                            "mean": values.mean(), "std": values.std(ddof=1) if len(values) > 1 else 0.0,
+                            "p5": p5, "p50": p50, "p95": p95, "min": values.min(), "max": values.max()})
+    return out
+
+
+def write_statistics(out: Path, names: list[str], rows: list[dict]) -> None:
+    """statistics.csv, statistics.md and one histogram PNG of J1-J9 (x_hat) per group."""
+    stats = statistics(names, rows)
+    if not stats:
+        return
+    fields = list(stats[0])
+    with open(out / "statistics.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows(stats)
+    others = [k for k in names if k != "plant"]
+    lines = ["# Perturbed plants: statistics of the criteria (x_exp = x_hat)", ""]
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    groups: dict[tuple, list[dict]] = {}
+    for st in stats:
+        groups.setdefault(tuple(st[k] for k in others), []).append(st)
+    for g, (key, members) in enumerate(groups.items()):
+        label = ", ".join(f"{k} = {v}" for k, v in zip(others, key))
+        lines += [f"## {label}", "", f"{members[0]['plants']} plants", "",
+                  "| J | mean | std | p5 | p50 | p95 | min | max |", "|---|---|---|---|---|---|---|---|"]
+        lines += [f"| {m['criterion']} | {m['mean']:.3f} | {m['std']:.3f} | {m['p5']:.3f} | {m['p50']:.3f} | "
+                  f"{m['p95']:.3f} | {m['min']:.3f} | {m['max']:.3f} |" for m in members if m["criterion"] in NAMES]
+        png = f"histograms_{g + 1}.png"
+        fig, axes = plt.subplots(3, 3, figsize=(10, 7.5))
+        member_rows = [r for r in rows if r["status"] == "complete" and r.get("plant") != "nominal"
+                       and tuple(r[k] for k in others) == key]
+        for ax, n in zip(axes.flat, NAMES):
+            ax.hist([float(r[n]) for r in member_rows], bins=20, color="C0")
+            ax.set_title(f"{n} ({'ms' if n == 'J1' else '%'})", fontsize=9)
+        fig.suptitle(label, fontsize=10)
+        fig.tight_layout()
+        fig.savefig(out / png, dpi=90)
+        plt.close(fig)
+        lines += ["", f"![{label}]({png})", ""]
+    (out / "statistics.md").write_text("\n".join(lines) + "\n")
 
 
 def _benchmark_value(key: str, value):
@@ -162,8 +237,35 @@ def _cell(value, name: str) -> str:
     return f"{float(value):.1f}" if name == "J1" else f"{float(value):.2f}"
 
 
-def run_sweep(path: Path, out: Path, jobs: int | None = None, progress=None) -> tuple[list[dict], int]:
-    """Run every unfinished run; returns (rows in matrix order, number that did not complete)."""
+def _run_packed(scenario: dict) -> tuple[str, dict | None, str, dict[str, bytes]]:
+    """On a Dask worker, any machine: run in a private folder and send the folder's files back, so that only
+    the client writes the sweep folder (a worker that dies leaves nothing half-written there)."""
+    import tempfile
+    with tempfile.TemporaryDirectory(prefix="rths-run-") as tmp:
+        status, criteria, reason = _run_one(scenario, tmp)
+        files = {p.name: p.read_bytes() for p in Path(tmp).iterdir() if p.is_file()}
+    return status, criteria, reason, files
+
+
+def _unpack(folder: Path, files: dict[str, bytes]) -> None:
+    """A run's files into its folder, atomically: a .part folder renamed over any earlier attempt."""
+    import shutil
+    part = folder.with_name(folder.name + ".part")
+    shutil.rmtree(part, ignore_errors=True)
+    part.mkdir(parents=True)
+    for name, data in files.items():
+        (part / name).write_bytes(data)
+    shutil.rmtree(folder, ignore_errors=True)
+    part.rename(folder)
+
+
+def run_sweep(path: Path, out: Path, jobs: int | None = None, progress=None, executor: str = "local",
+              address: str | None = None) -> tuple[list[dict], int]:
+    """Run every unfinished run; returns (rows in matrix order, number that did not complete).
+
+    executor "local": a process pool on this machine; "dask": a dask.distributed cluster at ``address`` (a
+    LocalCluster of ``jobs`` single-threaded worker processes when none is given). Workers build the
+    built-in FMUs they need themselves; a run whose worker dies is retried elsewhere."""
     from fmus.build import build_all
     names, runs = load_sweep(path)
     out.mkdir(parents=True, exist_ok=True)
@@ -181,6 +283,35 @@ def run_sweep(path: Path, out: Path, jobs: int | None = None, progress=None) -> 
     if progress:
         progress(finished, len(runs))
     jobs = jobs or os.cpu_count() or 1
+
+    def finish(i: int, status: str, criteria, reason: str) -> None:
+        nonlocal finished
+        rows[i] = _row(runs[i]["coords"], status, criteria, reason)
+        finished += 1
+        if progress:
+            progress(finished, len(runs))
+        write_tables(out, names, [r for r in rows if r is not None])
+
+    try:
+        if executor == "dask":
+            _run_on_dask(runs, pending, out, jobs, address, finish)
+        else:
+            _run_on_pool(runs, pending, out, jobs, finish)
+    except KeyboardInterrupt:
+        write_tables(out, names, [r for r in rows if r is not None])
+        raise
+    complete = [r for r in rows if r is not None]
+    write_tables(out, names, complete)
+    if has_perturbations(path):
+        write_statistics(out, names, complete)
+    return complete, sum(r["status"] != "complete" for r in complete)
+
+
+def has_perturbations(path: Path) -> bool:
+    return "perturbations" in read_yaml(path)
+
+
+def _run_on_pool(runs, pending, out: Path, jobs: int, finish) -> None:
     with ProcessPoolExecutor(max_workers=min(jobs, max(1, len(pending)))) as pool:
         futures = {pool.submit(_run_one, runs[i]["scenario"], str(out / run_id(runs[i]["coords"]))): i for i in pending}
         try:
@@ -189,19 +320,29 @@ def run_sweep(path: Path, out: Path, jobs: int | None = None, progress=None) -> 
                 for future in done:
                     i = futures.pop(future)
                     try:
-                        status, criteria, reason = future.result()
+                        finish(i, *future.result())
                     except Exception as e:  # a worker that died: the run is recorded as failed, the sweep goes on
-                        status, criteria, reason = "failed", None, f"worker failed: {e}"
-                    rows[i] = _row(runs[i]["coords"], status, criteria, reason)
-                    finished += 1
-                    if progress:
-                        progress(finished, len(runs))
-                write_tables(out, names, [r for r in rows if r is not None])
+                        finish(i, "failed", None, f"worker failed: {e}")
         except KeyboardInterrupt:
             for future in futures:
                 future.cancel()
-            write_tables(out, names, [r for r in rows if r is not None])
             raise
-    complete = [r for r in rows if r is not None]
-    write_tables(out, names, complete)
-    return complete, sum(r["status"] != "complete" for r in complete)
+
+
+def _run_on_dask(runs, pending, out: Path, jobs: int, address: str | None, finish) -> None:
+    from distributed import Client, LocalCluster, as_completed
+    cluster = None if address else LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
+                                                dashboard_address=None)
+    with Client(address or cluster) as client:
+        futures = {client.submit(_run_packed, runs[i]["scenario"], key=f"rths-{run_id(runs[i]['coords'])}",
+                                 retries=3, pure=False): i for i in pending}
+        for future in as_completed(futures):
+            i = futures[future]
+            try:
+                status, criteria, reason, files = future.result()
+                _unpack(out / run_id(runs[i]["coords"]), files)
+                finish(i, status, criteria, reason)
+            except Exception as e:
+                finish(i, "failed", None, f"the run failed on the cluster: {e}")
+    if cluster is not None:
+        cluster.close()
