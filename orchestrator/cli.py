@@ -61,6 +61,14 @@ def cmd_run(args) -> int:
     return EXIT_OK
 
 
+def cmd_export_ssp(args) -> int:
+    from .runner import load_scenario
+    from .ssp import export_ssp
+    out = export_ssp(load_scenario(Path(args.scenario), args.set), Path(args.out))
+    print(f"wrote {out}")
+    return EXIT_OK
+
+
 def cmd_sweep(args) -> int:
     from .sweep import run_sweep
     out = Path(args.out) if args.out else Path("runs") / Path(args.sweep).stem
@@ -161,7 +169,7 @@ def parser() -> argparse.ArgumentParser:
                                 "3 comparison outside tolerance, 130 interrupted.")
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run a scenario YAML and print J1-J9")
-    r.add_argument("scenario", help="scenario YAML file")
+    r.add_argument("scenario", help="scenario YAML file, or an SSP package (.ssp)")
     r.add_argument("--out", help="results folder (default: the scenario's output.folder)")
     r.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
                    help="override a scalar, e.g. --set fmus.plant.parameters.voltage=1.5 (repeatable)")
@@ -177,6 +185,11 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--max-misses", type=int, default=10, metavar="N",
                    help="with --realtime: stop after N consecutive missed deadlines (default 10)")
     r.set_defaults(func=cmd_run)
+    ex = sub.add_parser("export-ssp", help="write a scenario's system as an SSP 1.0 package (excitations as FMUs)")
+    ex.add_argument("scenario", help="scenario YAML file")
+    ex.add_argument("--out", required=True, help="the .ssp file to write")
+    ex.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", help="override a scenario scalar")
+    ex.set_defaults(func=cmd_export_ssp)
     sw = sub.add_parser("sweep", help="run a matrix of benchmark runs and tabulate J1-J9")
     sw.add_argument("sweep", help="sweep YAML file")
     sw.add_argument("--out", help="sweep folder (default: runs/<sweep name>); finished runs are not run again")

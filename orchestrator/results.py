@@ -160,10 +160,12 @@ def report(folder: Path, run: dict, criteria: dict | None) -> None:
     from .benchmark import criteria as j_criteria, tracking
     lines = ["# Run report", "", f"Status: **{run['status']}**" + (f" — {run['reason']}" if run["reason"] else ""),
              "", f"{run['completed_points']} of {run['points']} communication points at τ = {run['tau']} s.", ""]
-    prov = run["scenario"].get("provenance")
-    if prov:
+    prov = run["scenario"].get("provenance") or {}
+    if "benchmark" in prov:
         lines += ["Benchmark: " + ", ".join(f"{k} = {v}" for k, v in prov["benchmark"].items()),
                   f"Plant: {prov['perturbation']}", ""]
+    if "ssp" in prov:
+        lines += [f"System: the SSP package {prov['ssp']}", ""]
     if criteria and "measured" in criteria:
         lines += ["## Criteria (J1 in ms, J2–J9 in %)", "", j_criteria.table(criteria), ""]
     if criteria and "tracking" in criteria:

@@ -11,7 +11,8 @@ WITH_EXPERIMENT = [n for n in builtin_names() if experiment_path(find_model(n)).
 
 
 def test_every_model_but_the_rig_bridge_has_a_reference_experiment():
-    assert set(builtin_names()) - set(WITH_EXPERIMENT) == {"rig_bridge"}  # it has no model: a rig answers
+    # no fixed experiment: the bridge needs a rig, the signal table the table an export writes into it
+    assert set(builtin_names()) - set(WITH_EXPERIMENT) == {"rig_bridge", "signal_table"}
 
 
 @pytest.mark.parametrize("name", WITH_EXPERIMENT)

@@ -188,9 +188,27 @@ static void load_start_values(Instance *c) {
     c->s.mode = MODE_INSTANTIATED;
 }
 
+/* file:///a%20b/resources/ -> /a b/resources (FMI 2.0 §2.1.7: the resource location is a URI) */
+static void resource_path(const char *uri, char *path, size_t size) {
+    size_t n = 0;
+    if (!uri) uri = "";
+    if (strncmp(uri, "file://", 7) == 0) uri += 7;
+    if (strncmp(uri, "localhost/", 10) == 0) uri += 9;
+    for (; *uri && n + 1 < size; uri++) {
+        unsigned code;
+        if (uri[0] == '%' && uri[1] && uri[2] && sscanf(uri + 1, "%2x", &code) == 1) {
+            path[n++] = (char)code;
+            uri += 2;
+        } else {
+            path[n++] = *uri;
+        }
+    }
+    while (n > 1 && path[n - 1] == '/') n--;
+    path[n] = '\0';
+}
+
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String resources,
                               const fmi2CallbackFunctions *cb, fmi2Boolean visible, fmi2Boolean logging_on) {
-    (void)resources;
     (void)visible;
     Instance probe = {.name = (char *)(name ? name : MODEL_IDENTIFIER_STR), .cb = cb};
     if (!cb || !cb->logger) return NULL;
@@ -217,6 +235,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     c->cb = cb;
     c->logging_on = logging_on;
     c->log_categories = ~0u;
+    resource_path(resources, c->resources, sizeof c->resources);
     load_start_values(c);
     return c;
 }

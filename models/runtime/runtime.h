@@ -41,6 +41,7 @@ typedef struct Instance {
     const fmi2CallbackFunctions *cb;
     bool logging_on;
     unsigned log_categories;
+    char resources[2048]; /* the FMU's resources folder as a file path ("" if the importer gave none) */
 } Instance;
 
 /* ---- the hooks a model implements ------------------------------------------------------------ */

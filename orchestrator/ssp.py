@@ -1,0 +1,182 @@
+"""SSP 1.0 export and import: a scenario as a System Structure Package that other co-simulation tools load.
+
+The package holds SystemStructure.ssd (components, connectors, connections, parameter values) and every FMU in
+resources/, the excitations included: each excitation signal becomes a `signal_table` FMU whose resources hold
+the values and slopes the master would have fed (17 digits: the same bits). What SSP has no words for travels
+as annotations of type ``org.rths``: the coupling of each connection, the rate of each component, and the
+scenario's step, logging, evaluation, interlocks and output. Re-running an exported package with this master
+reproduces the original run bit for bit.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+from xml.sax.saxutils import escape, quoteattr
+
+SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
+SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+RTHS = "org.rths"
+NS = {"ssd": SSD, "ssc": SSC, "ssv": SSV}
+
+
+def _component_name(excitation: str) -> str:
+    return excitation.replace(".", "_")
+
+
+def export_ssp(scenario, out: Path) -> Path:
+    """Write the scenario's system as an .ssp file."""
+    from fmus.build import fmu_path
+    from .check import describe
+    system = scenario.system
+    excitation_fmu = fmu_path("signal_table")
+    out = Path(out)
+    components, connections = [], []
+    renamed = {name: f"{_component_name(name)}.y" for name in system.excitations}
+    with tempfile.TemporaryDirectory(prefix="rths-ssp-") as tmp:
+        tmp = Path(tmp)
+        with zipfile.ZipFile(out.with_suffix(".ssp.part"), "w", zipfile.ZIP_DEFLATED) as z:
+            for name, (path, parameters) in system.fmus.items():
+                z.write(path, f"resources/{name}.fmu")
+                md, _ = describe(path)
+                components.append((name, md, parameters, system.rates.get(name, 1)))
+            for name, (values, slopes) in system.excitations.items():
+                table = tmp / "signal.csv"
+                with open(table, "w") as f:
+                    f.write("t,value,slope\n")
+                    for k, (v, s) in enumerate(zip(values, slopes)):
+                        f.write(f"{k * system.tau!r},{float(v)!r},{float(s)!r}\n")
+                packed = tmp / f"{name}.fmu"
+                shutil.copy(excitation_fmu, packed)
+                with zipfile.ZipFile(packed, "a") as fz:
+                    fz.write(table, "resources/signal.csv")
+                z.write(packed, f"resources/{_component_name(name)}.fmu")
+                md, _ = describe(excitation_fmu)
+                components.append((_component_name(name), md, {}, 1))
+            for c in system.connections:
+                connections.append((renamed.get(c.source, c.source), c.target, c.coupling))
+            z.writestr("SystemStructure.ssd", _ssd(scenario, components, connections, renamed))
+    out.with_suffix(".ssp.part").replace(out)
+    return out
+
+
+def _ssd(scenario, components, connections, renamed) -> str:
+    system = scenario.system
+    rename = lambda ref: renamed.get(ref, ref)  # noqa: E731
+    evaluation = json.loads(json.dumps(scenario.evaluation), object_hook=None)
+    for key in ("designated", "reference"):
+        evaluation[key] = [rename(x) for x in evaluation.get(key, [])]
+    evaluation["experimental"] = {k: rename(v) if v else v for k, v in (evaluation.get("experimental") or {}).items()}
+    evaluation["tracking"] = {k: [rename(x) for x in v] for k, v in (evaluation.get("tracking") or {}).items()}
+    settings = {"tau": system.tau, "stop_time": (system.n_points - 1) * system.tau,
+                "log": {"signals": [rename(x) for x in system.log], "every": scenario.output["every"]},
+                "evaluation": evaluation, "output": {k: v for k, v in scenario.output.items() if k != "every"},
+                "interlocks": [{"signal": i.signal, "minus": i.minus, "limit": i.limit, "action": i.action}
+                               for i in system.interlocks]}
+    lines = ['<?xml version="1.0" encoding="UTF-8"?>',
+             f'<ssd:SystemStructureDescription xmlns:ssd="{SSD}" xmlns:ssc="{SSC}" xmlns:ssv="{SSV}" version="1.0" '
+             f'name={quoteattr(scenario.data.get("description") or "rths system")} generationTool="rths">',
+             '  <ssd:System name="hybrid_test">', "    <ssd:Elements>"]
+    for name, md, parameters, rate in components:
+        lines.append(f'      <ssd:Component name={quoteattr(name)} type="application/x-fmu-sharedlibrary" '
+                     f'source="resources/{escape(name)}.fmu">')
+        lines.append("        <ssd:Connectors>")
+        for v in md.modelVariables:
+            if v.causality in ("input", "output") and v.type == "Real":
+                lines.append(f'          <ssd:Connector name={quoteattr(v.name)} kind="{v.causality}"><ssc:Real/>'
+                             "</ssd:Connector>")
+        lines.append("        </ssd:Connectors>")
+        if parameters:
+            types = {v.name: v.type for v in md.modelVariables}
+            lines += ["        <ssd:ParameterBindings>", "          <ssd:ParameterBinding>",
+                      "            <ssd:ParameterValues>", '              <ssv:ParameterSet version="1.0" name="values">',
+                      "                <ssv:Parameters>"]
+            for key, value in parameters.items():
+                kind = types.get(key, "Real")
+                text = str(value).lower() if kind == "Boolean" else repr(int(value)) if kind == "Integer" \
+                    else repr(float(value))
+                lines.append(f"                  <ssv:Parameter name={quoteattr(key)}><ssv:{kind} value=\"{text}\"/>"
+                             "</ssv:Parameter>")
+            lines += ["                </ssv:Parameters>", "              </ssv:ParameterSet>",
+                      "            </ssd:ParameterValues>", "          </ssd:ParameterBinding>",
+                      "        </ssd:ParameterBindings>"]
+        if rate != 1:
+            lines += ["        <ssd:Annotations>", f'          <ssc:Annotation type="{RTHS}">{{"rate": {rate}}}'
+                      "</ssc:Annotation>", "        </ssd:Annotations>"]
+        lines.append("      </ssd:Component>")
+    lines += ["    </ssd:Elements>", "    <ssd:Connections>"]
+    for source, target, coupling in connections:
+        (se, sc), (ee, ec) = source.split(".", 1), target.split(".", 1)
+        lines.append(f"      <ssd:Connection startElement={quoteattr(se)} startConnector={quoteattr(sc)} "
+                     f"endElement={quoteattr(ee)} endConnector={quoteattr(ec)}>")
+        if coupling:
+            lines += ["        <ssd:Annotations>", f'          <ssc:Annotation type="{RTHS}">'
+                      f'{escape(json.dumps({"coupling": coupling}))}</ssc:Annotation>', "        </ssd:Annotations>"]
+        lines.append("      </ssd:Connection>")
+    lines += ["    </ssd:Connections>", "  </ssd:System>",
+              f'  <ssd:DefaultExperiment startTime="0" stopTime="{settings["stop_time"]!r}">',
+              "    <ssd:Annotations>", f'      <ssc:Annotation type="{RTHS}">{escape(json.dumps(settings))}'
+              "</ssc:Annotation>", "    </ssd:Annotations>", "  </ssd:DefaultExperiment>",
+              "</ssd:SystemStructureDescription>", ""]
+    return "\n".join(lines)
+
+
+def _annotation(element) -> dict:
+    node = element.find(f"./ssd:Annotations/ssc:Annotation[@type='{RTHS}']", NS) if element is not None else None
+    return json.loads(node.text) if node is not None and node.text else {}
+
+
+def import_ssp(path: Path) -> dict:
+    """A scenario (mapping) from an .ssp: its FMUs extracted beside it in <name>.ssp.d/."""
+    from .scenario import ScenarioError
+    path = Path(path)
+    folder = path.with_name(path.name + ".d")
+    try:
+        with zipfile.ZipFile(path) as z:
+            shutil.rmtree(folder, ignore_errors=True)
+            z.extractall(folder)
+        root = ET.parse(folder / "SystemStructure.ssd").getroot()
+    except (OSError, zipfile.BadZipFile, ET.ParseError) as e:
+        raise ScenarioError([f"{path}: not a readable SSP ({e})"]) from None
+    system = root.find("ssd:System", NS)
+    if system is None:
+        raise ScenarioError([f"{path}: SystemStructure.ssd has no System"])
+    settings = _annotation(root.find("ssd:DefaultExperiment", NS))
+    fmus = {}
+    for comp in system.iterfind("./ssd:Elements/ssd:Component", NS):
+        parameters = {}
+        for p in comp.iterfind(".//ssv:Parameter", NS):
+            value = next(iter(p))
+            kind, text = value.tag.split("}")[-1], value.get("value")
+            parameters[p.get("name")] = text == "true" if kind == "Boolean" else int(text) if kind == "Integer" \
+                else float(text)
+        entry = {"fmu": str(folder / comp.get("source")), "parameters": parameters}
+        rate = _annotation(comp).get("rate")
+        if rate:
+            entry["rate"] = rate
+        fmus[comp.get("name")] = entry
+    connections = []
+    for c in system.iterfind("./ssd:Connections/ssd:Connection", NS):
+        conn = {"from": f"{c.get('startElement')}.{c.get('startConnector')}",
+                "to": f"{c.get('endElement')}.{c.get('endConnector')}"}
+        coupling = _annotation(c).get("coupling")
+        if coupling:
+            conn["coupling"] = coupling
+        connections.append(conn)
+    experiment = root.find("ssd:DefaultExperiment", NS)
+    scenario = {"description": root.get("name", ""), "fmus": fmus, "connections": connections,
+                "stop_time": settings.get("stop_time", float(experiment.get("stopTime")) if experiment is not None
+                                          and experiment.get("stopTime") else None),
+                "provenance": {"ssp": str(path)}}
+    for key in ("tau", "log", "evaluation", "interlocks", "output"):
+        if settings.get(key) is not None:
+            scenario[key] = settings[key]
+    if not scenario.get("log"):  # a package from another tool: log every connected output
+        scenario["log"] = {"signals": sorted({c["from"] for c in connections})}
+    scenario["interlocks"] = [{k: v for k, v in i.items() if v is not None} for i in scenario.get("interlocks", [])]
+    return scenario
