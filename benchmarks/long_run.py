@@ -17,6 +17,9 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from report import save  # noqa: E402
 
 
 def status(pid: int) -> dict[str, int]:
@@ -54,6 +57,7 @@ def run(minutes: float, folder: Path) -> dict:
             "full_rate_log_MB": record["points"] * (len(record["scenario"]["log"]["signals"]) + 1) * 8 >> 20}
 
 
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--minutes", type=float, nargs="+", default=[1, 10])
@@ -63,9 +67,7 @@ def main() -> None:
         with tempfile.TemporaryDirectory() as tmp:
             report.append(run(minutes, Path(tmp)))
             print(json.dumps(report[-1]))
-    out = REPO / "build" / "benchmarks"
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "long_run.json").write_text(json.dumps(report, indent=2) + "\n")
+    save("long_run", report)
 
 
 if __name__ == "__main__":

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import ctypes
-import json
 import statistics
 import subprocess
 import sys
@@ -34,6 +33,9 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from report import save  # noqa: E402
 
 from orchestrator import drivers  # noqa: E402
 from orchestrator.fmu import free, instantiate  # noqa: E402
@@ -217,6 +219,7 @@ def fresh_process_runs(repeat: int) -> list[float]:
     return walls[1:]
 
 
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per measurement")
@@ -258,10 +261,7 @@ def main() -> None:
             report[name] = value
     walls = fresh_process_runs(args.repeat)
     report["elcentro_fresh_process_s"] = {"median": statistics.median(walls), "best": min(walls), "all": walls}
-    print(json.dumps(report, indent=2))
-    out = REPO / "build" / "benchmarks"
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "master_overhead.json").write_text(json.dumps(report, indent=2) + "\n")
+    save("master_overhead", report)
 
 
 if __name__ == "__main__":

@@ -7,7 +7,6 @@ Results: printed, and written to build/benchmarks/monte_carlo_throughput.json.
 """
 
 import argparse
-import json
 import sys
 import tempfile
 import time
@@ -15,8 +14,12 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from report import save  # noqa: E402
 
 from orchestrator.sweep import run_sweep  # noqa: E402
+
 
 
 def main() -> None:
@@ -37,10 +40,7 @@ def main() -> None:
                                 "failed": failed}
         same = (Path(tmp) / "local" / "criteria.csv").read_text() == (Path(tmp) / "dask" / "criteria.csv").read_text()
         report["identical_criteria"] = same
-    print(json.dumps(report, indent=2))
-    out = REPO / "build" / "benchmarks"
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "monte_carlo_throughput.json").write_text(json.dumps(report, indent=2) + "\n")
+    save("monte_carlo_throughput", report)
 
 
 if __name__ == "__main__":

@@ -13,6 +13,9 @@ import tempfile
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from report import save  # noqa: E402
 
 
 def main() -> None:
@@ -20,10 +23,7 @@ def main() -> None:
         subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(REPO / "scenarios" / "elcentro_case4_damaged.yaml"),
                         "--realtime", "--max-misses", "1000000", "--no-plots", "--quiet", "--out", out], check=True, cwd=REPO)
         rt = json.loads((Path(out) / "run.json").read_text())["timings"]["realtime"]
-    print(json.dumps(rt, indent=2))
-    target = REPO / "build" / "benchmarks"
-    target.mkdir(parents=True, exist_ok=True)
-    (target / "realtime_jitter.json").write_text(json.dumps(rt, indent=2) + "\n")
+    save("realtime_jitter", rt)
 
 
 if __name__ == "__main__":

@@ -173,19 +173,20 @@ class Wiring:
         for m, il in enumerate(self.system.interlocks):
             ends = []
             for ref in (il.signal, il.minus):
-                if ref is None:
-                    ends += [0, -1]
-                    continue
-                name, var = _split(ref)
-                if name not in self.fmus:
-                    raise WiringError(f"interlock names unknown FMU '{name}' in '{ref}'")
-                v = self.fmus[name].variable(var)
-                if v.type != "Real":
-                    raise WiringError(f"interlock: '{ref}' is {v.type}; only Real signals are watched")
-                ends += [self.index[name], v.valueReference]
+                ends += [0, -1] if ref is None else self._real_signal(ref, "interlock")
             table[m] = (*ends, drivers.ABORT if il.action == "abort" else drivers.WARN)
             limits[m] = il.limit
         return table, limits
+
+    def _real_signal(self, ref: str, what: str) -> list[int]:
+        """[FMU index, value reference] of a Real variable the loop reads."""
+        name, var = _split(ref)
+        if name not in self.fmus:
+            raise WiringError(f"{what} names unknown FMU '{name}' in '{ref}'")
+        v = self.fmus[name].variable(var)
+        if v.type != "Real":
+            raise WiringError(f"{what}: '{ref}' is {v.type}; only Real variables are read")
+        return [self.index[name], v.valueReference]
 
     def fmu_log(self) -> list[str]:
         """The logged signals the driver reads from FMUs (excitations are known up front)."""
@@ -201,13 +202,7 @@ class Wiring:
                       r["dst"].valueReference, COUPLINGS[r["coupling"]], r["order"], inner)
         log_vars = np.zeros((len(self.fmu_log()), 2), dtype=np.int64)
         for j, ref in enumerate(self.fmu_log()):
-            name, var = _split(ref)
-            if name not in self.fmus:
-                raise WiringError(f"log names unknown FMU '{name}' in '{ref}'")
-            v = self.fmus[name].variable(var)
-            if v.type != "Real":
-                raise WiringError(f"log: '{ref}' is {v.type}; only Real variables are logged")
-            log_vars[j] = (self.index[name], v.valueReference)
+            log_vars[j] = self._real_signal(ref, "log")
         return ops, log_vars
 
 
