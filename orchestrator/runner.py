@@ -95,25 +95,36 @@ def _run_isolated(scenario: Scenario, driver: str, progress, realtime, log_file:
 
     def child():
         outcome = run(system, driver=driver, realtime=realtime, log_file=log_file, outcome=shared)
-        outcome.signals = {}  # the parent reads them from the file
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not lose how the run ended
+        outcome.signals, outcome.time = {}, None  # the parent reads the log from the file
         writer.send_bytes(pickle.dumps(outcome))
         os._exit(0)
 
     process = ctx.Process(target=child, daemon=True)
     process.start()
     writer.close()
+    payload = None
+
+    def receive():  # read as soon as the child writes: a full pipe would keep it from exiting
+        nonlocal payload
+        try:
+            if payload is None and reader.poll():
+                payload = reader.recv_bytes()
+        except EOFError:  # the child died before it could say how it ended
+            pass
+
     try:
         while process.is_alive():
-            process.join(0.1)
+            receive()
+            process.join(0.05)
             if progress:
                 progress(int(shared[0]), system.n_points)
     except KeyboardInterrupt:
         os.kill(process.pid, signal.SIGINT)
-        process.join()
-    try:
-        payload = reader.recv_bytes() if reader.poll() else None
-    except EOFError:  # the child died before it could say how it ended
-        payload = None
+        while process.is_alive():
+            receive()
+            process.join(0.05)
+    receive()
     wiring = Wiring(system, load_fmus(system))
     log = np.load(log_file, mmap_mode="r") if log_file.exists() else np.zeros((0, len(wiring.fmu_log())))
     if payload is not None:
