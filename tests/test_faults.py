@@ -106,3 +106,15 @@ def test_ctrl_c_stops_cleanly_with_partial_results(tmp_path):
     record = json.loads((folder / "run.json").read_text())
     assert record["status"] == "incomplete" and 0 < record["completed_points"] < record["points"]
     assert len(pd.read_parquet(folder / "timeseries.parquet")) == record["completed_points"]
+
+
+def test_isolate_on_a_long_run_matches_the_in_process_run(tmp_path):
+    """A run whose report does not fit a pipe buffer: the parent must read while the child writes."""
+    def rths(folder, *args):
+        return subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(REPO / "scenarios" / "default.yaml"),
+                               "--set", "stop_time=20", "--out", str(folder), "--quiet", "--no-plots", *args],
+                              capture_output=True, text=True, cwd=REPO, timeout=120)
+    assert rths(tmp_path / "a").returncode == 0
+    assert rths(tmp_path / "b", "--isolate").returncode == 0
+    assert pd.read_parquet(tmp_path / "a" / "timeseries.parquet").equals(pd.read_parquet(tmp_path / "b" / "timeseries.parquet"))
+    assert (tmp_path / "a" / "criteria.json").read_text() == (tmp_path / "b" / "criteria.json").read_text()
