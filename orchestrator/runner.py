@@ -10,13 +10,13 @@ from . import results
 from .benchmark import criteria as j_criteria, tracking
 from .fmu import FMUError, read_fmu
 from .master import RunResult, Wiring, WiringError, load_fmus, run
+from .scenario import Scenario, ScenarioError, load
 
 BIG_LOG_BYTES = 64 << 20  # a full-rate log larger than this goes to a memory-mapped file in the results folder
 
 
 class ResultsError(OSError):
     """The results could not be written (disk full, permissions); the message names the folder."""
-from .scenario import Scenario, ScenarioError, load
 
 
 def builtin_fmu(name: str) -> Path:
