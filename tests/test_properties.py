@@ -1,5 +1,7 @@
 """Property-based tests (hypothesis) of the scenario loader and the criteria functions."""
 
+import os
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -17,7 +19,8 @@ DOCUMENTS = st.recursive(LEAVES, lambda children: st.one_of(st.lists(children, m
                                                             st.dictionaries(KEYS, children, max_size=5)), max_leaves=25)
 
 
-@settings(max_examples=int(__import__("os").environ.get("RTHS_FUZZ", 150)), deadline=None,
+# derandomized: CI sees the same 150 documents every time; RTHS_FUZZ=10000 explores further, at random
+@settings(max_examples=int(os.environ.get("RTHS_FUZZ", 150)), deadline=None, derandomize="RTHS_FUZZ" not in os.environ,
           suppress_health_check=[HealthCheck.too_slow])
 @given(st.dictionaries(KEYS, DOCUMENTS, max_size=6))
 def test_any_document_is_a_scenario_or_a_list_of_problems(document):
@@ -27,6 +30,7 @@ def test_any_document_is_a_scenario_or_a_list_of_problems(document):
         assert e.problems and all(isinstance(p, str) and p for p in e.problems)
 
 
+@settings(derandomize=True)
 @given(st.lists(st.sampled_from(["a", "b", "c"]), min_size=1, max_size=4), st.one_of(st.integers(), FINITE,
                                                                                     st.booleans()))
 def test_set_writes_the_value_at_its_path(path, value):
@@ -39,6 +43,7 @@ def test_set_writes_the_value_at_its_path(path, value):
     assert node == value
 
 
+@settings(derandomize=True)
 @given(FINITE, st.integers(0, 4))
 def test_matlab_rounding_is_symmetric_and_half_away_from_zero(x, decimals):
     assert matlab_round(-x, decimals) == -matlab_round(x, decimals)
@@ -49,7 +54,7 @@ SIGNAL = st.builds(lambda seed, n: np.cumsum(np.random.default_rng(seed).standar
                    st.integers(0, 10_000), st.integers(200, 600))
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60, deadline=None, derandomize=True)
 @given(SIGNAL, st.floats(0.1, 100.0), st.integers(0, 3))
 def test_criteria_are_scale_invariant_and_zero_for_perfect_tracking(x, scale, seed):
     rng = np.random.default_rng(seed)
@@ -63,7 +68,7 @@ def test_criteria_are_scale_invariant_and_zero_for_perfect_tracking(x, scale, se
     assert all(v >= 0 for v in base.values())
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=60, deadline=None, derandomize=True)
 @given(st.integers(0, 10_000), st.integers(0, MAX_LAG - 1))
 def test_the_lag_search_finds_a_pure_delay(seed, lag):
     smooth = np.convolve(np.random.default_rng(seed).standard_normal(3000), np.ones(40) / 40, mode="same")
