@@ -81,11 +81,14 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from .compare import compare, markdown, parse_tolerances, read_table
+    from .compare import compare, markdown, parse_tolerances, plot, read_table
     select = dict(item.partition("=")[::2] for item in args.select)
     checks, problems = compare(read_table(Path(args.results)), read_table(Path(args.baseline)),
                                parse_tolerances(args.tol), args.on, select, where=args.baseline)
     print(markdown(checks, problems))
+    if args.plot and checks:
+        plot(checks, Path(args.plot))
+        print(f"plot: {args.plot}")
     return EXIT_OUTSIDE_TOLERANCE if problems or not checks or not all(c.ok for c in checks) else EXIT_OK
 
 
@@ -208,6 +211,7 @@ def parser() -> argparse.ArgumentParser:
                     help="which experimental displacement's criteria (default: estimated)")
     cp.add_argument("--select", action="append", default=[], metavar="COLUMN=VALUE",
                     help="compare only rows (of both tables) with this coordinate value (repeatable)")
+    cp.add_argument("--plot", metavar="PNG", help="also plot value against baseline for every criterion")
     cp.set_defaults(func=cmd_compare)
     rig = sub.add_parser("rig-emulator", help="serve a virtual plant behind the rig_bridge UDP protocol")
     rig.add_argument("--port", type=int, default=47000, help="UDP port (default 47000; 0 picks a free one)")

@@ -144,3 +144,49 @@ def markdown(checks: list[Check], problems: list[str]) -> str:
                                                                                  "without a match" if problems else "")]
     lines += [f"- {p}" for p in problems]
     return "\n".join(lines)
+
+
+def plot(checks: list[Check], path: Path) -> None:
+    """Value against baseline for every compared criterion (ranges as boxes), with the tolerance band."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    def span(text: str) -> tuple[float, float] | None:
+        parts = text.strip("[]").split(",")
+        try:
+            lo, hi = float(parts[0]), float(parts[-1])
+        except ValueError:
+            return None
+        return lo, hi
+
+    fig, ax = plt.subplots(figsize=(6.5, 6))
+    top = 0.0
+    for c in checks:
+        v, b = span(c.value), span(c.baseline)
+        if v is None or b is None or c.criterion == "J1":
+            continue
+        top = max(top, v[1], b[1])
+        color = "C0" if c.ok else "C3"
+        if v == (v[0], v[0]) and b == (b[0], b[0]):
+            ax.plot(b[0], v[0], "o", color=color, ms=4)
+        else:
+            ax.add_patch(plt.Rectangle((b[0], v[0]), b[1] - b[0] or 0.01, v[1] - v[0] or 0.01, fill=False,
+                                       edgecolor=color, lw=1))
+    tol = max((c.tolerance for c in checks), default=0.0)
+    grid = [0, top * 1.05 or 1.0]
+    ax.plot(grid, grid, "k-", lw=0.8)
+    if tol:
+        ax.fill_between(grid, [g - tol for g in grid], [g + tol for g in grid], color="0.85", zorder=0,
+                        label=f"±{tol:g} pp")
+        ax.legend(loc="upper left")
+    ax.set_xlabel("baseline (%)")
+    ax.set_ylabel("this run (%)")
+    bad = sum(not c.ok for c in checks)
+    ax.set_title(f"{len(checks) - bad} of {len(checks)} values within tolerance (red: outside)\n"
+                 "J2–J9 shown (boxes: ranges of perturbed plants)", fontsize=10)
+    ax.set_xlim(grid)
+    ax.set_ylim(grid[0] - tol, grid[1] + tol)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -67,8 +67,9 @@ def test_compare_cli_exit_codes(ci_sweep):
         return subprocess.run([sys.executable, "-m", "orchestrator.cli", "compare", str(ci_sweep), *args],
                               capture_output=True, text=True, cwd=REPO)
     ok = rths(str(BASELINES / "monolithic_paper.csv"), "--select", "configuration=paper", "--select", "case=4",
-              "--tol", "all=0.15")
+              "--tol", "all=0.15", "--plot", str(ci_sweep / "compare.png"))
     assert ok.returncode == 0, ok.stdout + ok.stderr
+    assert (ci_sweep / "compare.png").stat().st_size > 10_000
     outside = rths(str(BASELINES / "monolithic_paper.csv"), "--select", "configuration=paper", "--select", "case=4")
     assert outside.returncode == 3 and "**no**" in outside.stdout  # exact match demanded: some differ
     unmatched = rths(str(BASELINES / "monolithic_paper.csv"), "--select", "configuration=paper", "--tol", "all=0.15")
