@@ -40,7 +40,7 @@ def cmd_run(args) -> int:
     realtime = {"max_misses": args.max_misses} if args.realtime else None
     record, criteria = run_scenario(scenario, Path(args.out) if args.out else None, args.driver,
                                     progress=None if args.quiet else _progress_bar(Path(args.scenario).stem),
-                                    realtime=realtime, isolate=args.isolate)
+                                    realtime=realtime, isolate=not args.in_process)
     if args.realtime and "realtime" in record["timings"]:
         rt = record["timings"]["realtime"]
         print(f"real time: {rt['missed']} of {rt['steps']} deadlines missed; compute p50/p99/max "
@@ -181,8 +181,10 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--csv", action="store_true", help="store time histories as CSV instead of Parquet")
     r.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
-    r.add_argument("--isolate", action="store_true",
-                   help="run the FMUs in a child process: an FMU that crashes it leaves the results so far")
+    r.add_argument("--in-process", action="store_true",
+                   help="run the FMUs in this process; by default they run in a forked child, so that an FMU that "
+                        "crashes the process leaves the results so far (it costs nothing measurable)")
+    r.add_argument("--isolate", action="store_true", help=argparse.SUPPRESS)  # the default; kept for scripts
     r.add_argument("--realtime", action="store_true",
                    help="pace the steps to the wall clock (absolute deadlines); timing statistics in run.json")
     r.add_argument("--max-misses", type=int, default=10, metavar="N",

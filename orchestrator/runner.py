@@ -93,9 +93,16 @@ def _run_isolated(scenario: Scenario, driver: str, progress, realtime, log_file:
     shared = np.frombuffer(ctx.RawArray("q", 4), dtype=np.int64)  # the loop's outcome, current at every step
     reader, writer = ctx.Pipe(duplex=False)
 
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
     def child():
+        # Ctrl-C at a terminal reaches the whole process group: the child ignores it and stops only when the
+        # parent passes it on (once, as SIGUSR1), so that it always gets to report how the run ended
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGUSR1, interrupt)
         outcome = run(system, driver=driver, realtime=realtime, log_file=log_file, outcome=shared)
-        signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not lose how the run ended
+        signal.signal(signal.SIGUSR1, signal.SIG_IGN)
         outcome.signals, outcome.time = {}, None  # the parent reads the log from the file
         writer.send_bytes(pickle.dumps(outcome))
         os._exit(0)
@@ -120,7 +127,7 @@ def _run_isolated(scenario: Scenario, driver: str, progress, realtime, log_file:
             if progress:
                 progress(int(shared[0]), system.n_points)
     except KeyboardInterrupt:
-        os.kill(process.pid, signal.SIGINT)
+        os.kill(process.pid, signal.SIGUSR1)
         while process.is_alive():
             receive()
             process.join(0.05)
