@@ -216,9 +216,12 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
     def problem(key: str, text: str) -> None:
         problems.append(f"{label}: {key}: {text}")
 
-    for key in data:
-        if key not in TOP_KEYS:
-            problem(key, f"unknown key{_suggest(key, TOP_KEYS)}")
+    def unknown_keys(mapping, known, where: str = "", kind: str = "") -> None:
+        for key in mapping:
+            if key not in known:
+                problem(f"{where}.{key}" if where else key, f"unknown key{kind}{_suggest(key, known)}")
+
+    unknown_keys(data, TOP_KEYS)
     tau = data.get("tau", TAU)
     if not _is_number(tau) or tau <= 0:
         problem("tau", f"expected a positive number of seconds, got {tau!r}")
@@ -241,9 +244,7 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
         if not isinstance(spec, dict):
             problem(where, "expected a mapping with 'model' or 'fmu'")
             continue
-        for key in spec:
-            if key not in FMU_KEYS:
-                problem(f"{where}.{key}", f"unknown key{_suggest(key, FMU_KEYS)}")
+        unknown_keys(spec, FMU_KEYS, where)
         params: dict[str, Any] = {}
         use = spec.get("use", []) or []
         if not isinstance(use, list) or not all(isinstance(g, str) for g in use):
@@ -319,9 +320,7 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
             continue
         _, required, optional, integers = exc.KINDS[kind]
         known = required | optional | {"type"} | ({"file"} if kind == "record" else set())
-        for key in spec:
-            if key not in known:
-                problem(f"{where}.{key}", f"unknown key for a {kind}{_suggest(key, known)}")
+        unknown_keys(spec, known, where, f" for a {kind}")
         params = {k: v for k, v in spec.items() if k in known - {"type"}}
         bad = False
         for key in sorted(required | optional):
@@ -384,9 +383,7 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
         if not isinstance(c, dict) or "from" not in c or "to" not in c:
             problem(where, "expected {from: fmu.output or excitation, to: fmu.input}")
             continue
-        for key in c:
-            if key not in ("from", "to", "coupling"):
-                problem(f"{where}.{key}", f"unknown key{_suggest(key, ('from', 'to', 'coupling'))}")
+        unknown_keys(c, ("from", "to", "coupling"), where)
         src = str(c["from"])
         head = src.partition(".")[0]
         # an FMU or excitation entry with a problem of its own is still a name connections may use (no cascade)
@@ -416,9 +413,7 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
         return value
 
     log_spec = section("log", dict, {})
-    for key in log_spec:
-        if key not in LOG_KEYS:
-            problem(f"log.{key}", f"unknown key{_suggest(key, LOG_KEYS)}")
+    unknown_keys(log_spec, LOG_KEYS, "log")
     every = log_spec.get("every", 1)
     if not isinstance(every, int) or isinstance(every, bool) or every < 1:
         problem("log.every", f"expected a positive integer, got {every!r}")
@@ -433,9 +428,7 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
     evaluation = {k: [rename(x) for x in v] if isinstance(v, list) else
                   {kk: [rename(x) for x in vv] if isinstance(vv, list) else rename(vv) for kk, vv in v.items()}
                   if isinstance(v, dict) else v for k, v in evaluation.items()}
-    for key in evaluation:
-        if key not in EVALUATION_KEYS:
-            problem(f"evaluation.{key}", f"unknown key{_suggest(key, EVALUATION_KEYS)}")
+    unknown_keys(evaluation, EVALUATION_KEYS, "evaluation")
     signals = [rename(x) for x in names(log_spec.get("signals", []), "log.signals")]
     optional = [rename(x) for x in names(log_spec.get("optional", []), "log.optional")]  # where the FMU has them
     if evaluation.get("criteria"):
@@ -459,9 +452,7 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
         if not isinstance(il, dict):
             problem(where, "expected {signal: fmu.variable, limit: number, action: abort | warn}")
             continue
-        for key in il:
-            if key not in INTERLOCK_KEYS:
-                problem(f"{where}.{key}", f"unknown key{_suggest(key, INTERLOCK_KEYS)}")
+        unknown_keys(il, INTERLOCK_KEYS, where)
         refs = [rename(il.get("signal")), rename(il.get("minus"))]
         if not isinstance(refs[0], str) or refs[0].partition(".")[0] not in fmus_spec:
             problem(f"{where}.signal", f"expected fmu.variable of a known FMU, got {il.get('signal')!r}")
@@ -478,9 +469,7 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
         interlocks.append((Interlock(refs[0], float(il["limit"]), il.get("action", "abort"), refs[1]),
                            bool(il.get("optional", False))))
     output = {"folder": "runs/latest", "format": "parquet", "plots": True, **section("output", dict, {})}
-    for key in output:
-        if key not in OUTPUT_KEYS:
-            problem(f"output.{key}", f"unknown key{_suggest(key, OUTPUT_KEYS)}")
+    unknown_keys(output, OUTPUT_KEYS, "output")
     if output["format"] not in ("parquet", "csv"):
         problem("output.format", f"expected parquet or csv, got {output['format']!r}")
 
