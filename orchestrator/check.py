@@ -40,7 +40,7 @@ def optional_inputs(path: Path) -> frozenset:
 
 @lru_cache(maxsize=64)
 def _describe(file: str, stamp: int):
-    from fmpy import read_model_description
+    from .fmu import model_description
     path = Path(file)
     try:
         with zipfile.ZipFile(path) as z:
@@ -50,7 +50,7 @@ def _describe(file: str, stamp: int):
     if "modelDescription.xml" not in names:
         return None, (f"{path}: not an FMU (no modelDescription.xml in the archive)",), frozenset()
     try:
-        md = read_model_description(str(path), validate=False)
+        md = model_description(path)
         optional = frozenset(_optional_inputs(path))
     except Exception as e:  # fmpy raises several kinds for a broken XML
         return None, (f"{path}: unreadable modelDescription.xml ({e})",), frozenset()

@@ -8,6 +8,7 @@ from __future__ import annotations
 import ctypes
 import hashlib
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 
 from fmpy import extract, read_model_description
@@ -108,9 +109,21 @@ except Exception:  # pragma: no cover - the proxy ships with fmpy's wheels
     pass
 
 
+def model_description(path: Path):
+    """The FMU's parsed modelDescription.xml, read once per file version (the check, the wiring, the
+    provenance and the run all need it)."""
+    path = Path(path)
+    return _model_description(str(path), path.stat().st_mtime_ns)
+
+
+@lru_cache(maxsize=64)
+def _model_description(file: str, stamp: int):
+    return read_model_description(file, validate=False)
+
+
 def read_fmu(name: str, path: Path) -> LoadedFMU:
     try:
-        description = read_model_description(str(path), validate=False)
+        description = model_description(path)
     except Exception as exc:
         raise FMUError(f"FMU '{name}': {path} is not a readable FMU ({exc})") from None
     fmu = LoadedFMU(name=name, path=Path(path), description=description)
