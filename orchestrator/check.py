@@ -17,11 +17,6 @@ from .scenario import _suggest as suggest
 PLATFORM_DIRS = {"linux64": "so", "darwin64": "dylib", "win64": "dll"}
 
 
-def fmi_platform() -> str:
-    from fmus.build import fmi_platform as platform
-    return platform()
-
-
 def describe(path: Path):
     """(model description, problems) of an FMU file, without extracting it (read once per file version)."""
     path = Path(path)
@@ -40,6 +35,8 @@ def optional_inputs(path: Path) -> frozenset:
 
 @lru_cache(maxsize=64)
 def _describe(file: str, stamp: int):
+    from fmus.build import fmi_platform
+
     from .fmu import model_description
     path = Path(file)
     try:
