@@ -31,6 +31,11 @@ class Connection:
     source: str            # "fmu.variable" or the name of an excitation
     target: str            # "fmu.variable"
     coupling: str | None = None  # hold | extrapolate | exact; None: the best the two ends support
+    delay: bool = False          # take the source's value from the previous communication point (breaks loops)
+    scale: float = 1.0           # target = scale * source + offset
+    offset: float = 0.0
+    convert: bool = False        # allow a Real <-> Integer/Boolean connection
+    units: str | None = None     # "convert": derive scale and offset from the two ends' declared units
 
 
 @dataclass
@@ -45,6 +50,10 @@ class System:
     log_every: int = 1
     rates: dict[str, int] = field(default_factory=dict)  # FMU -> steps per tau (1 if absent): one inner group
     interlocks: list["Interlock"] = field(default_factory=list)
+    steps: dict[str, float] = field(default_factory=dict)       # FMU -> own communication step (s), k*tau or tau/k
+    tolerances: dict[str, float] = field(default_factory=dict)  # FMU -> fmi2SetupExperiment tolerance
+    coupling_scheme: str = "gauss_seidel"                       # gauss_seidel (ordered by feedthrough) | jacobi
+    loop_solver: dict | None = None                             # {iterations, tolerance}: fixed point per step
 
 
 @dataclass
