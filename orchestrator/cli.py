@@ -58,6 +58,12 @@ def cmd_run(args) -> int:
     if record["status"] != "complete":
         print(f"rths: run stopped early: {record['reason']}", file=sys.stderr)
         return EXIT_INTERRUPTED if record["reason"].startswith("interrupted") else EXIT_FAILED
+    validity = record["validity"]
+    print("valid: " + ("yes" if validity["valid"] else "NO"))
+    if not validity["valid"]:
+        for line in validity["failed"]:
+            print(f"rths: the run is not valid: {line}", file=sys.stderr)
+        return EXIT_FAILED
     return EXIT_OK
 
 
@@ -76,16 +82,28 @@ def cmd_sweep(args) -> int:
                              progress=None if args.quiet else _progress_bar(Path(args.sweep).stem, unit="run", delay=0),
                              executor=args.executor, address=args.address)
     print((out / "criteria.md").read_text())
-    print(f"{len(rows) - failed} of {len(rows)} runs complete; table: {out / 'criteria.csv'}")
+    invalid = sum(r.get("valid") == "no" for r in rows)
+    print(f"{len(rows) - failed} of {len(rows)} runs complete" + (f", {invalid} of them invalid (listed apart)"
+                                                                   if invalid else "") + f"; table: {out / 'criteria.csv'}")
     return EXIT_FAILED if failed else EXIT_OK
 
 
 def cmd_compare(args) -> int:
-    from .compare import compare, markdown, parse_tolerances, plot, read_table
+    from .compare import compare, invalid_runs, parse_tolerances, read_table
+    from .compare_report import junit, markdown, plot, summary
     select = dict(item.partition("=")[::2] for item in args.select)
-    checks, problems = compare(read_table(Path(args.results)), read_table(Path(args.baseline)),
-                               parse_tolerances(args.tol), args.on, select, where=args.baseline)
-    print(markdown(checks, problems))
+    results = read_table(Path(args.results))
+    checks, problems = compare(results, read_table(Path(args.baseline)), parse_tolerances(args.tol), args.on, select,
+                               where=args.baseline)
+    invalid = invalid_runs(results)
+    print(markdown(checks, problems, invalid))
+    title = f"rths compare: {args.results} against {args.baseline}"
+    if args.junit:
+        junit(checks, problems, invalid, Path(args.junit), title)
+        print(f"junit: {args.junit}")
+    if args.markdown:
+        Path(args.markdown).write_text(summary(checks, problems, invalid, title))
+        print(f"markdown: {args.markdown}")
     if args.plot and checks:
         plot(checks, Path(args.plot))
         print(f"plot: {args.plot}")
@@ -213,7 +231,10 @@ def parser() -> argparse.ArgumentParser:
                     help="which experimental displacement's criteria (default: estimated)")
     cp.add_argument("--select", action="append", default=[], metavar="COLUMN=VALUE",
                     help="compare only rows (of both tables) with this coordinate value (repeatable)")
-    cp.add_argument("--plot", metavar="PNG", help="also plot value against baseline for every criterion")
+    cp.add_argument("--plot", metavar="PNG", help="also plot value against baseline, one panel per criterion")
+    cp.add_argument("--junit", metavar="XML", help="also write a JUnit XML report (one test case per criterion and "
+                                                   "row) for a CI system")
+    cp.add_argument("--markdown", metavar="MD", help="also write a summary for a pull-request comment")
     cp.set_defaults(func=cmd_compare)
     rig = sub.add_parser("rig-emulator", help="serve a virtual plant behind the rig_bridge UDP protocol")
     rig.add_argument("--port", type=int, default=47000, help="UDP port (default 47000; 0 picks a free one)")

@@ -4,6 +4,8 @@ Tolerances are absolute, in the criterion's unit (ms for J1, percentage points o
 values; a criterion without one must match exactly. A baseline row whose ``plant`` is ``perturbed`` stands
 for a group: the results' perturbed rows with the same other coordinates are compared as a range, and
 [min, max] of the results must overlap the baseline group's [min, max] widened by the tolerance.
+
+The output (terminal table, JUnit XML, pull-request summary, plot) is in compare_report.py.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from pathlib import Path
 from .benchmark.criteria import NAMES
 from .scenario import ScenarioError
 
-NON_COORDINATES = {"status", "reason"}
+NON_COORDINATES = {"status", "valid", "reason"}
 
 
 @dataclass
@@ -58,6 +60,17 @@ def parse_tolerances(text: str | None) -> dict[str, float]:
     return out
 
 
+def usable(row: dict) -> bool:
+    """A row that is a result: the run completed and was not judged invalid (a table without the columns,
+    such as a published one, is all results)."""
+    return row.get("status", "complete") == "complete" and row.get("valid", "yes") != "no"
+
+
+def invalid_runs(rows: list[dict]) -> list[dict]:
+    """The completed runs judged invalid: listed apart, never compared."""
+    return [r for r in rows if r.get("status", "complete") == "complete" and r.get("valid") == "no"]
+
+
 def _number(text) -> float | None:
     try:
         return float(text)
@@ -67,7 +80,8 @@ def _number(text) -> float | None:
 
 def compare(results: list[dict], baseline: list[dict], tolerances: dict[str, float], on: str = "estimated",
             select: dict[str, str] | None = None, where: str = "baseline") -> tuple[list[Check], list[str]]:
-    """(checks, problems: baseline rows without a match and missing columns)."""
+    """(checks, problems: baseline rows without a match and missing columns). Rows that are not results
+    (incomplete, or judged invalid) are never compared: a baseline row left without a result is a problem."""
     suffix = "" if on == "estimated" else "_" + on
 
     def selected(rows):  # a row without the column is kept: a published table has no configuration
@@ -92,8 +106,7 @@ def compare(results: list[dict], baseline: list[dict], tolerances: dict[str, flo
         if b.get("plant") == "perturbed":
             groups.setdefault(key, []).append(b)
             continue
-        matches = [r for r in results if tuple(str(r[c]) for c in coords) == key and r.get("status", "complete")
-                   == "complete"]
+        matches = [r for r in results if tuple(str(r[c]) for c in coords) == key and usable(r)]
         if not matches:
             problems.append("no result for baseline row " + ", ".join(f"{c}={b[c]}" for c in coords))
             continue
@@ -109,7 +122,7 @@ def compare(results: list[dict], baseline: list[dict], tolerances: dict[str, flo
     for key, members in groups.items():
         others = [i for i, c in enumerate(coords) if c != "plant"]
         matches = [r for r in results if all(str(r[coords[i]]) == key[i] for i in others)
-                   and r.get("plant") not in ("nominal", "perturbed") and r.get("status", "complete") == "complete"]
+                   and r.get("plant") not in ("nominal", "perturbed") and usable(r)]
         label = dict(zip(coords, key))
         if not matches:
             problems.append("no perturbed results for baseline group " + ", ".join(f"{c}={v}" for c, v in label.items()))
@@ -126,67 +139,3 @@ def compare(results: list[dict], baseline: list[dict], tolerances: dict[str, flo
             checks.append(Check(label, n, f"[{min(vals):g}, {max(vals):g}]" if vals else "–",
                                 f"[{min(refs):g}, {max(refs):g}]", gap, tol, ok))
     return checks, problems
-
-
-def markdown(checks: list[Check], problems: list[str]) -> str:
-    if not checks:
-        return "\n".join(["no values compared"] + problems)
-    coords = list(checks[0].coords)
-    lines = ["| " + " | ".join(coords + ["J", "value", "baseline", "Δ", "tol", "ok"]) + " |",
-             "|" + "---|" * (len(coords) + 6)]
-    for c in checks:
-        delta = "–" if c.delta is None else f"{c.delta:+.2f}"
-        lines.append("| " + " | ".join([str(c.coords[k]) for k in coords] + [c.criterion, c.value, c.baseline, delta,
-                                                                             f"{c.tolerance:g}", "yes" if c.ok else "**no**"])
-                     + " |")
-    bad = sum(not c.ok for c in checks)
-    lines += ["", f"{len(checks) - bad} of {len(checks)} within tolerance" + (f"; {len(problems)} baseline rows "
-                                                                                 "without a match" if problems else "")]
-    lines += [f"- {p}" for p in problems]
-    return "\n".join(lines)
-
-
-def plot(checks: list[Check], path: Path) -> None:
-    """Value against baseline for every compared criterion (ranges as boxes), with the tolerance band."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    def span(text: str) -> tuple[float, float] | None:
-        parts = text.strip("[]").split(",")
-        try:
-            lo, hi = float(parts[0]), float(parts[-1])
-        except ValueError:
-            return None
-        return lo, hi
-
-    fig, ax = plt.subplots(figsize=(6.5, 6))
-    top = 0.0
-    for c in checks:
-        v, b = span(c.value), span(c.baseline)
-        if v is None or b is None or c.criterion == "J1":
-            continue
-        top = max(top, v[1], b[1])
-        color = "C0" if c.ok else "C3"
-        if v == (v[0], v[0]) and b == (b[0], b[0]):
-            ax.plot(b[0], v[0], "o", color=color, ms=4)
-        else:
-            ax.add_patch(plt.Rectangle((b[0], v[0]), b[1] - b[0] or 0.01, v[1] - v[0] or 0.01, fill=False,
-                                       edgecolor=color, lw=1))
-    tol = max((c.tolerance for c in checks), default=0.0)
-    grid = [0, top * 1.05 or 1.0]
-    ax.plot(grid, grid, "k-", lw=0.8)
-    if tol:
-        ax.fill_between(grid, [g - tol for g in grid], [g + tol for g in grid], color="0.85", zorder=0,
-                        label=f"±{tol:g} pp")
-        ax.legend(loc="upper left")
-    ax.set_xlabel("baseline (%)")
-    ax.set_ylabel("this run (%)")
-    bad = sum(not c.ok for c in checks)
-    ax.set_title(f"{len(checks) - bad} of {len(checks)} values within tolerance (red: outside)\n"
-                 "J2–J9 shown (boxes: ranges of perturbed plants)", fontsize=10)
-    ax.set_xlim(grid)
-    ax.set_ylim(grid[0] - tol, grid[1] + tol)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)

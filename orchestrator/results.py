@@ -1,4 +1,5 @@
-"""A run folder: time histories, criteria.json, run.json (provenance), plots and report.md.
+"""A run folder: time histories, criteria.json, run.json (provenance and the validity verdict), plots
+(orchestrator.plots) and report.md + report.html (orchestrator.report).
 
 run.json is written first with status "running" and rewritten last, so a folder whose run.json does not say
 "complete" never looks complete.
@@ -14,6 +15,10 @@ from importlib import metadata
 from pathlib import Path
 
 import numpy as np
+
+from .plots import plot_run
+from .report import write as write_report
+from .validity import verdict
 
 PACKAGES = ("fmpy", "numpy", "scipy", "pandas", "numba", "pyarrow", "PyYAML", "matplotlib", "rths")
 
@@ -83,10 +88,11 @@ def write(folder: Path, scenario, result, criteria: dict | None, fmus_info: dict
     name = write_timeseries(folder, columns, scenario.output["format"])
     if criteria is not None:
         _write_json(folder / "criteria.json", criteria)
-    plots = plot(folder, result, scenario) if scenario.output.get("plots", True) else []
+    plots = plot_run(folder, result, scenario) if scenario.output.get("plots", True) else []
     run = {
         "status": result.status,
         "reason": result.reason,
+        "validity": verdict(result, scenario.evaluation),
         "completed_points": result.completed_points,
         "points": scenario.system.n_points,
         "tau": scenario.system.tau,
@@ -102,85 +108,6 @@ def write(folder: Path, scenario, result, criteria: dict | None, fmus_info: dict
         "timings": result.timings,
         "plots": plots,
     }
-    report(folder, run, criteria)
+    write_report(folder, run, criteria)
     _write_json(folder / "run.json", run)
     return run
-
-
-def plot(folder: Path, result, scenario) -> list[str]:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    s, t, ev = result.signals, result.time, scenario.evaluation
-    made = []
-    if ev.get("criteria") and all(k in s for k in ev["designated"] + ev["reference"]):
-        fig, axes = plt.subplots(3, 1, sharex=True, figsize=(9, 7))
-        for floor, (ax, d, r) in enumerate(zip(axes[::-1], ev["designated"], ev["reference"]), start=1):
-            ax.plot(t, 1e3 * s[r], "k-", lw=1.2, label="reference")
-            ax.plot(t, 1e3 * s[d], "C1--", lw=0.9, label="RTHS")
-            ax.set_ylabel(f"floor {floor} (mm)")
-        axes[0].legend(loc="upper right")
-        axes[-1].set_xlabel("time (s)")
-        fig.suptitle("Floor displacements: hybrid test vs reference structure")
-        fig.tight_layout()
-        fig.savefig(folder / "floors.png", dpi=110)
-        plt.close(fig)
-        made.append("floors.png")
-        xd = s[ev["designated"][0]]
-        fig, ax = plt.subplots(figsize=(9, 3.5))
-        for choice, style in (("measured", "C0-"), ("true", "C2-"), ("estimated", "C3-")):
-            name = (ev.get("experimental") or {}).get(choice)
-            if name in s:
-                ax.plot(t, 1e3 * (s[name] - xd), style, lw=0.7, label=f"{choice} - x_d")
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel("tracking error (mm)")
-        ax.legend(loc="upper right")
-        ax.set_title("Interface tracking error")
-        fig.tight_layout()
-        fig.savefig(folder / "tracking.png", dpi=110)
-        plt.close(fig)
-        made.append("tracking.png")
-    adaptive = [k for k in s if k.endswith((".alpha_hat1", ".alpha_hat2", ".Phi"))]
-    if adaptive:
-        fig, axes = plt.subplots(len(adaptive), 1, sharex=True, figsize=(9, 2.2 * len(adaptive)))
-        for ax, k in zip(np.atleast_1d(axes), adaptive):
-            ax.plot(t, s[k], lw=0.9)
-            ax.set_ylabel(k.split(".")[-1])
-        np.atleast_1d(axes)[-1].set_xlabel("time (s)")
-        fig.suptitle("Estimates and boundary layer")
-        fig.tight_layout()
-        fig.savefig(folder / "adaptation.png", dpi=110)
-        plt.close(fig)
-        made.append("adaptation.png")
-    return made
-
-
-def report(folder: Path, run: dict, criteria: dict | None) -> None:
-    from .benchmark import criteria as j_criteria, tracking
-    lines = ["# Run report", "", f"Status: **{run['status']}**" + (f" — {run['reason']}" if run["reason"] else ""),
-             "", f"{run['completed_points']} of {run['points']} communication points at τ = {run['tau']} s.", ""]
-    prov = run["scenario"].get("provenance") or {}
-    if "benchmark" in prov:
-        lines += ["Benchmark: " + ", ".join(f"{k} = {v}" for k, v in prov["benchmark"].items()),
-                  f"Plant: {prov['perturbation']}", ""]
-    if "ssp" in prov:
-        lines += [f"System: the SSP package {prov['ssp']}", ""]
-    if criteria and "measured" in criteria:
-        lines += ["## Criteria (J1 in ms, J2–J9 in %)", "", j_criteria.table(criteria), ""]
-    if criteria and "tracking" in criteria:
-        lines += ["## Peak tracking errors (seed-method.md Eq. 64)", "", tracking.table(criteria["tracking"]), ""]
-    for png in run["plots"]:
-        lines += [f"![{png}]({png})", ""]
-    if run.get("interlocks"):
-        lines += ["## Interlocks", "", "| signal | limit | action | points reached | first at (s) |", "|---|---|---|---|---|"]
-        for i in run["interlocks"]:
-            first = "–" if i["first_time"] is None else f"{i['first_time']:.4f}"
-            lines.append(f"| {i['signal']} | {i['limit']:g} | {i['action']} | {i['count']} | {first} |")
-        lines.append("")
-    lines += ["## Coupling", "", "| from | to | coupling |", "|---|---|---|"]
-    lines += [f"| {c['from']} | {c['to']} | {c['coupling']}" + (f" (order {c['order']})" if c["order"] else "") + " |"
-              for c in run["coupling"]]
-    lines += ["", "## FMUs", "", "| name | GUID | sha256 |", "|---|---|---|"]
-    lines += [f"| {n} | {f['guid']} | {f['sha256'][:16]}… |" for n, f in run["fmus"].items()]
-    (folder / "report.md").write_text("\n".join(lines) + "\n")

@@ -101,7 +101,7 @@ def statistics(names: list[str], rows: list[dict]) -> list[dict]:
     others = [k for k in names if k != "plant"]
     groups: dict[tuple, list[dict]] = {}
     for r in rows:
-        if r["status"] == "complete" and r.get("plant") != "nominal":
+        if r["status"] == "complete" and r.get("valid") != "no" and r.get("plant") != "nominal":
             groups.setdefault(tuple(r[k] for k in others), []).append(r)
     out = []
     for key, members in groups.items():
@@ -141,7 +141,7 @@ def write_statistics(out: Path, names: list[str], rows: list[dict]) -> None:
                   f"{m['p95']:.3f} | {m['min']:.3f} | {m['max']:.3f} |" for m in members if m["criterion"] in NAMES]
         png = f"histograms_{g + 1}.png"
         fig, axes = plt.subplots(3, 3, figsize=(10, 7.5))
-        member_rows = [r for r in rows if r["status"] == "complete" and r.get("plant") != "nominal"
+        member_rows = [r for r in rows if r["status"] == "complete" and r.get("valid") != "no" and r.get("plant") != "nominal"
                        and tuple(r[k] for k in others) == key]
         for ax, n in zip(axes.flat, NAMES):
             ax.hist([float(r[n]) for r in member_rows], bins=20, color="C0")
@@ -170,7 +170,7 @@ def _finished(folder: Path) -> dict | None:
     try:
         run = json.loads((folder / "run.json").read_text())
         if run.get("status") == "complete":
-            return json.loads((folder / "criteria.json").read_text())
+            return dict(json.loads((folder / "criteria.json").read_text()), validity=run.get("validity"))
     except (OSError, ValueError):
         pass
     return None
@@ -183,7 +183,7 @@ def _run_one(scenario: dict, folder: str) -> tuple[str, dict | None, str]:
         loaded = load_scenario(scenario)
         loaded.output["plots"] = False
         record, criteria = run_scenario(loaded, Path(folder))
-        return record["status"], criteria, record.get("reason", "")
+        return record["status"], dict(criteria or {}, validity=record["validity"]), record.get("reason", "")
     except ScenarioError as e:
         return "invalid", None, "; ".join(e.problems)
 
@@ -194,12 +194,14 @@ def _row(coords: dict, status: str, criteria: dict | None, reason: str = "") -> 
         values = (criteria or {}).get(choice) or {}
         for n in NAMES:
             row[f"{n}{'' if choice == 'estimated' else '_' + choice}"] = values.get(n, "")
-    row["reason"] = reason
+    validity = (criteria or {}).get("validity") or {}
+    row["valid"] = {True: "yes", False: "no"}.get(validity.get("valid"), "")  # empty: the run did not complete
+    row["reason"] = reason or "; ".join(validity.get("failed", []))
     return row
 
 
 def write_tables(out: Path, names: list[str], rows: list[dict]) -> None:
-    fields = names + ["status"] + criteria_columns() + ["reason"]
+    fields = names + ["status", "valid"] + criteria_columns() + ["reason"]
     tmp = out / "criteria.csv.part"
     with open(tmp, "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=fields)
@@ -210,25 +212,25 @@ def write_tables(out: Path, names: list[str], rows: list[dict]) -> None:
 
 
 def markdown(names: list[str], rows: list[dict], choice: str = "estimated") -> str:
-    """One table per combination of the other coordinates, rows case x plant, as the paper lays them out."""
+    """Per combination of the other coordinates a table (rows case x plant, as in the paper); invalid runs apart."""
     row_keys = [k for k in ("case", "plant") if k in names]
     group_keys = [k for k in names if k not in row_keys]
     suffix = "" if choice == "estimated" else "_" + choice
     groups: dict[tuple, list[dict]] = {}
-    for r in rows:
+    for r in filter(lambda r: r.get("valid") != "no", rows):  # invalid runs are listed apart, at the end
         groups.setdefault(tuple(r[k] for k in group_keys), []).append(r)
     lines = [f"# Criteria (x_exp = {choice}; J1 in ms, J2–J9 in %)", ""]
     for key, members in groups.items():
         if group_keys:
             lines += ["## " + ", ".join(f"{k} = {v}" for k, v in zip(group_keys, key)), ""]
-        lines.append("| " + " | ".join(row_keys + NAMES) + " |")
-        lines.append("|" + "---|" * (len(row_keys) + len(NAMES)))
+        lines += ["| " + " | ".join(row_keys + NAMES) + " |", "|" + "---|" * (len(row_keys) + len(NAMES))]
         for r in members:
             cells = [str(r[k]) for k in row_keys] + [_cell(r.get(n + suffix), n) if r["status"] == "complete"
                                                      else r["status"] for n in NAMES]
             lines.append("| " + " | ".join(cells) + " |")
         lines.append("")
-    return "\n".join(lines)
+    invalid = [f"- {', '.join(f'{k}={r[k]}' for k in names)}: {r['reason']}" for r in rows if r.get("valid") == "no"]
+    return "\n".join(lines + ([f"## Invalid runs ({len(invalid)}): not results", "", *invalid, ""] if invalid else []))
 
 
 def _cell(value, name: str) -> str:

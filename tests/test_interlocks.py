@@ -55,9 +55,11 @@ def test_a_warn_interlock_counts_and_the_run_goes_on(tmp_path):
 
 
 def test_the_benchmark_default_counts_force_clips_without_stopping(tmp_path):
-    """The sample controller drives the damaged specimen into the +-8900 N clip: counted, reported, run on."""
+    """The sample controller drives the damaged specimen into the +-8900 N clip: counted, reported, run on,
+    and the run judged invalid (it diverges: clipped at a quarter of the points, x_m metres off x_d)."""
     out, record = run(tmp_path, [], "benchmark.controller=pi_p", stop_time=20.0)
-    assert out.returncode == 0 and record["status"] == "complete"
+    assert out.returncode == 1 and record["status"] == "complete" and not record["validity"]["valid"]
+    assert "the run is not valid: saturation plant.f_a" in out.stderr
     clip = next(i for i in record["interlocks"] if i["signal"] == "plant.f_a")
     assert clip["action"] == "warn" and clip["limit"] == 8900 and clip["count"] > 0 and clip["first_time"] > 14.0
     assert "Interlocks" in (tmp_path / "run" / "report.md").read_text()

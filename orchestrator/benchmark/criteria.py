@@ -8,8 +8,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..tables import markdown_table
+
 MAX_LAG = 50
 NAMES = [f"J{i}" for i in range(1, 10)]
+TITLES = {  # what each criterion measures (x_exp: the experimental interface displacement)
+    "J1": "tracking delay x_exp vs x_d (ms)", "J2": "RMS tracking error x_exp − x_d (%)",
+    "J3": "peak tracking error x_exp − x_d (%)", "J4": "RMS error floor 1, x_exp − reference (%)",
+    "J5": "peak error floor 1, x_exp − reference (%)", "J6": "RMS error floor 2 vs reference (%)",
+    "J7": "RMS error floor 3 vs reference (%)", "J8": "peak error floor 2 vs reference (%)",
+    "J9": "peak error floor 3 vs reference (%)",
+}
 
 
 def matlab_round(value: float, decimals: int) -> float:
@@ -91,13 +100,18 @@ def evaluate(signals: dict[str, np.ndarray], evaluation: dict, tau: float) -> di
     return out
 
 
-def table(criteria: dict) -> str:
-    """The J1-J9 table, one labelled row per displacement choice (Markdown)."""
-    lines = ["| x_exp | " + " | ".join(NAMES) + " |", "|---" * (len(NAMES) + 1) + "|"]
+def rows(criteria: dict) -> tuple[list[str], list[list[str]]]:
+    """(header, rows) of the J1-J9 table, one labelled row per displacement choice."""
     labels = {"estimated": "estimated (x_hat)", "measured": "measured (x_m)", "true": "true (x)"}
+    out = []
     for choice, label in labels.items():
         row = criteria.get(choice)
         cells = ["–"] * len(NAMES) if row is None else [f"{row[n]:.1f}" if n == "J1" else f"{row[n]:.2f}"
                                                           for n in NAMES]
-        lines.append(f"| {label} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+        out.append([label, *cells])
+    return ["x_exp", *NAMES], out
+
+
+def table(criteria: dict) -> str:
+    """The J1-J9 table, one labelled row per displacement choice (Markdown)."""
+    return markdown_table(*rows(criteria))

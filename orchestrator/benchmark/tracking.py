@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..tables import markdown_table
+
 
 def peak_error(response: np.ndarray, desired: np.ndarray) -> float:
     """max|y - y_d| / max|y_d| in %."""
@@ -15,7 +17,9 @@ def evaluate(signals: dict[str, np.ndarray], pairs: dict[str, list[str]]) -> dic
     return {label: peak_error(signals[y], signals[y_d]) for label, (y, y_d) in pairs.items()}
 
 
+def rows(errors: dict[str, float]) -> tuple[list[str], list[list[str]]]:
+    return ["peak error (%)", *errors], [["", *(f"{v:.3f}" for v in errors.values())]]
+
+
 def table(errors: dict[str, float]) -> str:
-    lines = ["| peak error (%) | " + " | ".join(errors) + " |", "|---|" + "---|" * len(errors),
-             "| | " + " | ".join(f"{v:.3f}" for v in errors.values()) + " |"]
-    return "\n".join(lines)
+    return markdown_table(*rows(errors))

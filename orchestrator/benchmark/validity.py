@@ -1,0 +1,23 @@
+"""The benchmark's part of the validity verdict (orchestrator/validity.py holds the generic rule):
+
+- tracking: the measured interface displacement x_m against the designated first-floor displacement x_d
+  (the pair that J2 and J3 normalise);
+- the actuator force clip: the plant clips f_a at ±8900 N and the run goes on (clipping is part of the
+  benchmark); the warn interlock on plant.f_a at the clip counts the clipped points.
+"""
+
+from __future__ import annotations
+
+FORCE_CLIP = 8900.0  # N, the plant's force_limit and the limit of the benchmark's warn interlock
+CLIP_SIGNAL = "plant.f_a"
+
+
+def tracking_pairs(evaluation: dict) -> dict[str, tuple[str, str]]:
+    measured = (evaluation.get("experimental") or {}).get("measured")
+    return {"x_m - x_d": (measured, evaluation["designated"][0])} if measured else {}
+
+
+def clip_counters(interlocks: list[dict]) -> list[dict]:
+    """The warn interlocks that count force clips (at the clip or above it: a lower one is a user's alarm)."""
+    return [il for il in interlocks if il["signal"] == CLIP_SIGNAL and il["action"] == "warn"
+            and il["limit"] >= FORCE_CLIP]

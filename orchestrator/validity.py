@@ -1,0 +1,80 @@
+"""Is a run a result? Every run gets a verdict (run.json, report, sweep table, compare) with the rule behind it.
+
+A run can finish "complete" and still mean nothing: a diverging loop that the benchmark's force clip keeps
+bounded runs to the end. The default rule, judged from what the run produced:
+
+- the run completed, and no abort interlock tripped;
+- every logged signal is finite;
+- every tracking pair (response, desired) tracks: peak |response - desired| < peak |desired|. The pairs are
+  the scenario's ``evaluation.tracking`` and, for the benchmark's criteria, the pair the benchmark defines;
+- a saturation the run goes through (the benchmark's actuator force clip, counted by its warn interlock) was
+  reached at fewer than 1 % of the communication points. Other warn interlocks are alarms, not rules.
+
+What is the benchmark's (its tracking pair, its clip) is in orchestrator/benchmark/validity.py.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+WARN_SHARE = 0.01
+RULE = ("valid = the run completed, no abort interlock tripped, every logged signal finite, in every tracking pair "
+        "peak |response - desired| < peak |desired|, and a saturation (the force clip) reached at under 1 % of the "
+        "communication points")
+
+
+def tracking_pairs(evaluation: dict) -> dict[str, tuple[str, str]]:
+    """label -> (response, desired): the scenario's own pairs and, with the J criteria, the benchmark's."""
+    pairs = {label: tuple(pair) for label, pair in (evaluation.get("tracking") or {}).items()}
+    if evaluation.get("criteria"):
+        from .benchmark.validity import tracking_pairs as benchmark_pairs
+        pairs.update(benchmark_pairs(evaluation))
+    return pairs
+
+
+def saturations(evaluation: dict, interlocks: list[dict]) -> list[dict]:
+    """The warn interlocks that count a saturation: with the J criteria, the benchmark's force clip."""
+    if not evaluation.get("criteria"):
+        return []
+    from .benchmark.validity import clip_counters
+    return clip_counters(interlocks)
+
+
+def _check(name: str, ok: bool, detail: str) -> dict:
+    return {"check": name, "ok": bool(ok), "detail": detail}
+
+
+def _interlock_checks(interlocks: list[dict], saturated: list[dict], points: int) -> list[dict]:
+    checks = [_check(f"abort interlock {il['signal']}", il["count"] == 0, "not tripped" if il["count"] == 0 else
+                     f"tripped at t = {il['first_time']:.4f} s (|value| {abs(il['first_value']):.4g}, "
+                     f"limit {il['limit']:g})") for il in interlocks if il["action"] == "abort"]
+    for il in saturated:
+        share = il["count"] / max(points, 1)
+        checks.append(_check(f"saturation {il['signal']}", share < WARN_SHARE,
+                             f"limit {il['limit']:g} reached at {il['count']} of {points} points "
+                             f"({100 * share:.2f} %, must stay under {100 * WARN_SHARE:g} %)"))
+    return checks
+
+
+def _tracking_checks(signals: dict, pairs: dict[str, tuple[str, str]]) -> list[dict]:
+    checks = []
+    for label, (response, desired) in pairs.items():
+        if response not in signals or desired not in signals or not len(signals[desired]):
+            continue  # an optional signal the FMUs do not have
+        peak_error = float(np.max(np.abs(np.asarray(signals[response]) - signals[desired])))
+        peak_desired = float(np.max(np.abs(signals[desired])))
+        checks.append(_check(f"tracking {label}", peak_error < peak_desired,
+                             f"peak |{response} - {desired}| = {peak_error:.4g} against peak |{desired}| = "
+                             f"{peak_desired:.4g}"))
+    return checks
+
+
+def verdict(result, evaluation: dict) -> dict:
+    """{valid, rule, failed: [one line per failed check], checks: [{check, ok, detail}]}."""
+    checks = [_check("completed", result.status == "complete", result.reason or "the run reached its stop time")]
+    checks += _interlock_checks(result.interlocks, saturations(evaluation, result.interlocks), result.completed_points)
+    bad = [name for name, values in result.signals.items() if not np.all(np.isfinite(values))]
+    checks.append(_check("finite signals", not bad, "all finite" if not bad else "non-finite: " + ", ".join(bad)))
+    checks += _tracking_checks(result.signals, tracking_pairs(evaluation))
+    failed = [f"{c['check']}: {c['detail']}" for c in checks if not c["ok"]]
+    return {"valid": not failed, "rule": RULE, "failed": failed, "checks": checks}
