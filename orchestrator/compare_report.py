@@ -31,7 +31,7 @@ def _table(checks: list[Check]) -> str:
 def _invalid_lines(invalid: list[dict]) -> list[str]:
     if not invalid:
         return []
-    return ["", f"{len(invalid)} invalid runs, not compared (their numbers are not results):"] + \
+    return ["", f"Invalid runs, not compared ({len(invalid)}; their numbers are not results):", ""] + \
         [f"- {_coords(r)}: {r.get('reason') or 'judged invalid'}" for r in invalid]
 
 
@@ -114,9 +114,10 @@ def figure(checks: list[Check]):
         mine = [(c, v, b) for c, v, b in mine if v and b]
         top = max([v[1] for _, v, _ in mine] + [b[1] for _, _, b in mine] + [0.0]) * 1.08 or 1.0
         tol = max((c.tolerance for c, _, _ in mine), default=0.0)
-        ax.plot([0, top], [0, top], "k-", lw=0.7)
+        ax.plot([-top, top], [-top, top], "k-", lw=0.7)
         if tol:
-            ax.fill_between([0, top], [-tol, top - tol], [tol, top + tol], color="0.87", zorder=0, label=f"±{tol:g}")
+            ax.fill_between([-top, top], [-top - tol, top - tol], [-top + tol, top + tol], color="0.87", zorder=0,
+                            label=f"±{tol:g}")
             ax.legend(loc="upper left", fontsize=7)
         for c, v, b in mine:
             color = "C0" if c.ok else "C3"
@@ -131,8 +132,8 @@ def figure(checks: list[Check]):
         unit = "ms" if name == "J1" else "%"
         ax.set_xlabel(f"baseline ({unit})", fontsize=8)
         ax.set_ylabel(f"this run ({unit})", fontsize=8)
-        ax.set_xlim(0, top)
-        ax.set_ylim(0, top)
+        ax.set_xlim(-0.04 * top, top)  # a margin: values of 0 (J1 is often 0 ms) stay visible
+        ax.set_ylim(-0.04 * top, top)
         ax.tick_params(labelsize=7)
     fig.suptitle("rths compare: this run against the baseline, per criterion (red: outside the tolerance; "
                  "boxes: ranges of perturbed plants)", fontsize=10)
