@@ -139,7 +139,7 @@ def figures_for(result, scenario) -> dict:
         out["tracking.png"] = tracking(t, s, groups, labels)
     adaptive = adaptive_signals(s)
     if adaptive:
-        note = figures.plant_note(scenario.data, lambda ref: pretty_unit(labels.unit(ref)))
+        note = figures.figure_note(scenario.data, lambda ref: pretty_unit(labels.unit(ref)))
         out["adaptation.png"] = adaptation(t, s, adaptive, figures.true_values(scenario.data), note, labels)
     return out
 

@@ -27,8 +27,8 @@ def symbol(variable: str) -> str:
         base, index = m.groups()
         return GREEK.get(base, base) + HAT + index.translate(SUBSCRIPTS)
     m = re.fullmatch(r"([A-Za-z]+?)(\d+)", name)
-    if m and m.group(1) in GREEK:
-        return GREEK[m.group(1)] + m.group(2).translate(SUBSCRIPTS)
+    if m and (m.group(1) in GREEK or len(m.group(1)) == 1):  # beta1 -> β₁, a3 -> a₃ (not alpha_v1: a name)
+        return GREEK.get(m.group(1), m.group(1)) + m.group(2).translate(SUBSCRIPTS)
     base, sep, rest = name.partition("_")
     return GREEK.get(base, base) + sep + rest
 

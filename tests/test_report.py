@@ -87,6 +87,7 @@ def test_adaptation_figure_has_units_and_the_true_values_of_the_van_der_pol_plan
     # reformed plants estimate other quantities: no true value is drawn beside them
     reformed = figures_for(result, load_scenario(REPO / "scenarios" / "van_der_pol.yaml"))["adaptation.png"]
     assert not any(x.get_label().startswith("true") for ax in reformed.axes for x in ax.lines)
+    assert "designed on a reformed plant" in " ".join(text.get_text() for text in reformed.texts)
 
 
 def test_adaptation_of_a_perturbed_benchmark_plant_shows_the_drawn_parameters():

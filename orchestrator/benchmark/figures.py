@@ -42,13 +42,17 @@ def true_values(data: dict) -> dict[str, str]:
     return out
 
 
-def plant_note(data: dict, unit_of) -> str | None:
-    """The drawn parameters of a perturbed benchmark plant beside their nominal values, or None."""
+def figure_note(data: dict, unit_of) -> str | None:
+    """Under the adaptation figure: the drawn parameters of a perturbed benchmark plant beside their nominal
+    values, or why a reformed Van der Pol control plant has no true values; None otherwise."""
     drawn = (data.get("provenance") or {}).get("perturbation")
-    if not isinstance(drawn, dict):
-        return None
-    plant = (data["provenance"].get("benchmark") or {}).get("plant")
-    seed = plant.get("perturbation_seed") if isinstance(plant, dict) else plant
-    parts = [f"{symbol(k)} = {v:.4g} {unit_of('plant.' + k) or ''} (nominal {NOMINAL[k]:.4g})".replace("  ", " ")
-             for k, v in drawn.items() if k in NOMINAL]
-    return f"Perturbed plant (seed {seed}): " + ", ".join(parts)
+    if isinstance(drawn, dict):
+        plant = (data["provenance"].get("benchmark") or {}).get("plant")
+        seed = plant.get("perturbation_seed") if isinstance(plant, dict) else plant
+        parts = [f"{symbol(k)} = {v:.4g} {unit_of('plant.' + k) or ''} (nominal {NOMINAL[k]:.4g})".replace("  ", " ")
+                 for k, v in drawn.items() if k in NOMINAL]
+        return f"Perturbed plant (seed {seed}): " + ", ".join(parts)
+    if _entries(data, "van_der_pol_plant") and _entries(data, "bls_smc") and not true_values(data):
+        return ("Controller designed on a reformed plant: its estimates absorb the model error and stand for no "
+                "true value of the Van der Pol plant.")
+    return None
