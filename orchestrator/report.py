@@ -77,18 +77,23 @@ def blocks(run: dict, criteria: dict | None) -> list[tuple]:
     return ([("title", "Run report"), *_status_blocks(run), *_provenance_blocks(run), *_criteria_blocks(criteria),
              *(("figure", png) for png in run["plots"]), *_settings_blocks(run),
              ("heading", "Validity checks"),
-             ("table", ["check", "ok", "detail"], [[c["check"], "yes" if c["ok"] else "**no**", c["detail"]]
+             ("table", ["check", "ok", "detail"], [[c["check"], "yes" if c["ok"] else "NO", c["detail"]]
                                                     for c in (run.get("validity") or {}).get("checks", [])]),
              ("heading", "Scenario (as run)"), ("code", scenario)])
 
 
+MARKDOWN = {
+    "title": lambda text: f"# {text}",
+    "heading": lambda text: f"## {text}",
+    "text": lambda text: text,
+    "table": markdown_table,
+    "figure": lambda png: f"![{png}]({png})",
+    "code": lambda text: f"```yaml\n{text}```",
+}
+
+
 def to_markdown(content: list[tuple]) -> str:
-    out = []
-    for kind, *args in content:
-        out.append({"title": lambda: f"# {args[0]}", "heading": lambda: f"## {args[0]}", "text": lambda: args[0],
-                    "table": lambda: markdown_table(*args), "figure": lambda: f"![{args[0]}]({args[0]})",
-                    "code": lambda: f"```yaml\n{args[0]}```"}[kind]())
-    return "\n\n".join(out) + "\n"
+    return "\n\n".join(MARKDOWN[kind](*args) for kind, *args in content) + "\n"
 
 
 STYLE = """body{font:15px/1.45 system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}
@@ -102,7 +107,7 @@ img{max-width:100%;border:1px solid #eee;margin:.5em 0}pre{background:#f7f7f7;pa
 
 def _html_table(header, rows) -> str:
     head = "".join(f"<th>{html.escape(str(h))}</th>" for h in header)
-    body = "".join("<tr>" + "".join(f"<td>{html.escape(str(c)).replace('**', '')}</td>" for c in row) + "</tr>"
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in row) + "</tr>"
                    for row in rows)
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
@@ -113,23 +118,25 @@ def _html_text(text: str) -> str:
     return f'<p class="{css}">{html.escape(text)}</p>' if css else f"<p>{html.escape(text)}</p>"
 
 
+def _html_figure(png: str, folder: Path) -> str:
+    data = base64.b64encode((folder / png).read_bytes()).decode("ascii")
+    return f'<figure><img alt="{html.escape(png)}" src="data:image/png;base64,{data}"></figure>'
+
+
+HTML = {
+    "title": lambda text: f"<h1>{html.escape(text)}</h1>",
+    "heading": lambda text: f"<h2>{html.escape(text)}</h2>",
+    "text": _html_text,
+    "table": _html_table,
+    "code": lambda text: f"<details><summary>the resolved scenario (YAML)</summary><pre>{html.escape(text)}</pre></details>",
+}
+
+
 def to_html(content: list[tuple], folder: Path) -> str:
-    out = []
-    for kind, *args in content:
-        if kind == "figure":
-            data = base64.b64encode((folder / args[0]).read_bytes()).decode("ascii")
-            out.append(f'<figure><img alt="{html.escape(args[0])}" src="data:image/png;base64,{data}"></figure>')
-        elif kind == "table":
-            out.append(_html_table(*args))
-        elif kind == "text":
-            out.append(_html_text(args[0]))
-        elif kind == "code":
-            out.append(f"<details><summary>the resolved scenario (YAML)</summary><pre>{html.escape(args[0])}</pre>"
-                       "</details>")
-        else:
-            out.append(f"<{'h1' if kind == 'title' else 'h2'}>{html.escape(args[0])}</{'h1' if kind == 'title' else 'h2'}>")
+    """One file: the figures read from ``folder`` and embedded, the style inline, nothing loaded from elsewhere."""
+    body = "\n".join(_html_figure(args[0], folder) if kind == "figure" else HTML[kind](*args) for kind, *args in content)
     return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>rths run report</title>"
-            f"<style>{STYLE}</style></head><body>\n" + "\n".join(out) + "\n</body></html>\n")
+            f"<style>{STYLE}</style></head><body>\n{body}\n</body></html>\n")
 
 
 def write(folder: Path, run: dict, criteria: dict | None) -> list[str]:
