@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import shutil
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -118,3 +119,25 @@ def test_compare_plot_has_a_labelled_panel_per_criterion(tmp_path):
     assert "RMS tracking error" in titles[1] and "1 of 2 within tolerance" in titles[1]
     assert fig.axes[1].title.get_color() == "C3" and fig.axes[2].title.get_color() == "black"
     assert fig.axes[0].get_xlabel() == "baseline (ms)" and fig.axes[1].get_ylabel() == "this run (%)"
+
+
+def test_the_documented_ci_job_runs_a_sweep_with_an_own_controller_and_compares(tmp_path, built):
+    """docs/ci-integration.md: its ci.yaml, a controller FMU of one's own (here a copy of the built-in one), the
+    baseline stored from an accepted run, and the compare step of its CI jobs."""
+    import re
+    doc = (REPO / "docs" / "ci-integration.md").read_text()
+    sweep = re.search(r"`ci\.yaml`, a sweep.*?```yaml\n(.*?)```", doc, re.S).group(1)
+    (tmp_path / "ci.yaml").write_text(sweep)
+    shutil.copy(built["adaptive_smc"], tmp_path / "my_controller.fmu")
+    run = subprocess.run([sys.executable, "-m", "orchestrator.cli", "sweep", "ci.yaml", "--out", "runs/ci", "--jobs",
+                          "2", "--quiet"], capture_output=True, text=True, cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    (tmp_path / "baselines").mkdir()
+    shutil.copy(tmp_path / "runs" / "ci" / "criteria.csv", tmp_path / "baselines" / "ci.csv")
+    step = re.search(r"run: >\n\s+(rths compare .*?)\n\s+- name", doc, re.S).group(1).split()
+    out = subprocess.run([sys.executable, "-m", "orchestrator.cli", *step[1:]], capture_output=True, text=True,
+                         cwd=tmp_path)
+    assert out.returncode == 0, out.stdout + out.stderr
+    root = ET.parse(tmp_path / "compare.xml").getroot()
+    assert root.get("tests") == str(2 * len(NAMES)) and root.get("failures") == "0"
+    assert (tmp_path / "compare.md").read_text().startswith("### ✅") and (tmp_path / "compare.png").exists()
