@@ -90,7 +90,11 @@ def cmd_sweep(args) -> int:
 
 def cmd_compare(args) -> int:
     from .compare import compare, invalid_runs, parse_tolerances, read_table
-    from .compare_report import junit, markdown, plot, summary
+    from .compare_report import junit, markdown, output_problems, plot, summary
+    from .scenario import ScenarioError
+    problems = output_problems({"--junit": args.junit, "--markdown": args.markdown, "--plot": args.plot})
+    if problems:
+        raise ScenarioError(problems)
     select = dict(item.partition("=")[::2] for item in args.select)
     results = read_table(Path(args.results))
     checks, problems = compare(results, read_table(Path(args.baseline)), parse_tolerances(args.tol), args.on, select,

@@ -13,6 +13,24 @@ from .tables import markdown_table
 NOT_COMPARED = {"status", "valid", "reason"}
 
 
+def output_problems(outputs: dict[str, str | None]) -> list[str]:
+    """One line per output file (--junit, --markdown, --plot) that cannot be written, checked before anything is."""
+    import os
+    problems = []
+    for flag, name in outputs.items():
+        path = Path(name) if name else None
+        if path is None:
+            continue
+        parent = path.parent if str(path.parent) else Path(".")
+        if path.is_dir():
+            problems.append(f"{flag} {name}: is a folder, expected a file name")
+        elif not parent.is_dir():
+            problems.append(f"{flag} {name}: the folder {parent} does not exist")
+        elif not os.access(parent, os.W_OK):
+            problems.append(f"{flag} {name}: the folder {parent} is not writable")
+    return problems
+
+
 def _coords(row: dict) -> str:
     return ", ".join(f"{k}={v}" for k, v in row.items() if k not in NOT_COMPARED and not k.startswith("J"))
 

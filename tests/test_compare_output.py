@@ -141,3 +141,14 @@ def test_the_documented_ci_job_runs_a_sweep_with_an_own_controller_and_compares(
     root = ET.parse(tmp_path / "compare.xml").getroot()
     assert root.get("tests") == str(2 * len(NAMES)) and root.get("failures") == "0"
     assert (tmp_path / "compare.md").read_text().startswith("### ✅") and (tmp_path / "compare.png").exists()
+
+
+def test_outputs_that_cannot_be_written_are_bad_input_and_nothing_is_written(tmp_path):
+    results, baseline = tables(tmp_path)
+    out = rths_compare(results, baseline, "--junit", tmp_path / "missing" / "j.xml", "--markdown", tmp_path,
+                       "--plot", tmp_path / "ok.png")
+    assert out.returncode == 2 and out.stdout == "" and "Traceback" not in out.stderr
+    assert out.stderr.splitlines() == [f"rths: --junit {tmp_path / 'missing' / 'j.xml'}: the folder "
+                                       f"{tmp_path / 'missing'} does not exist",
+                                       f"rths: --markdown {tmp_path}: is a folder, expected a file name"]
+    assert not (tmp_path / "ok.png").exists()
