@@ -38,9 +38,16 @@ def cmd_run(args) -> int:
     if args.no_plots:
         scenario.output["plots"] = False
     realtime = {"max_misses": args.max_misses} if args.realtime else None
-    record, criteria = run_scenario(scenario, Path(args.out) if args.out else None, args.driver,
-                                    progress=None if args.quiet else _progress_bar(Path(args.scenario).stem),
-                                    realtime=realtime, isolate=not args.in_process)
+    monitor = _start_monitor(scenario, args) if args.monitor else None
+    if monitor is False:
+        return EXIT_BAD_INPUT
+    try:
+        record, criteria = run_scenario(scenario, Path(args.out) if args.out else None, args.driver,
+                                        progress=None if args.quiet or monitor else _progress_bar(Path(args.scenario).stem),
+                                        realtime=realtime, isolate=not args.in_process, monitor=monitor)
+    finally:
+        if monitor:
+            monitor.finish(*((record["status"], record["reason"]) if "record" in locals() else ("incomplete", "")))
     if args.realtime and "realtime" in record["timings"]:
         rt = record["timings"]["realtime"]
         print(f"real time: {rt['missed']} of {rt['steps']} deadlines missed; compute p50/p99/max "
@@ -59,6 +66,43 @@ def cmd_run(args) -> int:
         print(f"rths: run stopped early: {record['reason']}", file=sys.stderr)
         return EXIT_INTERRUPTED if record["reason"].startswith("interrupted") else EXIT_FAILED
     return EXIT_OK
+
+
+def _start_monitor(scenario, args):
+    """The live monitor, serving before the run starts (False: it cannot listen, already said why)."""
+    from .monitor import LiveMonitor
+    try:
+        return LiveMonitor(scenario, args.bind, args.port).start()
+    except OSError as e:
+        print(f"rths: --monitor: {e}", file=sys.stderr)
+        return False
+
+
+def cmd_monitor(args) -> int:
+    import time
+    from .monitor import replay_server
+    try:
+        server = replay_server(Path(args.run_dir), args.bind, args.port).start()
+    except ValueError as e:
+        print(f"rths: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as e:
+        print(f"rths: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print(f"monitor: replay of {args.run_dir} at {server.url()} (Ctrl-C ends it)", file=sys.stderr, flush=True)
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        server.close()
+    return EXIT_OK
+
+
+def _monitor_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--port", type=int, default=8765, metavar="P", help="the monitor's port (default 8765; 0: any free)")
+    p.add_argument("--bind", default="127.0.0.1", metavar="ADDRESS",
+                   help="the address the monitor listens on (default 127.0.0.1, this machine only; "
+                        "0.0.0.0 exposes it to the network)")
 
 
 def cmd_export_ssp(args) -> int:
@@ -189,7 +233,15 @@ def parser() -> argparse.ArgumentParser:
                    help="pace the steps to the wall clock (absolute deadlines); timing statistics in run.json")
     r.add_argument("--max-misses", type=int, default=10, metavar="N",
                    help="with --realtime: stop after N consecutive missed deadlines (default 10)")
+    r.add_argument("--monitor", action="store_true",
+                   help="serve a live monitor page while the run goes (strip charts, interlocks, real-time "
+                        "statistics, Stop); the URL with its Stop token is printed")
+    _monitor_arguments(r)
     r.set_defaults(func=cmd_run)
+    mo = sub.add_parser("monitor", help="replay a stored (or interrupted) run in the monitor page, with a time slider")
+    mo.add_argument("run_dir", help="a results folder of rths run")
+    _monitor_arguments(mo)
+    mo.set_defaults(func=cmd_monitor)
     ex = sub.add_parser("export-ssp", help="write a scenario's system as an SSP 1.0 package (excitations as FMUs)")
     ex.add_argument("scenario", help="scenario YAML file")
     ex.add_argument("--out", required=True, help="the .ssp file to write")

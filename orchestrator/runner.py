@@ -35,14 +35,16 @@ def load_scenario(source, sets=()) -> Scenario:
 
 
 def run_scenario(scenario: Scenario, out: Path | None = None, driver: str = "numba", progress=None,
-                 realtime: dict | None = None, isolate: bool = False):
+                 realtime: dict | None = None, isolate: bool = False, monitor=None):
     """Returns (run record, criteria or None). Raises ScenarioError for input that cannot run.
 
     criteria (criteria.json) holds J1-J9 per displacement choice when evaluation.criteria is on, and the
     peak tracking errors under "tracking" when evaluation.tracking names signal pairs.
 
     isolate: the FMUs run in a child process; if it dies (an FMU crashing the process), the results up to the
-    last completed chunk of steps are kept and the run is marked incomplete."""
+    last completed chunk of steps are kept and the run is marked incomplete.
+
+    monitor: a ``monitor.LiveMonitor`` (already serving): it reads the log as the run fills it."""
     folder = Path(out or scenario.output["folder"]).absolute()  # a relative folder is relative to the cwd
     system = scenario.system
     log_file = folder / "log.part.npy"
@@ -57,9 +59,18 @@ def run_scenario(scenario: Scenario, out: Path | None = None, driver: str = "num
         except OSError as e:
             raise ResultsError(e.errno, f"cannot write the results folder {folder}: {e.strerror}") from None
         if isolate:
-            result = _run_isolated(scenario, driver, progress, realtime, log_file)
+            result = _run_isolated(scenario, driver, progress, realtime, log_file, monitor)
+        elif monitor:
+            import _thread
+            import numpy as np
+            progress_shared = np.zeros(4, dtype=np.int64)
+            monitor.attach(log_file, progress_shared, _thread.interrupt_main)
+            result = run(system, driver=driver, progress=progress, realtime=realtime, log_file=log_file,
+                         outcome=progress_shared)
         else:
             result = run(system, driver=driver, progress=progress, realtime=realtime, log_file=log_file if big else None)
+        if monitor and monitor.stopped_by_operator:
+            result.reason = result.reason.replace("(Ctrl-C)", "by the operator (the monitor's Stop button)")
     except (WiringError, FMUError) as e:
         raise ScenarioError([f"{scenario.path or '<scenario>'}: {e}"]) from None
     criteria = None
@@ -82,7 +93,7 @@ def run_scenario(scenario: Scenario, out: Path | None = None, driver: str = "num
     return record, criteria
 
 
-def _run_isolated(scenario: Scenario, driver: str, progress, realtime, log_file: Path) -> RunResult:
+def _run_isolated(scenario: Scenario, driver: str, progress, realtime, log_file: Path, monitor=None) -> RunResult:
     """master.run in a forked child that logs into a memory-mapped file and reports each finished chunk."""
     import multiprocessing as mp
     import pickle
@@ -110,6 +121,8 @@ def _run_isolated(scenario: Scenario, driver: str, progress, realtime, log_file:
     process = ctx.Process(target=child, daemon=True)
     process.start()
     writer.close()
+    if monitor:
+        monitor.attach(log_file, shared, lambda: os.kill(process.pid, signal.SIGUSR1))
     payload = None
 
     def receive():  # read as soon as the child writes: a full pipe would keep it from exiting

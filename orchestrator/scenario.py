@@ -27,7 +27,7 @@ TOP_KEYS = {"extends", "description", "tau", "stop_time", "benchmark", "values",
 INTERLOCK_KEYS = {"signal", "minus", "limit", "action", "optional"}
 FMU_KEYS = {"model", "fmu", "parameters", "use", "rate", "map"}
 OUTPUT_KEYS = {"folder", "format", "plots"}
-LOG_KEYS = {"signals", "optional", "every"}
+LOG_KEYS = {"signals", "optional", "every", "monitor"}
 EVALUATION_KEYS = {"criteria", "designated", "reference", "experimental", "tracking"}
 
 
@@ -431,6 +431,14 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
     unknown_keys(evaluation, EVALUATION_KEYS, "evaluation")
     signals = [rename(x) for x in names(log_spec.get("signals", []), "log.signals")]
     optional = [rename(x) for x in names(log_spec.get("optional", []), "log.optional")]  # where the FMU has them
+    monitor = log_spec.get("monitor") or {}
+    if not (isinstance(monitor, dict) and all(isinstance(v, list) and all(isinstance(r, str) for r in v)
+                                              for v in monitor.values())):
+        problem("log.monitor", "expected a mapping chart label: [signal or 'a - b', ...]")
+        monitor = {}
+    monitor = {label: [" - ".join(rename(p.strip()) for p in r.split(" - ")) for r in refs]
+               for label, refs in monitor.items()}
+    optional += [p for refs in monitor.values() for r in refs for p in r.split(" - ")]
     if evaluation.get("criteria"):
         needed = list(evaluation.get("designated", [])) + list(evaluation.get("reference", []))
         optional += [v for v in (evaluation.get("experimental") or {}).values() if v]  # absent: that row is null
@@ -512,4 +520,4 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
     except WiringError as e:
         raise ScenarioError([f"{label}: {e}"]) from None
     return Scenario(path=path, data=data, system=system, evaluation=evaluation,
-                    output=dict(output, every=every))
+                    output=dict(output, every=every, monitor=monitor))

@@ -41,6 +41,15 @@ CONTROLLER_LOG = {  # what is stored of each controller (criteria signals are ad
     "smc": ["x_hat", "v_hat", "u", "y_gc", "E", "Phi"],
     "pi_p": ["y_p", "y_gc", "error"],
 }
+MONITOR = {  # the live monitor's strip charts (rths run --monitor); signals an FMU lacks are left out
+    "interface displacement (m)": ["numerical_substructure.x_d", "plant.x_m", "controller.x_hat"],
+    "tracking error x_m - x_d (m)": ["plant.x_m - numerical_substructure.x_d"],
+    "measured force F_m (N)": ["plant.F_m"],
+    "actuator command y_gc (m)": ["controller.y_gc"],
+    "estimate alpha_hat1 (1/s^2)": ["controller.alpha_hat1"],
+    "estimate alpha_hat2 (1/s)": ["controller.alpha_hat2"],
+    "boundary layer Phi (m/s)": ["controller.Phi"],
+}
 COMMAND_FILTER = {"d1": 53354.0, "d2": 1.0595e-4, "d3": 2.1072e-2}
 CONFIGURATIONS = {
     "paper": {"controller": {"z2": 10.0, "theta0": 10.0}, "k_d": 6.5e-3},
@@ -153,7 +162,7 @@ def expand(spec: dict) -> dict:
         "fmus": fmus,
         "excitations": {"ground": excitation_entry(spec.get("excitation", "chirp_0.1_40"))},
         "connections": connections,
-        "log": {"signals": log, "optional": optional},
+        "log": {"signals": log, "optional": optional, "monitor": MONITOR},
         # the benchmark's behaviour: the plant clips the actuator force and the run goes on; clips are counted
         "interlocks": [{"signal": "plant.f_a", "limit": 8900.0, "action": "warn", "optional": True}],
         "evaluation": {

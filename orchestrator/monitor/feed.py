@@ -1,0 +1,197 @@
+"""What the monitor shows: decimated windows of the logged signals, of a run going on or a stored one.
+
+A feed is read-only: the live feed reads the memory-mapped log the stepping process fills and the shared
+count of points it has done, so nothing the monitor does can slow the loop down or stop it (except Stop).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+WINDOW_S = 10.0      # the strip charts show the last WINDOW_S seconds
+POINTS = 400         # per signal and frame: min/max pairs of POINTS/2 buckets (peaks stay visible)
+
+
+def groups_for(signals: list[str], requested: dict | None) -> dict[str, list[str]]:
+    """The strip charts: the scenario's log.monitor groups (label: [signal or 'a - b']) whose signals are
+    logged; without them, one chart per FMU (and one for the excitations)."""
+    def available(ref: str) -> bool:
+        return all(part.strip() in signals for part in ref.split(" - "))
+    if requested:
+        chosen = {label: [r for r in refs if available(r)] for label, refs in requested.items()}
+        return {label: refs for label, refs in chosen.items() if refs}
+    by_fmu: dict[str, list[str]] = {}
+    for ref in signals:
+        by_fmu.setdefault(ref.partition(".")[0] if "." in ref else "excitations", []).append(ref)
+    return by_fmu
+
+
+def decimate(values: np.ndarray, start: int, points: int = POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """Row indices and values of a min/max envelope of ``values`` (rows start ...): each of points/2 buckets
+    gives its minimum and maximum in the order they occur, so a spike is never stepped over."""
+    n = len(values)
+    stride = max(1, math.ceil(2 * n / points))
+    if stride == 1:
+        return np.arange(start, start + n), values
+    buckets = n // stride
+    blocks = values[:buckets * stride].reshape(buckets, stride)
+    lo, hi = blocks.argmin(axis=1), blocks.argmax(axis=1)
+    picks = (np.sort(np.stack([lo, hi], axis=1), axis=1) + (np.arange(buckets) * stride)[:, None]).ravel()
+    if buckets * stride < n:  # the newest rows, not a whole bucket yet
+        picks = np.append(picks, n - 1)
+    return start + picks, values[picks]
+
+
+class Feed:
+    """Common part: signals by name, rows of dt seconds; subclasses say how many rows exist and read them."""
+
+    def __init__(self, signals: list[str], dt: float, n_rows: int, groups: dict[str, list[str]],
+                 interlocks: list[dict]):
+        self.signals, self.dt, self.n_rows = signals, dt, n_rows
+        self.groups = groups
+        self.interlocks = interlocks  # {signal, minus, limit, action}
+        self.state, self.reason = "running", ""
+        self.stop = None  # set by a live run: asks the run to stop
+
+    def rows_done(self) -> int:
+        raise NotImplementedError
+
+    def column(self, ref: str, start: int, stop: int) -> np.ndarray:
+        raise NotImplementedError
+
+    def signal(self, ref: str, start: int, stop: int) -> np.ndarray:
+        parts = [p.strip() for p in ref.split(" - ")]
+        out = np.array(self.column(parts[0], start, stop), dtype=float)
+        for p in parts[1:]:
+            out -= self.column(p, start, stop)
+        return out
+
+    def frame(self, t_end: float | None = None, window: float = WINDOW_S) -> dict:
+        """Everything the page shows at time t_end (None: the newest row)."""
+        done = self.rows_done()
+        end = done if t_end is None else min(done, int(round(t_end / self.dt)) + 1)
+        begin = max(0, end - max(1, int(round(window / self.dt))))
+        charts = {}
+        for k, (label, refs) in enumerate(self.groups.items()):
+            data = {}
+            for j, ref in enumerate(refs):
+                rows, values = decimate(self.signal(ref, begin, end), begin)
+                data[f"t{j}"], data[f"y{j}"] = _finite_list(rows * self.dt), _finite_list(values)
+            charts[f"chart{k}"] = data
+        return {"t": max(end - 1, 0) * self.dt, "dt": self.dt, "rows": end, "n_rows": self.n_rows, "state": self.state,
+                "reason": self.reason, "charts": charts, "interlocks": self._interlock_values(end),
+                "realtime": self.realtime()}
+
+    def _interlock_values(self, end: int) -> list[dict]:
+        out = []
+        for il in self.interlocks:
+            refs = [il["signal"]] + ([il["minus"]] if il.get("minus") else [])
+            name = " - ".join(refs)
+            value = None
+            if end > 0 and all(r in self.signals for r in refs):
+                value = float(abs(self.signal(name, end - 1, end)[0]))
+            out.append({"signal": name, "limit": il["limit"], "action": il["action"],
+                        "value": value if value is None or math.isfinite(value) else None})
+        return out
+
+    def realtime(self) -> dict | None:
+        return None
+
+
+def _finite_list(x: np.ndarray) -> list:
+    """JSON has no NaN: a non-finite value is a gap in the line."""
+    return [float(v) if math.isfinite(v) else None for v in np.asarray(x, dtype=float)]
+
+
+class LiveFeed(Feed):
+    """A run going on: the stepping process logs into a .npy memory map and keeps the number of communication
+    points done in ``progress[0]``; until the runner attaches them, the run has not started."""
+
+    def __init__(self, system, groups: dict):
+        super().__init__(list(system.log), system.tau * system.log_every,
+                         (system.n_points - 1) // system.log_every + 1, groups,
+                         [{"signal": il.signal, "minus": il.minus, "limit": il.limit, "action": il.action}
+                          for il in system.interlocks])
+        self.system = system
+        self.columns = {ref: j for j, ref in enumerate(r for r in system.log if r not in system.excitations)}
+        self.log_file = self.progress = self.log = None
+
+    def attach(self, log_file: Path, progress: np.ndarray, stop) -> None:
+        self.log_file, self.progress, self.stop = Path(log_file), progress, stop
+
+    def rows_done(self) -> int:
+        if self.progress is None:
+            return 0
+        every = self.system.log_every
+        return min(self.n_rows, (int(self.progress[0]) + every - 1) // every)
+
+    def _open(self):
+        if self.log is None and self.log_file is not None and self.log_file.exists():
+            try:
+                self.log = np.load(self.log_file, mmap_mode="r")
+            except (ValueError, OSError):  # the header is being written
+                return None
+        return self.log
+
+    def column(self, ref: str, start: int, stop: int) -> np.ndarray:
+        if ref in self.columns:
+            log = self._open()
+            return np.zeros(stop - start) if log is None else log[start:stop, self.columns[ref]]
+        return self.system.excitations[ref][0][::self.system.log_every][start:stop]
+
+
+class ReplayFeed(Feed):
+    """A stored run folder (complete or interrupted): its time histories and run.json."""
+
+    def __init__(self, folder: Path):
+        folder = Path(folder)
+        try:
+            run = json.loads((folder / "run.json").read_text())
+        except (OSError, ValueError) as e:
+            raise ValueError(f"{folder}: not a run folder (no readable run.json: {e})") from None
+        name = run.get("timeseries")
+        if not name or not (folder / name).is_file():
+            raise ValueError(f"{folder}: the run has no time histories to replay (run.json status "
+                             f"'{run.get('status')}'; `rths recover` rebuilds them from an interrupted run's log)")
+        self.data = _read_timeseries(folder / name)
+        time = self.data.pop("time")
+        dt = float(time[1] - time[0]) if len(time) > 1 else float(run.get("tau", 1.0))
+        scenario = run.get("scenario") or {}
+        interlocks = [{"signal": il.get("signal"), "minus": il.get("minus"), "limit": il.get("limit"),
+                       "action": il.get("action", "abort")} for il in scenario.get("interlocks") or []
+                      if isinstance(il, dict)]
+        signals = list(self.data)
+        super().__init__(signals, dt, len(time), groups_for(signals, (scenario.get("log") or {}).get("monitor")),
+                         interlocks)
+        self.state, self.reason, self.run = run.get("status", "unknown"), run.get("reason", ""), run
+
+    def rows_done(self) -> int:
+        return self.n_rows
+
+    def column(self, ref: str, start: int, stop: int) -> np.ndarray:
+        return self.data[ref][start:stop]
+
+    def realtime(self) -> dict | None:
+        rt = (self.run.get("timings") or {}).get("realtime")
+        return _realtime_summary(rt) if rt else None
+
+
+def _realtime_summary(rt: dict) -> dict:
+    late = rt.get("lateness_us") or {}
+    return {"missed": rt.get("missed"), "steps": rt.get("steps"), "lateness_p50_us": late.get("p50"),
+            "lateness_p99_us": late.get("p99"), "lateness_max_us": late.get("max")}
+
+
+def _read_timeseries(path: Path) -> dict[str, np.ndarray]:
+    if path.suffix == ".parquet":
+        import pyarrow.parquet as pq
+        table = pq.read_table(path)
+        return {name: table.column(name).to_numpy() for name in table.column_names}
+    with open(path) as f:
+        names = f.readline().strip().split(",")
+    values = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    return {name: values[:, j] for j, name in enumerate(names)}
