@@ -14,25 +14,34 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.monitor.feed import POINTS, decimate
+from orchestrator.monitor.feed import POINTS, envelope
 
 REPO = Path(__file__).resolve().parents[1]
 ELCENTRO = REPO / "scenarios" / "elcentro_case4_damaged.yaml"
 
 
-def test_decimation_keeps_every_peak():
+def test_envelope_keeps_every_peak_of_every_signal():
     rng = np.random.default_rng(3)
-    x = rng.normal(size=100_003)
-    x[77_777] = 25.0  # a spike a stride would step over
-    rows, values = decimate(x, 1000)
-    assert len(values) <= POINTS + 1
-    assert np.all(np.diff(rows) > 0) and rows[0] >= 1000 and rows[-1] == 1000 + len(x) - 1
-    np.testing.assert_array_equal(values, x[rows - 1000])
+    x = rng.normal(size=(100_003, 2))
+    x[77_777, 1] = 25.0  # a spike a stride would step over
+    rows, values = envelope(np.ascontiguousarray(x.T), 1000)
+    values = values.T
+    assert len(values) <= POINTS + 1 and values.shape[1] == 2
+    assert np.all(np.diff(rows) > 0) and rows[0] == 1000 and rows[-1] == 1000 + len(x) - 1
     stride = int(np.ceil(2 * len(x) / POINTS))
-    blocks = x[:len(x) // stride * stride].reshape(-1, stride)
-    np.testing.assert_array_equal(np.sort(values[:-1].reshape(-1, 2), axis=1),
-                                  np.stack([blocks.min(1), blocks.max(1)], axis=1))
-    assert values.max() == 25.0
+    blocks = x[:len(x) // stride * stride].reshape(-1, stride, 2)
+    pairs = np.sort(values[:-1].reshape(-1, 2, 2), axis=1)  # bucket, (min, max), signal
+    np.testing.assert_array_equal(pairs[:, 0], blocks.min(axis=1))
+    np.testing.assert_array_equal(pairs[:, 1], blocks.max(axis=1))
+    assert values[:, 1].max() == 25.0
+    k = 77_777 // stride  # within its bucket the spike comes second when the minimum came first
+    order = np.argmin(blocks[k, :, 1]) < np.argmax(blocks[k, :, 1])
+    assert values[2 * k + int(order), 1] == 25.0
+
+
+def _decode(b64: str, dtype) -> np.ndarray:
+    import base64
+    return np.frombuffer(base64.b64decode(b64), dtype=dtype)
 
 
 def _chromium():
@@ -73,7 +82,7 @@ def _wait(condition, what: str, seconds: float = 60.0):
 
 
 CHART_POINTS = "const d = Bokeh.documents; if (!d.length) return 0; const s = d[d.length-1].get_model_by_name('chart0');" \
-               " return s ? s.data.t0.length : 0;"
+               " return s ? s.data.t.length : 0;"
 
 
 def _monitor_url(proc) -> str:
@@ -182,7 +191,7 @@ def test_replay_serves_a_stored_run_at_the_time_asked(tmp_path):
         server.close()
     assert frame["state"] == "complete"
     assert abs(frame["t"] - 5.5) < frame["dt"]
-    t = frame["charts"]["chart0"]["t0"]
+    t = _decode(frame["charts"]["chart0"]["t"], "<f8")
     assert 0 < len(t) <= POINTS + 1 and t[-1] == pytest.approx(frame["t"]) and t[0] >= 5.5 - 10.0
 
 

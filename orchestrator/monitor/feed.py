@@ -6,6 +6,7 @@ count of points it has done, so nothing the monitor does can slow the loop down 
 
 from __future__ import annotations
 
+import base64
 import json
 import math
 from pathlib import Path
@@ -30,20 +31,28 @@ def groups_for(signals: list[str], requested: dict | None) -> dict[str, list[str
     return by_fmu
 
 
-def decimate(values: np.ndarray, start: int, points: int = POINTS) -> tuple[np.ndarray, np.ndarray]:
-    """Row indices and values of a min/max envelope of ``values`` (rows start ...): each of points/2 buckets
-    gives its minimum and maximum in the order they occur, so a spike is never stepped over."""
-    n = len(values)
+def envelope(block: np.ndarray, start: int, points: int = POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """A min/max envelope of the rows ``start ...`` of ``block`` (signals x rows): points/2 buckets, each giving
+    its minimum and maximum in the order they occur, so that a spike is never stepped over. Returns the row
+    of each point (shared by the signals: a bucket's first row and its middle) and the values."""
+    n = block.shape[1]
     stride = max(1, math.ceil(2 * n / points))
     if stride == 1:
-        return np.arange(start, start + n), values
+        return np.arange(start, start + n), block
     buckets = n // stride
-    blocks = values[:buckets * stride].reshape(buckets, stride)
-    lo, hi = blocks.argmin(axis=1), blocks.argmax(axis=1)
-    picks = (np.sort(np.stack([lo, hi], axis=1), axis=1) + (np.arange(buckets) * stride)[:, None]).ravel()
-    if buckets * stride < n:  # the newest rows, not a whole bucket yet
-        picks = np.append(picks, n - 1)
-    return start + picks, values[picks]
+    blocks = block[:, :buckets * stride].reshape(len(block), buckets, stride)
+    lo, hi = blocks.argmin(axis=2), blocks.argmax(axis=2)
+    low, high = np.take_along_axis(blocks, lo[..., None], 2)[..., 0], np.take_along_axis(blocks, hi[..., None], 2)[..., 0]
+    values = np.stack([np.where(lo <= hi, low, high), np.where(lo <= hi, high, low)], axis=2).reshape(len(block), -1)
+    rows = (start + np.arange(buckets)[:, None] * stride + np.array([0, stride // 2])).ravel()
+    if buckets * stride < n:  # the newest row, before its bucket is whole
+        rows, values = np.append(rows, start + n - 1), np.hstack([values, block[:, -1:]])
+    return rows, values
+
+
+def _b64(x: np.ndarray, dtype) -> str:
+    """Typed-array payload for BokehJS (a tenth of the cost of JSON numbers; NaN stays a gap)."""
+    return base64.b64encode(np.ascontiguousarray(x, dtype=dtype).tobytes()).decode()
 
 
 class Feed:
@@ -76,12 +85,11 @@ class Feed:
         end = done if t_end is None else min(done, int(round(t_end / self.dt)) + 1)
         begin = max(0, end - max(1, int(round(window / self.dt))))
         charts = {}
-        for k, (label, refs) in enumerate(self.groups.items()):
-            data = {}
-            for j, ref in enumerate(refs):
-                rows, values = decimate(self.signal(ref, begin, end), begin)
-                data[f"t{j}"], data[f"y{j}"] = _finite_list(rows * self.dt), _finite_list(values)
-            charts[f"chart{k}"] = data
+        for k, refs in enumerate(self.groups.values()):
+            block = np.vstack([self.signal(ref, begin, end) for ref in refs])
+            rows, values = envelope(block, begin)
+            charts[f"chart{k}"] = {"t": _b64(rows * self.dt, "<f8"),
+                                   **{f"y{j}": _b64(values[j], "<f4") for j in range(len(refs))}}
         return {"t": max(end - 1, 0) * self.dt, "dt": self.dt, "rows": end, "n_rows": self.n_rows, "state": self.state,
                 "reason": self.reason, "charts": charts, "interlocks": self._interlock_values(end),
                 "realtime": self.realtime()}
@@ -100,11 +108,6 @@ class Feed:
 
     def realtime(self) -> dict | None:
         return None
-
-
-def _finite_list(x: np.ndarray) -> list:
-    """JSON has no NaN: a non-finite value is a gap in the line."""
-    return [float(v) if math.isfinite(v) else None for v in np.asarray(x, dtype=float)]
 
 
 class LiveFeed(Feed):

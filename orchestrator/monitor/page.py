@@ -47,13 +47,22 @@ const TOKEN = __TOKEN__, REPLAY = __REPLAY__, ITEM = __ITEM__;
 const $ = (id) => document.getElementById(id);
 let doc = null, ws = null, ended = false;
 Bokeh.embed.embed_item(ITEM, "plots").then(() => { doc = Bokeh.documents[Bokeh.documents.length - 1]; connect(); });
+function decode(b64, Type) {
+  const text = atob(b64), bytes = new Uint8Array(text.length);
+  for (let i = 0; i < text.length; i++) bytes[i] = text.charCodeAt(i);
+  return new Type(bytes.buffer);
+}
 function fmt(x, d) { return x === null || x === undefined ? "–" : Number(x).toPrecision(d || 4); }
 function show(f) {
   $("state").textContent = f.state; $("state").className = f.state;
   $("time").textContent = f.t.toFixed(3); $("step").textContent = f.rows; $("steps").textContent = f.n_rows;
   $("reason").textContent = f.reason || "";
   $("progress").style.width = (100 * f.rows / Math.max(1, f.n_rows)) + "%";
-  for (const [name, data] of Object.entries(f.charts)) { const s = doc.get_model_by_name(name); if (s) s.data = data; }
+  for (const [name, data] of Object.entries(f.charts)) {
+    const s = doc.get_model_by_name(name), columns = {};
+    for (const [key, b64] of Object.entries(data)) columns[key] = decode(b64, key === "t" ? Float64Array : Float32Array);
+    if (s) s.data = columns;
+  }
   let rows = "<tr><th>signal</th><th>|value|</th><th>limit</th><th>action</th></tr>";
   for (const il of f.interlocks) {
     const tripped = il.value !== null && il.value >= il.limit;
@@ -99,11 +108,11 @@ def charts(groups: dict[str, list[str]]):
     from bokeh.plotting import figure
     figures = []
     for k, (label, refs) in enumerate(groups.items()):
-        source = ColumnDataSource(name=f"chart{k}", data={c: [] for j in range(len(refs)) for c in (f"t{j}", f"y{j}")})
+        source = ColumnDataSource(name=f"chart{k}", data={"t": [], **{f"y{j}": [] for j in range(len(refs))}})
         fig = figure(height=175, sizing_mode="stretch_width", title=label, x_axis_label="time (s)",
                      tools="xpan,xwheel_zoom,reset,save", output_backend="canvas")
         for j, ref in enumerate(refs):
-            fig.line(f"t{j}", f"y{j}", source=source, legend_label=ref, color=Category10_10[j % 10], line_width=1.4)
+            fig.line("t", f"y{j}", source=source, legend_label=ref, color=Category10_10[j % 10], line_width=1.4)
         fig.legend.location, fig.legend.label_text_font_size = "top_left", "8pt"
         fig.legend.background_fill_alpha, fig.legend.padding, fig.legend.spacing = 0.6, 2, 0
         fig.title.text_font_size = "10pt"
