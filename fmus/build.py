@@ -18,8 +18,6 @@ from pathlib import Path
 
 from .model import Model, generate_header, generate_model_description, load_model, model_folders, model_inputs
 
-REPO_DIR = Path(__file__).resolve().parent.parent
-DEFAULT_BUILD_DIR = REPO_DIR / "build" / "fmus"
 CFLAGS = ["-std=c99", "-O3", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra", "-pedantic"]
 
 
@@ -37,8 +35,17 @@ def fmi_platform() -> str:
     return "win" + bits
 
 
-def build_dir() -> Path:
-    return Path(os.environ.get("RTHS_FMU_DIR", DEFAULT_BUILD_DIR))
+def cache_dir() -> Path:
+    """Where built FMUs are kept: $RTHS_FMU_CACHE, else the user's cache folder (e.g. ~/.cache/rths/fmus)."""
+    if os.environ.get("RTHS_FMU_CACHE"):
+        return Path(os.environ["RTHS_FMU_CACHE"])
+    from platformdirs import user_cache_dir
+    return Path(user_cache_dir("rths", appauthor=False)) / "fmus"
+
+
+def cached_folder(name: str, fingerprint: str) -> Path:
+    """One folder per model and source fingerprint: two checkouts or versions never share a stale FMU."""
+    return cache_dir() / f"{name}-{fingerprint[:16]}"
 
 
 def _fingerprint(folder: Path) -> str:
@@ -74,18 +81,21 @@ def _compile(model: Model, stage: Path) -> str:
 
 
 def build_model(model: Model, out_dir: Path | None = None, force: bool = False) -> tuple[Path, bool, str]:
-    """Build ``<out_dir>/<name>.fmu``. Returns (path, rebuilt, compiler warnings)."""
-    out_dir = Path(out_dir or build_dir())
+    """Build ``<out_dir>/<name>.fmu`` (default: the cache folder of its fingerprint). Returns (path, rebuilt,
+    compiler warnings)."""
+    fingerprint = _fingerprint(model.folder)
+    out_dir = Path(out_dir or cached_folder(model.name, fingerprint))
     out_dir.mkdir(parents=True, exist_ok=True)
     fmu = out_dir / f"{model.name}.fmu"
     stamp = out_dir / f".{model.name}.fingerprint"
-    fingerprint = _fingerprint(model.folder)
     if not force and _up_to_date(fmu, stamp, fingerprint):
         return fmu, False, ""
     with tempfile.TemporaryDirectory(prefix=f"rths-{model.name}-") as tmp:
         stage = Path(tmp) / "fmu"
         warnings = _compile(model, stage)
-        partial = fmu.with_suffix(".fmu.part")
+        # a private partial file: processes building the same FMU at once never write into each other's
+        with tempfile.NamedTemporaryFile(dir=out_dir, prefix=f".{model.name}-", suffix=".fmu.part", delete=False) as f:
+            partial = Path(f.name)
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
             for path in sorted(stage.rglob("*")):
                 if path.is_file():
@@ -94,8 +104,11 @@ def build_model(model: Model, out_dir: Path | None = None, force: bool = False) 
                     info.compress_type = zipfile.ZIP_DEFLATED
                     info.external_attr = 0o644 << 16
                     zf.writestr(info, path.read_bytes())
+        partial.chmod(0o644)
         partial.replace(fmu)  # atomic: a crash never leaves a half-written .fmu
-    stamp.write_text(fingerprint)
+    stamp_part = stamp.with_name(f"{stamp.name}.{os.getpid()}.part")
+    stamp_part.write_text(fingerprint)
+    stamp_part.replace(stamp)
     return fmu, True, warnings
 
 
@@ -117,8 +130,9 @@ def fmu_path(name: str) -> Path:
     folder = next((f for f in model_folders() if f.name == name), None)
     if folder is None:
         raise KeyError(name)
-    fmu = build_dir() / f"{name}.fmu"
-    if _up_to_date(fmu, build_dir() / f".{name}.fingerprint", _fingerprint(folder)):
+    fingerprint = _fingerprint(folder)
+    fmu = cached_folder(name, fingerprint) / f"{name}.fmu"
+    if _up_to_date(fmu, fmu.with_name(f".{name}.fingerprint"), fingerprint):
         return fmu
     path, _, _ = build_model(load_model(folder))
     return path

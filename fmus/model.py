@@ -33,7 +33,9 @@ from xml.sax.saxutils import quoteattr
 
 import yaml
 
-MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+from .project import project_path
+
+MODELS_DIR = project_path("models")
 RUNTIME_DIR = MODELS_DIR / "runtime"
 COMMON_DIR = MODELS_DIR / "common"  # equations shared by several models (header-only)
 TAU = 1.0 / 4096.0

@@ -31,8 +31,11 @@ def _progress_bar(total_label: str, unit: str = "step", delay: float = 2.0):
 
 def cmd_run(args) -> int:
     from .benchmark import criteria as j_criteria, tracking
+    from .benchmark.expand import shared_value_warnings
     from .runner import load_scenario, run_scenario
     scenario = load_scenario(Path(args.scenario), args.set)
+    for line in shared_value_warnings(scenario.data, {n: p for n, (_, p) in scenario.system.fmus.items()}):
+        print(f"rths: warning: {line}", file=sys.stderr)
     if args.csv:
         scenario.output["format"] = "csv"
     if args.no_plots:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import os
 import platform
+import re
 import sys
 from importlib import metadata
 from pathlib import Path
@@ -57,30 +58,67 @@ def start(folder: Path, scenario) -> None:
     _write_json(folder / "run.json", {"status": "running", "scenario": scenario.data})
 
 
-def write_timeseries(folder: Path, columns: dict[str, np.ndarray], fmt: str) -> str:
-    """Parquet (pyarrow, no dictionary encoding: floats rarely repeat and encoding them costs 10x the write)
-    or CSV with every digit; written to a .part file and renamed, so a file that exists is whole."""
-    name = "timeseries.parquet" if fmt == "parquet" else "timeseries.csv"
+TIMESERIES_FILES = {"parquet": "timeseries.parquet", "csv": "timeseries.csv", "mat": "timeseries.mat"}
+MATLAB_NAME_LENGTH = 63  # MATLAB's namelengthmax
+
+
+def write_timeseries(folder: Path, columns: dict[str, np.ndarray], fmt: str, precision: str = "float64") -> str:
+    """The time histories as Parquet, CSV with every digit, or a MATLAB .mat file, the signals in float64 or
+    float32 (time stays float64: float32 would blur tau at 90 s); written to a .part file and renamed, so a
+    file that exists is whole. Returns the file name."""
+    name = TIMESERIES_FILES[fmt]
     tmp = folder / (name + ".part")
-    if fmt == "parquet":
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-        arrays = [np.ascontiguousarray(v, dtype=float) for v in columns.values()]
-        # from_buffers: pa.array(ndarray) would import pandas, a third of a second for nothing
-        table = pa.Table.from_arrays([pa.Array.from_buffers(pa.float64(), len(a), [None, pa.py_buffer(a)])
-                                      for a in arrays], names=list(columns))
-        pq.write_table(table, tmp, compression="zstd", use_dictionary=False)
-    else:
-        np.savetxt(tmp, np.column_stack(list(columns.values())) if columns else np.empty((0, 0)), delimiter=",",
-                   fmt="%.17g", header=",".join(columns), comments="")
+    arrays = {k: np.ascontiguousarray(v, dtype="float64" if k == "time" else precision) for k, v in columns.items()}
+    {"parquet": _write_parquet, "csv": _write_csv, "mat": _write_mat}[fmt](tmp, arrays)
     os.replace(tmp, folder / name)
     return name
+
+
+def _write_parquet(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """zstd over byte-stream-split floats (the bytes of each significance together compress well); no
+    dictionary encoding: floats rarely repeat and encoding them costs 10x the write."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    # from_buffers: pa.array(ndarray) would import pandas, a third of a second for nothing
+    table = pa.Table.from_arrays([pa.Array.from_buffers(pa.from_numpy_dtype(a.dtype), len(a), [None, pa.py_buffer(a)])
+                                  for a in arrays.values()], names=list(arrays))
+    pq.write_table(table, path, compression="zstd", use_dictionary=False, use_byte_stream_split=True)
+
+
+def _write_csv(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    digits = ["%.9g" if a.dtype == np.float32 else "%.17g" for a in arrays.values()]  # enough to round-trip
+    np.savetxt(path, np.column_stack(list(arrays.values())) if arrays else np.empty((0, 0)), delimiter=",",
+               fmt=digits or "%.17g", header=",".join(arrays), comments="")
+
+
+def matlab_names(signals) -> dict[str, str]:
+    """signal -> a unique valid MATLAB variable name: numerical_substructure.x[1] -> numerical_substructure_x_1."""
+    out: dict[str, str] = {}
+    for signal in signals:
+        base = re.sub(r"_+", "_", re.sub(r"[^A-Za-z0-9_]", "_", signal)).strip("_") or "signal"
+        base = base if base[0].isalpha() else "s_" + base
+        candidate, n = base[:MATLAB_NAME_LENGTH], 1
+        while candidate in out.values():
+            n += 1
+            candidate = f"{base[:MATLAB_NAME_LENGTH - len(str(n)) - 1]}_{n}"
+        out[signal] = candidate
+    return out
+
+
+def _write_mat(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """One column vector per signal and ``signal_names``, an N x 2 cell {MATLAB name, signal name}."""
+    from scipy.io import savemat
+    names = matlab_names(arrays)
+    table = np.array([[m, s] for s, m in names.items()], dtype=object).reshape(-1, 2)
+    with open(path, "wb") as f:
+        savemat(f, {**{names[k]: v for k, v in arrays.items()}, "signal_names": table}, do_compression=True,
+                oned_as="column")
 
 
 def write(folder: Path, scenario, result, criteria: dict | None, fmus_info: dict) -> dict:
     every = scenario.output["every"]
     columns = {"time": result.time[::every], **{k: v[::every] for k, v in result.signals.items()}}
-    name = write_timeseries(folder, columns, scenario.output["format"])
+    name = write_timeseries(folder, columns, scenario.output["format"], scenario.output.get("precision", "float64"))
     if criteria is not None:
         _write_json(folder / "criteria.json", criteria)
     plots = plot(folder, result, scenario) if scenario.output.get("plots", True) else []

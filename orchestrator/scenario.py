@@ -26,7 +26,7 @@ TOP_KEYS = {"extends", "description", "tau", "stop_time", "benchmark", "values",
             "evaluation", "output", "provenance", "interlocks"}
 INTERLOCK_KEYS = {"signal", "minus", "limit", "action", "optional"}
 FMU_KEYS = {"model", "fmu", "parameters", "use", "rate", "map"}
-OUTPUT_KEYS = {"folder", "format", "plots"}
+OUTPUT_KEYS = {"folder", "format", "precision", "plots"}
 LOG_KEYS = {"signals", "optional", "every"}
 EVALUATION_KEYS = {"criteria", "designated", "reference", "experimental", "tracking"}
 
@@ -468,10 +468,12 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
             continue
         interlocks.append((Interlock(refs[0], float(il["limit"]), il.get("action", "abort"), refs[1]),
                            bool(il.get("optional", False))))
-    output = {"folder": "runs/latest", "format": "parquet", "plots": True, **section("output", dict, {})}
+    output = {"folder": "runs/latest", "format": "parquet", "precision": "float64", "plots": True,
+              **section("output", dict, {})}
     unknown_keys(output, OUTPUT_KEYS, "output")
-    if output["format"] not in ("parquet", "csv"):
-        problem("output.format", f"expected parquet or csv, got {output['format']!r}")
+    for key, choices in (("format", ("parquet", "csv", "mat")), ("precision", ("float64", "float32"))):
+        if output[key] not in choices:
+            problem(f"output.{key}", f"expected {' or '.join(choices)}, got {output[key]!r}")
 
     if problems:
         raise ScenarioError(problems)

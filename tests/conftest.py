@@ -1,4 +1,5 @@
-"""Shared fixtures: built FMUs, the benchmark data folder, and a small stepper for one FMU."""
+"""Shared fixtures: built FMUs, the benchmark data folder (package data: always there), and a small stepper
+for one FMU."""
 
 from __future__ import annotations
 
@@ -10,10 +11,11 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
 from fmus.build import builtin_names, fmu_path
+from orchestrator.benchmark.expand import PACKAGE_DATA
 
 TAU = 1.0 / 4096.0
 REPO = Path(__file__).resolve().parents[1]
-DATA = REPO.parent / "shared" / "data"
+DATA = PACKAGE_DATA
 
 
 @pytest.fixture(scope="session")

@@ -84,7 +84,6 @@ def test_missing_record():
         exc.read_record("/nonexistent/record.csv")
 
 
-@pytest.mark.skipif(not (DATA / "ground_motions" / "elcentro.csv").exists(), reason="benchmark data not beside")
 def test_benchmark_records_have_the_documented_peaks():
     """vrths-benchmark.md §4.1: peak |a| unscaled and t_end of the three records."""
     for name, peak, t_end in (("elcentro", 3.1349, 41.18), ("kobe", 6.3298, 50.94), ("morgan", 2.3892, 39.97)):

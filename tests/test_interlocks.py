@@ -6,10 +6,8 @@ import sys
 
 import pytest
 
-from conftest import DATA, REPO
+from conftest import REPO
 
-pytestmark = pytest.mark.skipif(not (DATA / "ground_motions" / "elcentro.csv").exists(),
-                                reason="benchmark data not beside the repository")
 
 
 def run(tmp_path, interlocks, *sets, stop_time=8.0):

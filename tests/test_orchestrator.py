@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import DATA, REPO
+from conftest import REPO
 from orchestrator.master import Connection, System, WiringError, run
 from orchestrator.runner import load_scenario, run_scenario
 from orchestrator.scenario import ScenarioError
@@ -95,7 +95,6 @@ def test_cli_fmus_list():
     assert out.returncode == 0 and "adaptive_smc" in out.stdout and "plant" in out.stdout
 
 
-@pytest.mark.skipif(not (DATA / "ground_motions" / "elcentro.csv").exists(), reason="benchmark data not beside")
 def test_elcentro_case4_damaged_reproduces_the_monolithic_reference(tmp_path):
     """rths run prints J1-J9; x_hat criteria within 0.15 pp of seed-method.md §5.8 (case 4, Damaged w/ d)."""
     out = rths("run", str(REPO / "scenarios" / "elcentro_case4_damaged.yaml"), "--out", str(tmp_path), "--quiet")
@@ -110,7 +109,6 @@ def test_elcentro_case4_damaged_reproduces_the_monolithic_reference(tmp_path):
         assert (tmp_path / png).stat().st_size > 10_000
 
 
-@pytest.mark.skipif(not (DATA / "ground_motions" / "elcentro.csv").exists(), reason="benchmark data not beside")
 def test_case4_intact_reproduces_the_monolithic_reference():
     scenario = load_scenario(REPO / "scenarios" / "elcentro_case4_damaged.yaml",
                              ["benchmark.structure=intact_without_damper"])

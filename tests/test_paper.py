@@ -7,14 +7,12 @@ import sys
 
 import pytest
 
-from conftest import DATA, REPO
+from conftest import REPO
 from orchestrator.benchmark.criteria import NAMES
 from orchestrator.compare import compare, read_table
 from orchestrator.runner import load_scenario, run_scenario
 
 BASELINES = REPO / "scenarios" / "baselines"
-pytestmark = pytest.mark.skipif(not (DATA / "ground_motions" / "elcentro.csv").exists(),
-                                reason="benchmark data not beside the repository")
 
 
 @pytest.fixture(scope="module")

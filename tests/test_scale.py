@@ -9,10 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import DATA
 
-pytestmark = pytest.mark.skipif(not (DATA / "ground_motions" / "elcentro.csv").exists(),
-                                reason="benchmark data not beside the repository")
 SWEEP = """benchmark: {controller: adaptive_smc, excitation: elcentro, structure: damaged_with_damper, case: 4}
 scenario: {stop_time: 8.0}
 """

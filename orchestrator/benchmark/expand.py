@@ -3,17 +3,19 @@
     benchmark:
       structure: damaged_with_damper   # intact_without_damper | intact_with_damper | damaged_with_damper
       case: 4                          # partitioning (building) case 1-4
-      excitation: chirp_0.1_40         # elcentro | kobe | morgan | chirp_0.1_40 | chirp_0_10 | {record: file}
+      excitation: chirp_0.1_40         # elcentro | kobe | morgan | chirp_0.1_40 | chirp_0_10 | {type: record, file: ...}
       plant: nominal                   # nominal | {perturbation_seed: N}
       controller: adaptive_smc         # adaptive_smc | smc (V-SMC) | pi_p (the benchmark's sample controller)
-      configuration: paper             # paper | paper_calibrated (seed-method.md §5.9)
+      configuration: paper             # paper | paper_calibrated (the project's calibrated preset, see the docs)
       command_coupling: u              # u: the plant applies the command filter to the adjusted command
                                        # u_held: the same, u held over each step (a plant sampling it once)
                                        # y_gc_held: the actuator command y_gc, held over each step (a D/A)
       inner_rate: 1                    # controller and plant exchange N times per step of tau (multi-rate)
+      damper_voltage: 1.0              # the MR damper's voltage (V), in the plant and the reference alike
 
 The result is an ordinary explicit scenario (the master does not know it came from here). The coupling
-defaults are the ones that reproduce the benchmark's continuous-time semantics (vrths-benchmark.md §10.1):
+defaults are the ones that reproduce the continuous-time semantics of the benchmark's Simulink model (Silva et
+al. (2020), Benchmark control problem for real-time hybrid simulation, Mechanical Systems and Signal Processing):
 x_d, v_d, a_d exact from the numerical substructure's output derivatives, x_m extrapolated linearly, the
 adjusted command u extrapolated linearly into the plant, which applies the command filter itself.
 """
@@ -24,15 +26,16 @@ import os
 from pathlib import Path
 
 from .building_cases import BUILDING_CASES
+
 from .perturbation import draw
 
-REPO_DIR = Path(__file__).resolve().parents[2]
+PACKAGE_DATA = Path(__file__).resolve().parent / "data"  # the benchmark's records and building cases (data/README.md)
 STRUCTURES = {
     "intact_without_damper": {"damper": False, "damage": False},
     "intact_with_damper": {"damper": True, "damage": False},
     "damaged_with_damper": {"damper": True, "damage": True},
 }
-RECORDS = {"elcentro": "elcentro.csv", "kobe": "kobe.csv", "morgan": "morgan.csv"}
+RECORDS = ("elcentro", "kobe", "morgan")  # data/ground_motions/<name>.csv
 CHIRPS = {"chirp_0.1_40": {"f1": 0.1, "f2": 40.0, "T": 90.0}, "chirp_0_10": {"f1": 0.0, "f2": 10.0, "T": 90.0}}
 CONTROLLERS = ("adaptive_smc", "smc", "pi_p")
 COMMAND_COUPLINGS = ("u", "u_held", "y_gc_held")
@@ -48,16 +51,27 @@ CONFIGURATIONS = {
 }
 SCALE = 0.4
 KEYS = {"structure", "case", "excitation", "plant", "controller", "configuration", "noise_seeds", "command_coupling",
-        "inner_rate"}
+        "inner_rate", "damper_voltage"}
+# the values the reference structure shares with the plant: the criteria compare like with like only if equal
+SHARED_GROUPS = ("damper", "damage", "specimen")
 
 
 class BenchmarkError(ValueError):
     pass
 
 
-def data_dir() -> Path:
-    """The benchmark's data folder: $RTHS_DATA_DIR, else shared/data beside the repository."""
-    return Path(os.environ.get("RTHS_DATA_DIR", REPO_DIR.parent / "shared" / "data"))
+def record_names() -> list[str]:
+    """Ground-motion records a compact scenario may name: the benchmark's three, and the user's own
+    $RTHS_DATA_DIR/ground_motions/<name>.csv."""
+    own = Path(os.environ["RTHS_DATA_DIR"]) / "ground_motions" if os.environ.get("RTHS_DATA_DIR") else None
+    names = sorted(p.stem for p in own.glob("*.csv")) if own and own.is_dir() else []
+    return names + [n for n in RECORDS if n not in names]
+
+
+def record_file(name: str) -> Path:
+    """The user's $RTHS_DATA_DIR/ground_motions/<name>.csv if there is one, else the package's."""
+    own = Path(os.environ.get("RTHS_DATA_DIR") or PACKAGE_DATA) / "ground_motions" / f"{name}.csv"
+    return own if own.is_file() else PACKAGE_DATA / "ground_motions" / f"{name}.csv"
 
 
 def _choice(spec: dict, key: str, options, default=None):
@@ -70,12 +84,12 @@ def _choice(spec: dict, key: str, options, default=None):
 def excitation_entry(name_or_spec) -> dict:
     if isinstance(name_or_spec, dict):
         return dict(name_or_spec, scale=name_or_spec.get("scale", SCALE))
-    if name_or_spec in RECORDS:
-        return {"type": "record", "file": str(data_dir() / "ground_motions" / RECORDS[name_or_spec]), "scale": SCALE}
     if name_or_spec in CHIRPS:
         return {"type": "chirp", **CHIRPS[name_or_spec], "scale": SCALE}
+    if isinstance(name_or_spec, str) and name_or_spec in record_names():
+        return {"type": "record", "file": str(record_file(name_or_spec)), "scale": SCALE}
     raise BenchmarkError(f"benchmark.excitation: {name_or_spec!r} is not one of "
-                         f"{list(RECORDS) + list(CHIRPS)} or a mapping such as {{type: record, file: ...}}")
+                         f"{record_names() + list(CHIRPS)} or a mapping such as {{type: record, file: ...}}")
 
 
 def expand(spec: dict) -> dict:
@@ -105,7 +119,10 @@ def expand(spec: dict) -> dict:
     noise = spec.get("noise_seeds", {"x": 1, "F": 2})
 
     building = {k: BUILDING_CASES[case][k] for k in "MKC"}
-    damper = {"damper": structure["damper"], "k_d": configuration["k_d"], "voltage": 1.0}
+    voltage = spec.get("damper_voltage", 1.0)
+    if not (isinstance(voltage, (int, float)) and not isinstance(voltage, bool) and voltage >= 0):
+        raise BenchmarkError(f"benchmark.damper_voltage: expected a number of volts >= 0, got {voltage!r}")
+    damper = {"damper": structure["damper"], "k_d": configuration["k_d"], "voltage": float(voltage)}
     damage = {"damage": structure["damage"], "t_damage": 14.0, "damage_factor": 0.1}
     specimen = {"k_e": drawn["k_e"]}
     plant_parameters = {"command_input": 0 if command == "y_gc_held" else 1, "beta1": drawn["beta1"], "beta2": drawn["beta2"],
@@ -116,7 +133,7 @@ def expand(spec: dict) -> dict:
     elif controller == "smc":
         controller_entry["use"] = ["command_filter"]
     else:
-        plant_parameters["command_gain"] = 1.0261  # the sample controller's plant (vrths-benchmark.md §3.2, §7.5)
+        plant_parameters["command_gain"] = 1.0261  # the benchmark's plant model for its sample controller
     fmus = {
         "numerical_substructure": {"model": "numerical_substructure", "use": ["building", "specimen"]},
         "plant": {"model": "plant", "use": ["command_filter", "damper", "damage", "specimen"],
@@ -165,3 +182,21 @@ def expand(spec: dict) -> dict:
         },
         "provenance": {"benchmark": dict(spec), "perturbation": drawn if seed is not None else "nominal"},
     }
+
+
+def shared_value_warnings(data: dict, parameters: dict[str, dict]) -> list[str]:
+    """One line per value of the damper, damage or specimen the plant and the reference structure are given
+    differently (e.g. --set fmus.plant.parameters.voltage=1.5 changes only the plant): the criteria then
+    compare the test with another structure. data: the resolved scenario; parameters: FMU -> its parameters."""
+    if "benchmark" not in (data.get("provenance") or {}) or not {"plant", "reference"} <= set(parameters):
+        return []
+    plant, reference = parameters["plant"], parameters["reference"]
+    lines = []
+    for group in SHARED_GROUPS:
+        for key in (data.get("values") or {}).get(group) or {}:
+            if key in plant and key in reference and plant[key] != reference[key]:
+                hint = "benchmark.damper_voltage" if key == "voltage" else f"values.{group}.{key}"
+                lines.append(f"the plant and the reference structure differ in {key} (plant {plant[key]!r}, "
+                             f"reference {reference[key]!r}): the criteria compare the test with another "
+                             f"structure; {hint} sets both")
+    return lines
