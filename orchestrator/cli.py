@@ -10,23 +10,10 @@ import argparse
 import sys
 from pathlib import Path
 
+from .progress import progress_display
+from .project_files import file_or_builtin
+
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_OUTSIDE_TOLERANCE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
-
-
-def _progress_bar(total_label: str, unit: str = "step", delay: float = 2.0):
-    from tqdm import tqdm
-    bar = None
-
-    def update(done, total):
-        nonlocal bar
-        if bar is None:
-            bar = tqdm(total=total, desc=total_label, unit=unit, unit_scale=unit == "step", delay=delay,
-                       leave=unit != "step", file=sys.stderr)
-        bar.update(done - bar.n)
-        if done >= total:
-            bar.close()
-
-    return update
 
 
 def cmd_run(args) -> int:
@@ -42,7 +29,7 @@ def cmd_run(args) -> int:
         scenario.output["plots"] = False
     realtime = {"max_misses": args.max_misses} if args.realtime else None
     record, criteria = run_scenario(scenario, Path(args.out) if args.out else None, args.driver,
-                                    progress=None if args.quiet else _progress_bar(Path(args.scenario).stem),
+                                    progress=None if args.quiet else progress_display(Path(args.scenario).stem),
                                     realtime=realtime, isolate=not args.in_process)
     if args.realtime and "realtime" in record["timings"]:
         rt = record["timings"]["realtime"]
@@ -76,7 +63,7 @@ def cmd_sweep(args) -> int:
     from .sweep import run_sweep
     out = Path(args.out) if args.out else Path("runs") / Path(args.sweep).stem
     rows, failed = run_sweep(Path(args.sweep), out, args.jobs,
-                             progress=None if args.quiet else _progress_bar(Path(args.sweep).stem, unit="run", delay=0),
+                             progress=None if args.quiet else progress_display(Path(args.sweep).stem, unit="run", delay=0),
                              executor=args.executor, address=args.address)
     print((out / "criteria.md").read_text())
     print(f"{len(rows) - failed} of {len(rows)} runs complete; table: {out / 'criteria.csv'}")
@@ -169,13 +156,39 @@ def cmd_fmus_info(args) -> int:
     return EXIT_OK
 
 
+def cmd_fmus_cache(args) -> int:
+    import shutil
+    from fmus.build import cache_dir
+    if args.clear:
+        shutil.rmtree(cache_dir(), ignore_errors=True)
+        print(f"cleared {cache_dir()}")
+    else:
+        print(cache_dir())
+    return EXIT_OK
+
+
+def cmd_scenarios(args) -> int:
+    from .project_files import builtin_files, copy_builtin, scenarios_dir
+    if args.copy:
+        if Path(args.copy).exists():
+            print(f"rths: scenarios --copy: {args.copy} exists; give a new folder", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        print(f"copied {scenarios_dir()} to {copy_builtin(Path(args.copy))}")
+        return EXIT_OK
+    print(f"built-in scenarios, sweeps and baselines ({scenarios_dir()}); use them by name, e.g. rths run default:")
+    for name, description in builtin_files():
+        print(f"  {name:32s} {description}")
+    return EXIT_OK
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rths", description="Real-time hybrid simulation from FMI 2.0 co-simulation "
                                 "FMUs. Exit codes: 0 ok, 1 run failed or stopped early, 2 bad input, "
                                 "3 comparison outside tolerance, 130 interrupted.")
     sub = p.add_subparsers(dest="command", required=True)
     r = sub.add_parser("run", help="run a scenario YAML and print J1-J9")
-    r.add_argument("scenario", help="scenario YAML file, or an SSP package (.ssp)")
+    r.add_argument("scenario", type=file_or_builtin,
+                   help="scenario YAML file, an SSP package (.ssp), or a built-in scenario's name (rths scenarios)")
     r.add_argument("--out", help="results folder (default: the scenario's output.folder)")
     r.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
                    help="override a scalar, e.g. --set fmus.plant.parameters.voltage=1.5 (repeatable)")
@@ -199,7 +212,7 @@ def parser() -> argparse.ArgumentParser:
     ex.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", help="override a scenario scalar")
     ex.set_defaults(func=cmd_export_ssp)
     sw = sub.add_parser("sweep", help="run a matrix of benchmark runs and tabulate J1-J9")
-    sw.add_argument("sweep", help="sweep YAML file")
+    sw.add_argument("sweep", type=file_or_builtin, help="sweep YAML file, or a built-in sweep's name, e.g. sweeps/ci")
     sw.add_argument("--out", help="sweep folder (default: runs/<sweep name>); finished runs are not run again")
     sw.add_argument("--jobs", type=int, help="worker processes (default: the number of cores)")
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -210,7 +223,9 @@ def parser() -> argparse.ArgumentParser:
     sw.set_defaults(func=cmd_sweep)
     cp = sub.add_parser("compare", help="compare a criteria table with a baseline; exit 3 outside tolerance")
     cp.add_argument("results", help="criteria.csv or a sweep folder")
-    cp.add_argument("baseline", help="baseline criteria CSV, e.g. scenarios/baselines/published_elcentro.csv")
+    cp.add_argument("baseline", type=file_or_builtin,
+                    help="baseline criteria CSV, e.g. scenarios/baselines/published_elcentro.csv (or by its built-in "
+                         "name, baselines/published_elcentro)")
     cp.add_argument("--tol", help="absolute tolerances, e.g. J2=0.03,J4=0.35 or all=0.15 (default: exact)")
     cp.add_argument("--on", choices=("estimated", "measured", "true"), default="estimated",
                     help="which experimental displacement's criteria (default: estimated)")
@@ -221,15 +236,15 @@ def parser() -> argparse.ArgumentParser:
     rig = sub.add_parser("rig-emulator", help="serve a virtual plant behind the rig_bridge UDP protocol")
     rig.add_argument("--port", type=int, default=47000, help="UDP port (default 47000; 0 picks a free one)")
     rig.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
-    rig.add_argument("--scenario", default=str(Path(__file__).resolve().parents[1] / "scenarios" / "default.yaml"),
-                     help="the scenario whose plant entry is served (default: scenarios/default.yaml)")
+    rig.add_argument("--scenario", type=file_or_builtin, default="default",
+                     help="the scenario whose plant entry is served (default: the built-in default)")
     rig.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", help="override a scenario scalar")
     rig.set_defaults(func=cmd_rig_emulator)
     f = sub.add_parser("fmus", help="build, list and inspect the built-in FMUs")
     fsub = f.add_subparsers(dest="fmus_command", required=True)
     b = fsub.add_parser("build", help="build every FMU (only those whose sources changed)")
     b.add_argument("names", nargs="*", help="models to build (default: all)")
-    b.add_argument("--out", help="folder for <name>.fmu (default: the git-ignored build/fmus)")
+    b.add_argument("--out", help="folder for <name>.fmu (default: the FMU cache, see rths fmus cache)")
     b.add_argument("--force", action="store_true", help="rebuild even if up to date")
     b.set_defaults(func=cmd_fmus_build)
     lst = fsub.add_parser("list", help="name, description and variables of every model")
@@ -240,6 +255,13 @@ def parser() -> argparse.ArgumentParser:
     ref = fsub.add_parser("reference", help="rerun each model's experiment.yaml and rewrite its reference.csv")
     ref.add_argument("names", nargs="*", help="models (default: all)")
     ref.set_defaults(func=cmd_fmus_reference)
+    cache = fsub.add_parser("cache", help="print the folder built FMUs are cached in ($RTHS_FMU_CACHE or the "
+                                          "user cache), or --clear it")
+    cache.add_argument("--clear", action="store_true", help="delete every cached FMU (they are rebuilt when needed)")
+    cache.set_defaults(func=cmd_fmus_cache)
+    sc = sub.add_parser("scenarios", help="list the built-in scenarios, sweeps and baselines, or --copy them")
+    sc.add_argument("--copy", metavar="FOLDER", help="copy them into a new FOLDER, to edit")
+    sc.set_defaults(func=cmd_scenarios)
     info = fsub.add_parser("info", help="model description of a built-in model or an .fmu file")
     info.add_argument("name")
     info.set_defaults(func=cmd_fmus_info)

@@ -9,8 +9,9 @@
         plant: [nominal, 1, 2, 3, 4, 5]      # nominal or a perturbation seed
         configuration: [paper, paper_calibrated]
 
-Coordinates are benchmark keys. Each run's folder is named after its coordinates; a run whose folder holds
-a complete run.json and criteria.json is not run again. ``criteria.csv`` (one row per run: the coordinates,
+Coordinates are benchmark keys. Each run's folder has a short name made from its coordinates (``run-`` and
+a hash of them, so the same coordinates always get the same folder) and ``runs.csv`` maps every folder to
+its coordinates; a run whose folder holds a complete run.json and criteria.json is not run again. ``criteria.csv`` (one row per run: the coordinates,
 ``status``, J1..J9 of x_hat, J1_measured.., J1_true..) and ``criteria.md`` (tables laid out like the paper's)
 are rewritten as runs finish, so an interrupted sweep keeps everything it finished.
 """
@@ -21,13 +22,13 @@ import csv
 import itertools
 import json
 import os
-import re
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 
 from .benchmark.criteria import NAMES
 from .benchmark.expand import KEYS as BENCHMARK_KEYS
 from .scenario import ScenarioError, _suggest, read_yaml
+from .sweep_folders import coordinates_text, finished_criteria, run_id, write_index
 
 SWEEP_KEYS = {"description", "benchmark", "scenario", "matrix", "perturbations"}
 CHOICES = ("estimated", "measured", "true")
@@ -77,8 +78,8 @@ def load_sweep(path: Path) -> tuple[list[str], list[dict]]:
         raise ScenarioError([f"{path}: matrix: the matrix is empty"])
     ids = [run_id(r["coords"]) for r in runs]
     if len(set(ids)) != len(ids):
-        dup = sorted({i for i in ids if ids.count(i) > 1})[0]
-        raise ScenarioError([f"{path}: matrix: run {dup} appears twice (blocks overlap)"])
+        dup = next(r["coords"] for r, i in zip(runs, ids) if ids.count(i) > 1)
+        raise ScenarioError([f"{path}: matrix: the run {coordinates_text(dup)} appears twice (blocks overlap)"])
     return names, runs
 
 
@@ -158,22 +159,6 @@ def _benchmark_value(key: str, value):
     if key == "plant" and isinstance(value, int) and not isinstance(value, bool):
         return {"perturbation_seed": value}
     return value
-
-
-def run_id(coords: dict) -> str:
-    """A folder name from the coordinates, e.g. structure=damaged_with_damper,case=4,plant=nominal."""
-    text = ",".join(f"{k}={v}" for k, v in coords.items())
-    return re.sub(r"[^A-Za-z0-9_.,=+-]", "_", text)
-
-
-def _finished(folder: Path) -> dict | None:
-    try:
-        run = json.loads((folder / "run.json").read_text())
-        if run.get("status") == "complete":
-            return json.loads((folder / "criteria.json").read_text())
-    except (OSError, ValueError):
-        pass
-    return None
 
 
 def _run_one(scenario: dict, folder: str) -> tuple[str, dict | None, str]:
@@ -269,12 +254,13 @@ def run_sweep(path: Path, out: Path, jobs: int | None = None, progress=None, exe
     from fmus.build import build_all
     names, runs = load_sweep(path)
     out.mkdir(parents=True, exist_ok=True)
+    write_index(out, names, runs)
     for _ in build_all():  # build once here, not racing in the workers
         pass
     rows: list[dict | None] = [None] * len(runs)
     pending = []
     for i, r in enumerate(runs):
-        done = _finished(out / run_id(r["coords"]))
+        done = finished_criteria(out / run_id(r["coords"]))
         if done is not None:
             rows[i] = _row(r["coords"], "complete", done)
         else:

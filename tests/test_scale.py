@@ -49,7 +49,7 @@ def test_dask_sweep_is_bit_identical_to_the_local_pool(tmp_path):
     run_sweep(path, tmp_path / "local", jobs=2)
     run_sweep(path, tmp_path / "dask", jobs=2, executor="dask")
     assert (tmp_path / "local" / "criteria.csv").read_text() == (tmp_path / "dask" / "criteria.csv").read_text()
-    for run in (tmp_path / "local").glob("*=*"):
+    for run in (tmp_path / "local").glob("run-*"):
         assert pd.read_parquet(run / "timeseries.parquet").equals(
             pd.read_parquet(tmp_path / "dask" / run.name / "timeseries.parquet"))
 
@@ -71,6 +71,6 @@ def test_a_worker_that_dies_mid_sweep_loses_nothing(tmp_path):
                 os.kill(pids[0], 9)  # a worker dies while the others run
         done, failed = run_sweep(path, out, progress=progress, executor="dask", address=cluster.scheduler_address)
     assert killed.is_set() and failed == 0 and len(done) == 6
-    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == sorted(r for r in os.listdir(out) if "=" in r)
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == sorted(r for r in os.listdir(out) if r.startswith("run-"))
     assert not list(out.glob("*.part"))  # the sweep folder is consistent: no half-written run
     assert len({r["plant"] for r in rows(out)}) == 6 and all(r["status"] == "complete" for r in rows(out))
