@@ -1,0 +1,125 @@
+"""What a run and a sweep write: Parquet (zstd, float64 or float32), CSV, a MATLAB .mat file read back with
+scipy.io.loadmat, short sweep folder names with their runs.csv index, and the progress lines of a log."""
+
+import csv
+import io
+import json
+import re
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+from scipy.io import loadmat
+
+from conftest import REPO
+from orchestrator.results import matlab_names
+from orchestrator.runner import load_scenario, run_scenario
+
+SHORT = ["stop_time=0.05"]
+
+
+def run(tmp_path, name, *sets, scenario="van_der_pol"):
+    loaded = load_scenario(REPO / "scenarios" / f"{scenario}.yaml", SHORT + list(sets))
+    loaded.output["plots"] = False
+    record, _ = run_scenario(loaded, tmp_path / name)
+    return tmp_path / name / record["timeseries"]
+
+
+@pytest.fixture(scope="module")
+def parquet64(tmp_path_factory):
+    """The reference: the same run in the default format, read with pyarrow."""
+    return pq.read_table(run(tmp_path_factory.mktemp("p64"), "run")).to_pydict()
+
+
+def test_parquet_is_zstd_compressed_and_float32_is_the_float64_run_rounded(tmp_path, parquet64):
+    path = run(tmp_path, "f32", "output.precision=float32")
+    meta = pq.ParquetFile(path).metadata
+    assert {meta.row_group(0).column(i).compression for i in range(meta.num_columns)} == {"ZSTD"}
+    table = pq.read_table(path)
+    assert str(table.schema.field("time").type) == "double"  # time keeps every digit
+    for name, values in table.to_pydict().items():
+        expected = parquet64[name] if name == "time" else np.float32(parquet64[name])
+        assert np.array_equal(np.asarray(values), expected), name
+    assert str(table.schema.field("plant.x").type) == "float"
+
+
+def test_csv_keeps_every_digit_of_the_precision_it_stores(tmp_path, parquet64):
+    for precision, dtype in (("float64", np.float64), ("float32", np.float32)):
+        path = run(tmp_path, precision, "output.format=csv", f"output.precision={precision}")
+        with open(path) as f:
+            header = f.readline().strip().split(",")
+        data = np.loadtxt(path, delimiter=",", skiprows=1)
+        for k, name in enumerate(header):
+            expected = np.asarray(parquet64[name], dtype=np.float64 if name == "time" else dtype)
+            assert np.array_equal(data[:, k].astype(expected.dtype), expected), (precision, name)
+
+
+def test_a_mat_file_holds_one_vector_per_signal_the_time_and_the_name_map(tmp_path, parquet64):
+    path = run(tmp_path, "mat", "output.format=mat")
+    assert path.name == "timeseries.mat"
+    mat = loadmat(path)
+    names = {str(row[1][0]): str(row[0][0]) for row in mat["signal_names"]}  # signal -> MATLAB name
+    assert set(names) == set(parquet64) and names["time"] == "time" and names["plant.x"] == "plant_x"
+    for signal, matlab in names.items():
+        assert mat[matlab].shape == (len(parquet64["time"]), 1)
+        assert np.array_equal(mat[matlab][:, 0], parquet64[signal]), signal
+
+
+def test_matlab_names_are_valid_unique_and_at_most_63_characters():
+    signals = ["numerical_substructure.x[1]", "numerical_substructure.x_1", "1st.signal", "a" * 80 + ".b",
+               "a" * 80 + ".c", "plant.F_m", "..."]
+    names = matlab_names(signals)
+    assert names["numerical_substructure.x[1]"] == "numerical_substructure_x_1"
+    assert len(set(names.values())) == len(signals)
+    assert all(re.fullmatch(r"[A-Za-z][A-Za-z0-9_]{0,62}", n) for n in names.values()), names
+
+
+def test_an_unknown_format_or_precision_is_refused_naming_the_key(tmp_path):
+    from orchestrator.scenario import ScenarioError
+    with pytest.raises(ScenarioError, match=r"output\.format: expected parquet or csv or mat, got 'hdf5'"):
+        load_scenario(REPO / "scenarios" / "van_der_pol.yaml", SHORT + ["output.format=hdf5"])
+    with pytest.raises(ScenarioError, match=r"output\.precision: expected float64 or float32, got 'half'"):
+        load_scenario(REPO / "scenarios" / "van_der_pol.yaml", SHORT + ["output.precision=half"])
+
+
+def test_sweep_folders_are_short_and_runs_csv_maps_them_to_their_coordinates(tmp_path):
+    from orchestrator.sweep import load_sweep, run_id, run_sweep
+    sweep = tmp_path / "tiny.yaml"
+    sweep.write_text("benchmark: {excitation: chirp_0.1_40}\nscenario: {stop_time: 0.05}\n"
+                     "matrix: {structure: [intact_without_damper, damaged_with_damper], case: [4]}\n")
+    _, runs = load_sweep(sweep)
+    assert run_id({"case": 4, "structure": "x"}) == run_id({"structure": "x", "case": 4})
+    rows, failed = run_sweep(sweep, tmp_path / "out", jobs=1)
+    assert failed == 0
+    with open(tmp_path / "out" / "runs.csv") as f:
+        index = list(csv.DictReader(f))
+    assert [r["folder"] for r in index] == [run_id(r["coords"]) for r in runs]
+    for row in index:
+        assert re.fullmatch(r"run-[0-9a-f]{8}", row["folder"])
+        provenance = json.loads((tmp_path / "out" / row["folder"] / "run.json").read_text())["scenario"]["provenance"]
+        assert provenance["benchmark"]["structure"] == row["structure"] and str(provenance["benchmark"]["case"]) == row["case"]
+
+
+def test_off_a_terminal_progress_is_one_line_per_tenth():
+    from orchestrator.progress import progress_display
+    log = io.StringIO()
+    update = progress_display("default", delay=0.0, stream=log)
+    for done in range(0, 1001, 7):
+        update(done, 1000)
+    update(1000, 1000)
+    lines = log.getvalue().splitlines()
+    assert len(lines) == 10 and lines[-1] == "default: 100 % (1000 of 1000 steps)"
+    assert [int(line.split(": ")[1].split(" %")[0]) // 10 for line in lines] == list(range(1, 11))
+
+
+@pytest.mark.slow
+def test_the_size_of_a_90_s_chirp_run_in_float64_and_float32(tmp_path):
+    """docs/installation.md: the default 90 s run (368 641 points, 21 signals) stores 46.3 MB in float64 and
+    20.7 MB in float32, where zstd alone (the previous settings) stored 55.3 MB."""
+    paths = {p: run(tmp_path, p, "stop_time=90", f"output.precision={p}", scenario="default") for p in ("float64", "float32")}
+    sizes = {p: path.stat().st_size / 1e6 for p, path in paths.items()}
+    table = pq.read_table(paths["float64"])
+    assert table.num_rows == 368641 and table.num_columns == 22
+    pq.write_table(table, tmp_path / "previous.parquet", compression="zstd", use_dictionary=False)
+    assert (tmp_path / "previous.parquet").stat().st_size / 1e6 == pytest.approx(55.3, rel=0.05)
+    assert sizes["float64"] == pytest.approx(46.3, rel=0.05) and sizes["float32"] == pytest.approx(20.7, rel=0.05)
