@@ -7,13 +7,11 @@ import zipfile
 
 import pytest
 
-from conftest import DATA, REPO
+from conftest import REPO
 from orchestrator.benchmark.criteria import NAMES
 from orchestrator.runner import load_scenario, run_scenario
 
 HERE = REPO / "tests"
-ELCENTRO = DATA / "ground_motions" / "elcentro.csv"
-needs_data = pytest.mark.skipif(not ELCENTRO.exists(), reason="benchmark data not beside the repository")
 BENCHMARK = {"structure": "intact_without_damper", "case": 4, "plant": "nominal", "controller": "adaptive_smc",
              "excitation": "elcentro"}
 QUIET = {"noise_power_x": 0.0, "noise_power_F": 0.0}
@@ -38,7 +36,6 @@ def run(tmp_path, name, benchmark, fmus=None, stop_time=10.0):
     return criteria
 
 
-@needs_data
 def test_foreign_plant_through_the_map_agrees_with_the_built_in_plant(tmp_path, python_plant):
     """Intact w/o d, El Centro (10 s), y_gc held (a pythonfmu FMU takes no input derivatives), noise off in
     both: the criteria agree within 0.05 pp."""
@@ -84,7 +81,6 @@ def broken_fmu(built, tmp_path, kind):
     return path
 
 
-@needs_data
 @pytest.mark.parametrize("kind, message", [
     ("not_a_zip", "not an FMU (not a zip archive)"),
     ("no_model_description", "no modelDescription.xml"),
@@ -101,7 +97,6 @@ def test_each_unusable_fmu_gives_its_one_line(built, tmp_path, kind, message):
     assert len(lines) == 1 and message in lines[0] and "FMU 'plant'" in lines[0], out.stderr
 
 
-@needs_data
 def test_every_mismatch_of_a_drop_in_plant_is_listed_before_anything_runs(built, tmp_path):
     scenario = tmp_path / "s.yaml"
     scenario.write_text(f"""benchmark: {{excitation: elcentro, controller: adaptive_smc, command_coupling: y_gc_held}}
