@@ -14,10 +14,14 @@
       damper_voltage: 1.0              # the MR damper's voltage (V), in the plant and the reference alike
 
 The result is an ordinary explicit scenario (the master does not know it came from here). The coupling
-defaults are the ones that reproduce the continuous-time semantics of the benchmark's Simulink model (Silva et
-al. (2020), Benchmark control problem for real-time hybrid simulation, Mechanical Systems and Signal Processing):
-x_d, v_d, a_d exact from the numerical substructure's output derivatives, x_m extrapolated linearly, the
-adjusted command u extrapolated linearly into the plant, which applies the command filter itself.
+defaults are the ones that reproduce the benchmark's continuous-time semantics (Silva et al. (2020), Benchmark
+control problem for real-time hybrid simulation, Mechanical Systems and Signal Processing): x_d, v_d, a_d exact
+from the numerical substructure's output derivatives, x_m extrapolated linearly, the adjusted command u
+extrapolated linearly into the plant, which applies the command filter itself.
+
+The plant and the reference structure share the value groups damper, damage and specimen: a key of the group
+changes both (``--set values.damage.t_damage=10``; the voltage also as ``damper_voltage``), and a run whose plant
+and reference differ in one of them warns (``shared_value_warnings``).
 """
 
 from __future__ import annotations
