@@ -16,13 +16,15 @@ def scenarios_dir() -> Path:
 
 
 def file_or_builtin(text: str) -> Path:
-    """A path as given if it exists; else the built-in file of that name (suffix optional); else the path
-    as given (whose reader then says it is not found)."""
+    """A path as given if it exists; else the built-in file of that name (suffix optional; a leading
+    ``scenarios/`` as in the repository is allowed, so that ``rths run scenarios/default.yaml`` also works
+    from a wheel); else the path as given (whose reader then says it is not found)."""
     path = Path(text)
     if path.exists():
         return path
+    name = text.removeprefix("scenarios/")
     for suffix in SUFFIXES:
-        candidate = scenarios_dir() / f"{text}{suffix}"
+        candidate = scenarios_dir() / f"{name}{suffix}"
         if candidate.is_file():
             return candidate
     return path

@@ -121,9 +121,10 @@ matrix: {configuration: [paper, paper_calibrated]}
 
 
 @pytest.mark.slow
-def test_a_wheel_in_a_fresh_venv_runs_the_default_el_centro_and_sweeps_local_and_on_dask(tmp_path):
+def test_a_wheel_in_a_fresh_venv_runs_the_scenarios_and_sweeps_local_and_on_dask(tmp_path):
     """pip wheel . ; a fresh venv outside the checkout; the installed rths runs as the checkout does: the same
-    criteria, bit for bit (its FMUs built from the wheel's own sources into a fresh cache)."""
+    criteria, bit for bit (its FMUs built from the wheel's own sources into a fresh cache); every built-in
+    scenario runs; the CI sweep matches the project's stored results."""
     subprocess.run([sys.executable, "-m", "pip", "wheel", str(REPO), "--no-deps", "-q", "-w", str(tmp_path / "dist")],
                    check=True, capture_output=True)
     wheel = next((tmp_path / "dist").glob("rths-*.whl"))
@@ -134,7 +135,7 @@ def test_a_wheel_in_a_fresh_venv_runs_the_default_el_centro_and_sweeps_local_and
     work.mkdir()
     env = {**os.environ, "RTHS_FMU_CACHE": str(tmp_path / "fmu-cache"), "RTHS_DATA_DIR": str(work)}
     (work / "small.yaml").write_text(SMALL_SWEEP)
-    runs = {"default": ["run", "default", "--set", "stop_time=2"], "elcentro": ["run", "elcentro_case4_damaged",
+    runs = {"default": ["run", "scenarios/default.yaml", "--set", "stop_time=2"],  # the README's command "elcentro": ["run", "elcentro_case4_damaged",
                                                                               "--set", "stop_time=8"]}
     for name, args in runs.items():
         installed = rths(*args, "--out", str(work / name), "--quiet", "--no-plots", cwd=work, env=env, python=python)
@@ -148,5 +149,13 @@ def test_a_wheel_in_a_fresh_venv_runs_the_default_el_centro_and_sweeps_local_and
                      cwd=work, env=env, python=python)
         assert swept.returncode == 0, swept.stderr
     assert (work / "local" / "criteria.csv").read_text() == (work / "dask" / "criteria.csv").read_text()
+    for path in sorted((REPO / "scenarios").glob("*.yaml")):
+        short = rths("run", path.stem, "--set", "stop_time=0.5", "--out", f"every/{path.stem}", "--quiet", "--no-plots",
+                     cwd=work, env=env, python=python)
+        assert short.returncode == 0, (path.stem, short.stderr)
+    ci = rths("sweep", "sweeps/ci", "--out", "ci", "--jobs", "2", "--quiet", cwd=work, env=env, python=python)
+    assert ci.returncode == 0, ci.stderr
+    compared = rths("compare", "ci", "baselines/project_ci", "--tol", "all=0.01", cwd=work, env=env, python=python)
+    assert compared.returncode == 0, compared.stdout + compared.stderr
     assert "site-packages" in subprocess.run([str(python), "-c", "import orchestrator; print(orchestrator.__file__)"],
                                              capture_output=True, text=True, cwd=work).stdout
