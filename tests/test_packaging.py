@@ -135,8 +135,8 @@ def test_a_wheel_in_a_fresh_venv_runs_the_scenarios_and_sweeps_local_and_on_dask
     work.mkdir()
     env = {**os.environ, "RTHS_FMU_CACHE": str(tmp_path / "fmu-cache"), "RTHS_DATA_DIR": str(work)}
     (work / "small.yaml").write_text(SMALL_SWEEP)
-    runs = {"default": ["run", "scenarios/default.yaml", "--set", "stop_time=2"],  # the README's command "elcentro": ["run", "elcentro_case4_damaged",
-                                                                              "--set", "stop_time=8"]}
+    runs = {"default": ["run", "scenarios/default.yaml", "--set", "stop_time=2"],  # the README's command
+            "elcentro": ["run", "elcentro_case4_damaged", "--set", "stop_time=8"]}
     for name, args in runs.items():
         installed = rths(*args, "--out", str(work / name), "--quiet", "--no-plots", cwd=work, env=env, python=python)
         assert installed.returncode == 0, installed.stderr
