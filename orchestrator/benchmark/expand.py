@@ -64,18 +64,23 @@ class BenchmarkError(ValueError):
     pass
 
 
+def _own_records() -> Path | None:
+    """The user's folder of records, $RTHS_DATA_DIR/ground_motions, if the variable is set."""
+    return Path(os.environ["RTHS_DATA_DIR"]) / "ground_motions" if os.environ.get("RTHS_DATA_DIR") else None
+
+
 def record_names() -> list[str]:
-    """Ground-motion records a compact scenario may name: the benchmark's three, and the user's own
-    $RTHS_DATA_DIR/ground_motions/<name>.csv."""
-    own = Path(os.environ["RTHS_DATA_DIR"]) / "ground_motions" if os.environ.get("RTHS_DATA_DIR") else None
+    """Ground-motion records a compact scenario may name: the user's own (<name>.csv in $RTHS_DATA_DIR/
+    ground_motions) and the benchmark's three."""
+    own = _own_records()
     names = sorted(p.stem for p in own.glob("*.csv")) if own and own.is_dir() else []
     return names + [n for n in RECORDS if n not in names]
 
 
 def record_file(name: str) -> Path:
-    """The user's $RTHS_DATA_DIR/ground_motions/<name>.csv if there is one, else the package's."""
-    own = Path(os.environ.get("RTHS_DATA_DIR") or PACKAGE_DATA) / "ground_motions" / f"{name}.csv"
-    return own if own.is_file() else PACKAGE_DATA / "ground_motions" / f"{name}.csv"
+    """The user's record of that name if there is one, else the package's."""
+    own = _own_records()
+    return own / f"{name}.csv" if own and (own / f"{name}.csv").is_file() else PACKAGE_DATA / "ground_motions" / f"{name}.csv"
 
 
 def _choice(spec: dict, key: str, options, default=None):
