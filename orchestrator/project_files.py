@@ -16,11 +16,12 @@ def scenarios_dir() -> Path:
 
 
 def file_or_builtin(text: str) -> Path:
-    """A path as given if it exists; else the built-in file of that name (suffix optional; a leading
-    ``scenarios/`` as in the repository is allowed, so that ``rths run scenarios/default.yaml`` also works
-    from a wheel); else the path as given (whose reader then says it is not found)."""
+    """A file as given if there is one (a folder of that name, e.g. a run's results, does not count); else
+    the built-in file of that name (suffix optional; a leading ``scenarios/`` as in the repository is allowed,
+    so that ``rths run scenarios/default.yaml`` also works from a wheel); else the path as given (whose reader
+    then says it is not found)."""
     path = Path(text)
-    if path.exists():
+    if path.is_file():
         return path
     name = text.removeprefix("scenarios/")
     for suffix in SUFFIXES:

@@ -101,6 +101,7 @@ def rths(*args, cwd, env=None, python=sys.executable):
 
 
 def test_built_in_scenarios_run_by_name_from_any_folder(tmp_path):
+    (tmp_path / "default").mkdir()  # a folder of that name (e.g. results) does not hide the built-in scenario
     out = rths("run", "default", "--set", "stop_time=0.05", "--out", str(tmp_path / "run"), "--quiet", "--no-plots",
                cwd=tmp_path)
     assert out.returncode == 0, out.stderr
