@@ -5,8 +5,9 @@ bounded runs to the end. The default rule, judged from what the run produced:
 
 - the run completed, and no abort interlock tripped;
 - every logged signal is finite;
-- every tracking pair (response, desired) tracks: peak |response - desired| < peak |desired|. The pairs are
-  the scenario's ``evaluation.tracking`` and, for the benchmark's criteria, the pair the benchmark defines;
+- every tracking pair (response, desired) tracks: peak |response - desired| < peak |desired| (or below the
+  pair's floor, e.g. the sensor noise, where one is given). The pairs are the scenario's
+  ``evaluation.tracking`` and, for the benchmark's criteria, the pair the benchmark defines;
 - a saturation the run goes through (the benchmark's actuator force clip, counted by its warn interlock) was
   reached at fewer than 1 % of the communication points. Other warn interlocks are alarms, not rules.
 
@@ -19,13 +20,13 @@ import numpy as np
 
 WARN_SHARE = 0.01
 RULE = ("valid = the run completed, no abort interlock tripped, every logged signal finite, in every tracking pair "
-        "peak |response - desired| < peak |desired|, and a saturation (the force clip) reached at under 1 % of the "
+        "peak |response - desired| < peak |desired| (or under its noise floor), and a saturation (the force clip) reached at under 1 % of the "
         "communication points")
 
 
-def tracking_pairs(evaluation: dict) -> dict[str, tuple[str, str]]:
-    """label -> (response, desired): the scenario's own pairs and, with the J criteria, the benchmark's."""
-    pairs = {label: tuple(pair) for label, pair in (evaluation.get("tracking") or {}).items()}
+def tracking_pairs(evaluation: dict) -> dict[str, tuple]:
+    """label -> (response, desired, floor): the scenario's own pairs and, with the J criteria, the benchmark's."""
+    pairs = {label: (*pair, 0.0) for label, pair in (evaluation.get("tracking") or {}).items()}
     if evaluation.get("criteria"):
         from .benchmark.validity import tracking_pairs as benchmark_pairs
         pairs.update(benchmark_pairs(evaluation))
@@ -56,16 +57,16 @@ def _interlock_checks(interlocks: list[dict], saturated: list[dict], points: int
     return checks
 
 
-def _tracking_checks(signals: dict, pairs: dict[str, tuple[str, str]]) -> list[dict]:
+def _tracking_checks(signals: dict, pairs: dict[str, tuple]) -> list[dict]:
     checks = []
-    for label, (response, desired) in pairs.items():
+    for label, (response, desired, floor) in pairs.items():
         if response not in signals or desired not in signals or not len(signals[desired]):
             continue  # an optional signal the FMUs do not have
         peak_error = float(np.max(np.abs(np.asarray(signals[response]) - signals[desired])))
         peak_desired = float(np.max(np.abs(signals[desired])))
-        checks.append(_check(f"tracking {label}", peak_error < peak_desired,
+        checks.append(_check(f"tracking {label}", peak_error < max(peak_desired, floor),
                              f"peak |{response} - {desired}| = {peak_error:.4g} against peak |{desired}| = "
-                             f"{peak_desired:.4g}"))
+                             f"{peak_desired:.4g}" + (f" (floor {floor:g})" if floor else "")))
     return checks
 
 
