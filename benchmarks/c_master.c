@@ -7,7 +7,10 @@
 typedef int (*SetReal)(void *, const unsigned *, size_t, double *);
 typedef int (*Derivatives)(void *, const unsigned *, size_t, const int *, double *);
 typedef int (*DoStep)(void *, double, double, int);
-enum { SET_REAL, GET_REAL, DO_STEP, SET_INPUT_DER, GET_OUTPUT_DER, N_FUNCTIONS };
+typedef int (*GetInt)(void *, const unsigned *, size_t, int *);
+enum { SET_REAL, GET_REAL, DO_STEP, SET_INPUT_DER, GET_OUTPUT_DER, SET_INTEGER, GET_INTEGER, SET_BOOLEAN, GET_BOOLEAN,
+       GET_BOOLEAN_STATUS, N_FUNCTIONS };
+enum { REAL, INTEGER, BOOLEAN };
 enum { HOLD, EXTRAPOLATE, EXACT };
 enum { DONE, FMI_ERROR, NOT_FINITE };
 
@@ -18,7 +21,7 @@ enum { DONE, FMI_ERROR, NOT_FINITE };
 void loop(int64_t k_begin, int64_t k_end, int64_t n_points, double t0, double h, const int64_t *components,
           int64_t n_fmus, const int64_t *functions, const int64_t *ops, int64_t n_ops, const double *values,
           const double *slopes, const int64_t *log_vars, int64_t n_log, int64_t every, double *log, double *previous,
-          int64_t *outcome) {
+          int64_t *outcome, int64_t *warnings) {
     unsigned vr;
     double value, der;
     int order;
@@ -56,18 +59,30 @@ void loop(int64_t k_begin, int64_t k_end, int64_t n_points, double t0, double h,
         }
         if (k % every == 0) {
             for (int64_t j = 0; j < n_log; j++) {
-                int64_t f = log_vars[2 * j];
-                vr = (unsigned)log_vars[2 * j + 1];
-                if (((SetReal)FN(f, GET_REAL))(COMP(f), &vr, 1, &log[(k / every) * n_log + j]) >= 2)
-                    FAIL(FMI_ERROR, f, log_vars[2 * j + 1]);
+                /* (fmu, vr, type): every type logged as a double, every Real checked finite, as _loop does */
+                int64_t f = log_vars[3 * j], type = log_vars[3 * j + 2];
+                double *slot = &log[(k / every) * n_log + j];
+                vr = (unsigned)log_vars[3 * j + 1];
+                if (type == REAL) {
+                    if (((SetReal)FN(f, GET_REAL))(COMP(f), &vr, 1, slot) >= 2) FAIL(FMI_ERROR, f, vr);
+                    if (!isfinite(*slot)) FAIL(NOT_FINITE, f, vr);
+                } else {
+                    int discrete;
+                    if (((GetInt)FN(f, type == INTEGER ? GET_INTEGER : GET_BOOLEAN))(COMP(f), &vr, 1, &discrete) >= 2)
+                        FAIL(FMI_ERROR, f, vr);
+                    *slot = type == INTEGER ? (double)discrete : (double)(discrete != 0);
+                }
             }
         }
         if (k == n_points - 1) {
             outcome[0] = k + 1;
             return;
         }
-        for (int64_t f = 0; f < n_fmus; f++)
-            if (((DoStep)FN(f, DO_STEP))(COMP(f), t, h, 1) >= 2) FAIL(FMI_ERROR, f, -1);
+        for (int64_t f = 0; f < n_fmus; f++) {
+            int status = ((DoStep)FN(f, DO_STEP))(COMP(f), t, h, 1);
+            if (status == 1) warnings[f]++; /* fmi2Warning: counted, not fatal */
+            else if (status >= 2) FAIL(FMI_ERROR, f, -1);
+        }
         outcome[0] = k + 1;
     }
 }

@@ -38,8 +38,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from report import save  # noqa: E402
 
 from orchestrator import drivers  # noqa: E402
-from orchestrator.fmu import free, instantiate  # noqa: E402
-from orchestrator.master import Wiring, load_fmus  # noqa: E402
+from orchestrator.fmu import free  # noqa: E402
+from orchestrator.master import Wiring, load_fmus, loop_arrays, start_fmus  # noqa: E402
 from orchestrator.runner import load_scenario  # noqa: E402
 
 SCENARIO = REPO / "scenarios" / "elcentro_case4_damaged.yaml"
@@ -52,7 +52,7 @@ def compile_c_master(folder: Path) -> ctypes.CDLL:
                     "-lm"], check=True)
     lib = ctypes.CDLL(str(lib_path))
     i64, f64 = ctypes.c_int64, ctypes.c_double
-    lib.loop.argtypes = [i64, i64, i64, f64, f64, P, i64, P, P, i64, P, P, P, i64, i64, P, P, P]
+    lib.loop.argtypes = [i64, i64, i64, f64, f64, P, i64, P, P, i64, P, P, P, i64, i64, P, P, P, P]
     lib.steps_only.argtypes = [i64, i64, f64, f64, P, i64, P]
     return lib
 
@@ -74,23 +74,15 @@ def system(seconds: float, excitation: bool = True, hold: bool = False, h_max: f
 
 @contextmanager
 def prepared(s):
-    """Loaded, instantiated FMUs and the master's tables; freed afterwards."""
+    """Loaded, started FMUs, the master's wiring and the compiled loop's arguments (as master.run makes
+    them); freed afterwards."""
     fmus = load_fmus(s)
     wiring = Wiring(s, fmus)
-    ops, log_vars = wiring.tables()
-    for name, fmu in fmus.items():
-        instantiate(fmu, s.fmus[name][1], 0.0, (s.n_points - 1) * s.tau)
+    log = np.full((s.n_points, len(wiring.fmu_log())), np.nan)
+    outcome, warnings = np.zeros(4, dtype=np.int64), np.zeros(len(fmus), dtype=np.int64)
+    start_fmus(s, fmus, wiring)
     try:
-        arrays = dict(
-            components=np.array([f.component for f in fmus.values()], dtype=np.int64),
-            functions=np.array([f.function_addresses() for f in fmus.values()], dtype=np.int64),
-            ops=ops, log_vars=log_vars,
-            values=np.array([s.excitations[n][0] for n in s.excitations]).reshape(-1, s.n_points),
-            slopes=np.array([s.excitations[n][1] for n in s.excitations]).reshape(-1, s.n_points),
-            log=np.full((s.n_points, len(log_vars)), np.nan), previous=np.zeros(len(ops)),
-            outcome=np.zeros(4, dtype=np.int64), fast=np.zeros(len(fmus), dtype=np.int64),
-            poly=np.zeros((len(ops), 4)))
-        yield fmus, wiring, arrays
+        yield fmus, wiring, loop_arrays(s, wiring, fmus, log, outcome, np.zeros((0, 3)), warnings)
     finally:
         for fmu in fmus.values():
             free(fmu)
@@ -98,28 +90,25 @@ def prepared(s):
 
 def time_driver(s, name: str, lib=None) -> float:
     """Seconds for the whole loop of one driver."""
-    with prepared(s) as (fmus, wiring, a):
-        buffers = np.zeros(1, dtype=np.uint32), np.zeros(1), np.zeros(1, dtype=np.int32)
+    with prepared(s) as (fmus, wiring, args):
+        components, functions, ops, values, slopes, log_vars, every, log, previous, outcome = args[:10]
+        warnings = args[-1]
         t0 = time.perf_counter()
         if name == "c":
-            lib.loop(0, s.n_points, s.n_points, 0.0, s.tau, a["components"].ctypes.data, len(fmus),
-                     a["functions"].ctypes.data, a["ops"].ctypes.data, len(a["ops"]), a["values"].ctypes.data,
-                     a["slopes"].ctypes.data, a["log_vars"].ctypes.data, len(a["log_vars"]), 1, a["log"].ctypes.data,
-                     a["previous"].ctypes.data, a["outcome"].ctypes.data)
+            lib.loop(0, s.n_points, s.n_points, 0.0, s.tau, components.ctypes.data, len(fmus), functions.ctypes.data,
+                     ops.ctypes.data, len(ops), values.ctypes.data, slopes.ctypes.data, log_vars.ctypes.data,
+                     len(log_vars), 1, log.ctypes.data, previous.ctypes.data, outcome.ctypes.data,
+                     warnings.ctypes.data)
         elif name == "fmu_only":
-            lib.steps_only(0, s.n_points - 1, 0.0, s.tau, a["components"].ctypes.data, len(fmus),
-                           a["functions"].ctypes.data)
-            a["outcome"][0] = s.n_points
+            lib.steps_only(0, s.n_points - 1, 0.0, s.tau, components.ctypes.data, len(fmus), functions.ctypes.data)
+            outcome[0] = s.n_points
         elif name == "fmpy":
             fmpy_loop(s, fmus, wiring)
-            a["outcome"][0] = s.n_points
+            outcome[0] = s.n_points
         else:
-            drivers.DRIVERS[name](0, s.n_points, s.n_points, 0.0, s.tau, a["components"], a["functions"], a["ops"],
-                                  a["values"], a["slopes"], a["log_vars"], 1, a["log"], a["previous"], a["outcome"],
-                                  *buffers, a["fast"], 1, a["poly"], np.zeros((0, 5), dtype=np.int64), np.zeros(0),
-                                  np.zeros((0, 3)))
+            drivers.DRIVERS[name](0, s.n_points, s.n_points, 0.0, s.tau, *args)
         elapsed = time.perf_counter() - t0
-        assert a["outcome"][0] == s.n_points and a["outcome"][1] == 0, (name, a["outcome"])
+        assert outcome[0] == s.n_points and outcome[1] == 0, (name, outcome)
         return elapsed
 
 

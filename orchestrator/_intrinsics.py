@@ -46,3 +46,9 @@ def call_der(typingctx, address, comp, vrs, n, orders, values):
 def call_step(typingctx, address, comp, t, h, flag):
     """fmi2DoStep(comp, t, h, noSetFMUStatePriorToCurrentPoint)"""
     return _caller((_i64, _f64, _f64, _i32))(typingctx, address, comp, t, h, flag)
+
+
+@intrinsic
+def call_status(typingctx, address, comp, kind, value):
+    """fmi2GetBooleanStatus(comp, kind, value*)"""
+    return _caller((_i64, _i32, _i64))(typingctx, address, comp, kind, value)

@@ -8,6 +8,8 @@ remains.
 
 from __future__ import annotations
 
+import math
+import re
 import zipfile
 from functools import lru_cache
 from pathlib import Path
@@ -50,7 +52,8 @@ def _describe(file: str, stamp: int):
         md = model_description(path)
         optional = frozenset(_optional_inputs(path))
     except Exception as e:  # fmpy raises several kinds for a broken XML
-        return None, (f"{path}: unreadable modelDescription.xml ({e})",), frozenset()
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        return None, (f"{path}: unreadable modelDescription.xml ({first})",), frozenset()
     problems = []
     if md.fmiVersion != "2.0":
         problems.append(f"{path}: FMI {md.fmiVersion}, but the master runs FMI 2.0 co-simulation FMUs")
@@ -62,7 +65,23 @@ def _describe(file: str, stamp: int):
         if binary not in names:
             have = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
             problems.append(f"{path}: no binary for this platform ({binary} missing; has: {', '.join(have) or 'none'})")
+        else:
+            problems += _guid_mismatch(path, binary, md.guid)
     return md, tuple(problems), optional
+
+
+GUID = re.compile(rb"\{[0-9a-fA-F]{8}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-[0-9a-fA-F]{12}\}")
+
+
+def _guid_mismatch(path: Path, binary: str, guid: str) -> list[str]:
+    """A binary that holds GUIDs (most exporters compile theirs in), none of them the XML's, was built for
+    another modelDescription.xml; one that holds none is checked by the FMU itself at instantiation."""
+    with zipfile.ZipFile(path) as z:
+        found = {g.decode() for g in GUID.findall(z.read(binary))}
+    if found and guid not in found:
+        return [f"{path}: GUID mismatch: modelDescription.xml says {guid}, the binary was built for "
+                f"{', '.join(sorted(found))}"]
+    return []
 
 
 def _optional_inputs(path: Path) -> set[str]:
@@ -94,20 +113,17 @@ def check_fmu(name: str, path: Path, parameters: dict, uses: dict[str, set], tau
         elif wrong:
             problems.append(f"FMU '{name}': '{var}' is a{'n' if v.causality[0] in 'aeiou' else ''} {v.causality}; "
                             f"the scenario uses it as an {wrong[0]}")
-        elif v.type != "Real":
-            problems.append(f"FMU '{name}': '{var}' is {v.type}; only Real variables are connected and logged")
+        elif v.type not in CONNECTABLE:
+            problems.append(f"FMU '{name}': '{var}' is {v.type}; only {', '.join(CONNECTABLE)} variables are "
+                            f"connected, logged and watched")
     for var, value in parameters.items():
         v = variables.get(var)
         if v is None:
             problems.append(f"FMU '{name}' ({Path(path).name}) has no parameter '{var}'{suggest(var, variables)}")
         elif v.causality not in ("parameter", "input") or v.variability == "constant":
             problems.append(f"FMU '{name}': '{var}' is a {v.variability} {v.causality} and cannot be set")
-        elif v.type == "Boolean" and not isinstance(value, bool):
-            problems.append(f"FMU '{name}': '{var}' is Boolean; got {value!r}")
-        elif v.type in ("Integer", "Enumeration") and (isinstance(value, bool) or not isinstance(value, int)):
-            problems.append(f"FMU '{name}': '{var}' is {v.type}; got {value!r}")
-        elif v.type == "Real" and (isinstance(value, bool) or not isinstance(value, (int, float))):
-            problems.append(f"FMU '{name}': '{var}' is Real; got {value!r}")
+        else:
+            problems += [f"FMU '{name}': parameter '{var}' {p}" for p in value_problems(v, value)]
     connected = {var for var, roles in uses.items() if "input" in roles}
     for v in md.modelVariables:
         if v.causality == "input" and v.name not in connected and v.name not in parameters \
@@ -119,6 +135,45 @@ def check_fmu(name: str, path: Path, parameters: dict, uses: dict[str, set], tau
     if not cs.canHandleVariableCommunicationStepSize and step and abs(float(step) - tau) > 1e-12 * tau:
         problems.append(f"FMU '{name}': needs a fixed communication step of {step} s, the scenario steps it at {tau} s")
     return problems
+
+
+CONNECTABLE = ("Real", "Integer", "Boolean", "Enumeration")
+INT32 = (-2 ** 31, 2 ** 31 - 1)
+
+
+def value_problems(v, value) -> list[str]:
+    """What is wrong with setting an FMU variable (fmpy ScalarVariable) to a scenario value: its declared type,
+    finite, within the declared min and max (fmi2Integer: 32 bits)."""
+    number = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if v.type == "Boolean":
+        return [] if isinstance(value, bool) else [f"is Boolean; got {value!r} (use true or false)"]
+    if v.type == "String":
+        return [] if isinstance(value, str) else [f"is String; got {value!r} (quote it)"]
+    if v.type in ("Integer", "Enumeration") and not (number and float(value).is_integer()):
+        return [f"is {v.type}; got {value!r} (an integer)"]
+    if v.type == "Real" and not number:
+        return [f"is Real; got {value!r} (a number)"]
+    if not math.isfinite(value):
+        return [f"is {value!r}; it must be finite"]
+    low, high = _limit(v, "min"), _limit(v, "max")
+    if v.type != "Real":
+        low, high = max(low, INT32[0]) if low is not None else INT32[0], min(high, INT32[1]) if high is not None \
+            else INT32[1]
+    if (low is not None and value < low) or (high is not None and value > high):
+        return [f"= {value!r} is outside its declared range [{'-inf' if low is None else f'{low:g}'}, "
+                f"{'inf' if high is None else f'{high:g}'}]"]
+    return []
+
+
+def _limit(v, which: str) -> float | None:
+    """The variable's own min/max, else its declared type's."""
+    x = getattr(v, which, None)
+    if x is None and v.declaredType is not None:
+        x = getattr(v.declaredType, which, None)
+    try:
+        return None if x is None else float(x)
+    except (TypeError, ValueError):
+        return None
 
 
 def unit_of(path: Path, var: str) -> str | None:
@@ -150,15 +205,40 @@ def check_system(system) -> list[str]:
                 use(ref, "any")
     problems = []
     for name, (path, parameters) in system.fmus.items():
-        step = system.tau / system.rates.get(name, 1)
+        step = system.steps.get(name, system.tau / system.rates.get(name, 1))
         problems += check_fmu(name, path, parameters, uses[name], step)
     if problems:
         return problems
     for c in system.connections:  # units, where both ends declare one
-        if c.source in system.excitations:
-            continue
+        if c.source in system.excitations or c.units == "convert" or (c.scale, c.offset) != (1.0, 0.0):
+            continue  # converted or scaled on purpose
         (sf, sv), (df, dv) = c.source.split(".", 1), c.target.split(".", 1)
         a, b = unit_of(system.fmus[sf][0], sv), unit_of(system.fmus[df][0], dv)
         if a and b and a != b:
             problems.append(f"connection {c.source} -> {c.target}: unit {a} into unit {b}")
     return problems
+
+
+def info(path: Path, brief: bool = False) -> tuple[list[str], list[str]]:
+    """(lines, problems) of ``rths fmus info``: the FMU's capabilities and every variable (inputs and outputs
+    only with ``brief``) with causality, variability, type, unit, start and description, names never cut."""
+    md, problems = describe(path)
+    if md is None or problems:
+        return [], problems
+    cs, de = md.coSimulation, md.defaultExperiment
+    lines = [f"{md.modelName}  (FMI {md.fmiVersion} co-simulation, {md.generationTool or 'unknown tool'})",
+             f"  GUID {md.guid}",
+             f"  variable step: {bool(cs.canHandleVariableCommunicationStepSize)}, interpolates inputs: "
+             f"{bool(cs.canInterpolateInputs)}, output derivatives up to order {cs.maxOutputDerivativeOrder or 0}, "
+             f"state get/set: {bool(cs.canGetAndSetFMUstate)}"]
+    if de is not None:
+        lines.append("  default experiment: " + ", ".join(f"{k} {getattr(de, k)}" for k in
+                                                          ("startTime", "stopTime", "stepSize", "tolerance")
+                                                          if getattr(de, k) is not None))
+    shown = [v for v in md.modelVariables if not brief or v.causality in ("input", "output")]
+    rows = [("name", "causality", "variability", "type", "unit", "start", "description")]
+    rows += [(v.name, v.causality, v.variability, v.type, unit_of(path, v.name) or "",
+              "" if v.start is None else str(v.start), v.description or "") for v in shown]
+    widths = [max(len(r[c]) for r in rows) for c in range(len(rows[0]) - 1)]
+    lines += [""] + ["  ".join(cell.ljust(w) for cell, w in zip(r, widths)) + "  " + r[-1] for r in rows]
+    return [line.rstrip() for line in lines], []

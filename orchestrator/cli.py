@@ -159,11 +159,14 @@ def cmd_fmus_reference(args) -> int:
 
 
 def cmd_fmus_info(args) -> int:
-    import fmpy
     from fmus.build import builtin_names, fmu_path
+    from .check import info
     path = fmu_path(args.name) if args.name in builtin_names() else Path(args.name)
-    fmpy.dump(str(path))
-    return EXIT_OK
+    lines, problems = info(path, brief=args.brief)
+    for line in problems:
+        print(f"rths: {line}", file=sys.stderr)
+    print("\n".join(lines))
+    return EXIT_BAD_INPUT if problems else EXIT_OK
 
 
 def parser() -> argparse.ArgumentParser:
@@ -239,6 +242,7 @@ def parser() -> argparse.ArgumentParser:
     ref.set_defaults(func=cmd_fmus_reference)
     info = fsub.add_parser("info", help="model description of a built-in model or an .fmu file")
     info.add_argument("name")
+    info.add_argument("--brief", action="store_true", help="inputs and outputs only (default: every variable)")
     info.set_defaults(func=cmd_fmus_info)
     return p
 

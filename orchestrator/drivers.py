@@ -9,12 +9,17 @@ Two drivers run the same loop over the same tables and give bit-identical result
 Tables (built by ``master.py``; the loop knows nothing about particular models):
 
 ``ops[j] = (kind, src, src_vr, dst, dst_vr, coupling, order, inner)``, executed in this order at every
-communication point; kind 0 = an excitation (``src`` indexes ``src_values``), kind 1 = an FMU output (``src`` is
-the FMU); coupling 0 = hold, 1 = extrapolate linearly from the last two values, 2 = the source's output
-derivatives up to ``order`` (for excitations: their exact slope); inner 0 = the target steps at h, 1 = the
-target is in the fast group and the source is not, 2 = both are in the fast group (multi-rate).
-``log_vars[j] = (fmu, vr)`` read every ``every``-th point. ``functions[f]`` holds the addresses of
-``STEP_FUNCTIONS`` of FMU f and ``components[f]`` its instance.
+communication point; kind 0 = an excitation (``src`` indexes ``src_values``), kind 1 = a Real FMU output into a
+Real input (``src`` is the FMU), kind 2 = a general connection: ``typed[j] = (source type, target type, source
+kind, delayed)`` with the types REAL, INTEGER, BOOLEAN, ``gains[j] = (scale, offset)``, and, for the ops listed in
+``delayed``, the source's value read at the start of the communication point, before any input is set (a
+one-step delay: what a Jacobi master does). The all-Real benchmark runs kinds 0 and 1 only, the path of before.
+coupling 0 = hold, 1 = extrapolate linearly from the last two values, 2 = the source's output derivatives up to
+``order`` (for excitations: their exact slope); inner 0 = the target steps at h, 1 = the target is in the fast
+group and the source is not, 2 = both are in the fast group (multi-rate).
+``log_vars[j] = (fmu, vr, type)`` read every ``every``-th point (stored as float64). ``functions[f]`` holds the
+addresses of ``STEP_FUNCTIONS`` of FMU f and ``components[f]`` its instance. Every Real value read is checked
+finite. ``warnings[f]`` counts the fmi2Warning returns of FMU f's fmi2DoStep.
 """
 
 from __future__ import annotations
@@ -24,15 +29,44 @@ import ctypes
 import numpy as np
 
 HOLD, EXTRAPOLATE, EXACT = 0, 1, 2
-SET_REAL, GET_REAL, DO_STEP, SET_INPUT_DER, GET_OUTPUT_DER = range(5)
+EXCITATION, FMU_OUTPUT, GENERAL = 0, 1, 2
+REAL, INTEGER, BOOLEAN = 0, 1, 2
+SET_REAL, GET_REAL, DO_STEP, SET_INPUT_DER, GET_OUTPUT_DER, SET_INTEGER, GET_INTEGER, SET_BOOLEAN, GET_BOOLEAN, \
+    GET_BOOLEAN_STATUS = range(10)
 # outcome[0] = communication points done, outcome[1] = what stopped the run, [2] = FMU, [3] = value reference
-DONE, FMI_ERROR, NOT_FINITE, INTERLOCK = 0, 1, 2, 3
+DONE, FMI_ERROR, NOT_FINITE, INTERLOCK, TERMINATED = 0, 1, 2, 3, 4
 ABORT, WARN = 0, 1
-FMI_ERROR_STATUS = 3  # fmi2Error; Discard (2) is treated as an error as well, Warning (1) is not
+FMI_WARNING, FMI_DISCARD = 1, 2  # statuses >= FMI_DISCARD stop the run (a Discard with fmi2Terminated: normally)
+FMI_TERMINATED = 3  # fmi2StatusKind: fmi2DoStepStatus, fmi2PendingStatus, fmi2LastSuccessfulTime, fmi2Terminated
+
+
+def _get(functions, components, f, vr, kind, vr_buf, val_buf, int_buf):
+    """(status, value as float) of one variable of any type."""
+    vr_buf[0] = vr
+    if kind == REAL:
+        status = call_set(functions[f, GET_REAL], components[f], vr_buf.ctypes.data, 1, val_buf.ctypes.data)
+        return status, val_buf[0]
+    status = call_set(functions[f, GET_INTEGER if kind == INTEGER else GET_BOOLEAN], components[f],
+                      vr_buf.ctypes.data, 1, int_buf.ctypes.data)
+    if kind == INTEGER:
+        return status, float(int_buf[0])
+    return status, 1.0 if int_buf[0] != 0 else 0.0
+
+
+def _set(functions, components, f, vr, kind, value, vr_buf, val_buf, int_buf):
+    """Set one variable of any type from a float (Integer: rounded to nearest; Boolean: non-zero is true)."""
+    vr_buf[0] = vr
+    if kind == REAL:
+        val_buf[0] = value
+        return call_set(functions[f, SET_REAL], components[f], vr_buf.ctypes.data, 1, val_buf.ctypes.data)
+    int_buf[0] = int(np.rint(value)) if kind == INTEGER else (1 if value != 0 else 0)
+    return call_set(functions[f, SET_INTEGER if kind == INTEGER else SET_BOOLEAN], components[f],
+                    vr_buf.ctypes.data, 1, int_buf.ctypes.data)
 
 
 def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_values, src_slopes, log_vars, every,
-          log, previous, outcome, vr_buf, val_buf, order_buf, fast, n_inner, poly, interlocks, limits, trips):
+          log, previous, outcome, vr_buf, val_buf, order_buf, fast, n_inner, poly, interlocks, limits, trips,
+          typed, gains, delayed, delay_values, int_buf, warnings):
     """Communication points k_begin .. k_end-1. Written once: run as Python with ctypes callers, or compiled
     by numba with the same code and intrinsic callers (``_compile_numba``).
 
@@ -41,40 +75,65 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
     slow source or an excitation, the polynomial set at t_k evaluated at the sub-step (``ops[j, 7] = 1``).
     ``poly[j]`` keeps (value, d1, d2, orders) as set at t_k.
 
-    Interlocks, checked at every communication point: ``interlocks[m] = (fmu, vr, fmu2, vr2, action)`` trips
-    when |value (minus the second signal, if vr2 >= 0)| >= ``limits[m]``; ``trips[m]`` counts the points,
-    keeps the first and the value there; ``action`` ABORT stops the run at that point."""
+    Interlocks, checked at every communication point: ``interlocks[m] = (fmu, vr, fmu2, vr2, action, type,
+    type2)`` trips when |value (minus the second signal, if vr2 >= 0)| >= ``limits[m]``; ``trips[m]`` counts the
+    points, keeps the first and the value there; ``action`` ABORT stops the run at that point.
+
+    An fmi2Discard of fmi2DoStep with fmi2GetBooleanStatus(fmi2Terminated) true ends the run normally
+    (``outcome[1] = TERMINATED``) after the point k, the last the FMU completed."""
     p_vr, p_val, p_order = vr_buf.ctypes.data, val_buf.ctypes.data, order_buf.ctypes.data  # once per call
     h_inner = h / n_inner
     for k in range(k_begin, k_end):
         t = t0 + k * h
         for i in range(n_inner):
             dt = i * h_inner
+            if i == 0:
+                for d in range(delayed.shape[0]):  # delayed sources: read before any input of this point is set
+                    j = delayed[d]
+                    status, value = _get(functions, components, ops[j, 1], ops[j, 2], typed[j, 0], vr_buf, val_buf,
+                                         int_buf)
+                    if status >= 2:
+                        outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, ops[j, 1], ops[j, 2]
+                        return
+                    delay_values[j] = value
             for j in range(ops.shape[0]):
                 kind, src, src_vr, dst, dst_vr, coupling, order, inner = ops[j, 0], ops[j, 1], ops[j, 2], \
                     ops[j, 3], ops[j, 4], ops[j, 5], ops[j, 6], ops[j, 7]
                 if i > 0 and inner == 0:
                     continue
+                source = kind if kind != GENERAL else typed[j, 2]
                 if i > 0 and inner == 1:
                     value = poly[j, 0] + dt * (poly[j, 1] + 0.5 * dt * poly[j, 2])
                     d1, d2, orders = poly[j, 1] + dt * poly[j, 2], poly[j, 2], int(poly[j, 3])
                 else:
-                    if kind == 0:
+                    if kind == EXCITATION:
                         value = src_values[src, k]
-                    else:
+                    elif kind == FMU_OUTPUT:
                         vr_buf[0] = src_vr
                         status = call_set(functions[src, GET_REAL], components[src], p_vr, 1, p_val)
                         if status >= 2:
                             outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, src, src_vr
                             return
                         value = val_buf[0]
+                    elif source == EXCITATION:
+                        value = src_values[src, k]
+                    elif typed[j, 3] == 1:
+                        value = delay_values[j]
+                    else:
+                        status, value = _get(functions, components, src, src_vr, typed[j, 0], vr_buf, val_buf,
+                                             int_buf)
+                        if status >= 2:
+                            outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, src, src_vr
+                            return
                     if not np.isfinite(value):
                         outcome[0], outcome[1], outcome[2], outcome[3] = k, NOT_FINITE, src, src_vr
                         return
+                    if kind == GENERAL:
+                        value = value * gains[j, 0] + gains[j, 1]
                     d1, d2, orders = 0.0, 0.0, 0
                     if coupling == EXTRAPOLATE and (k > 0 or i > 0):
                         d1, orders = (value - previous[j]) / (h_inner if inner == 2 else h), 1
-                    elif coupling == EXACT and kind == 0:
+                    elif coupling == EXACT and source == EXCITATION:
                         d1, orders = src_slopes[src, k], 1
                     elif coupling == EXACT:
                         for n in range(1, order + 1):
@@ -90,11 +149,16 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
                             else:
                                 d2 = val_buf[0]
                         orders = order
+                    if kind == GENERAL and orders > 0:
+                        d1, d2 = d1 * gains[j, 0], d2 * gains[j, 0]
                     previous[j] = value
                     poly[j, 0], poly[j, 1], poly[j, 2], poly[j, 3] = value, d1, d2, orders
-                vr_buf[0] = dst_vr
-                val_buf[0] = value
-                status = call_set(functions[dst, SET_REAL], components[dst], p_vr, 1, p_val)
+                if kind == GENERAL and typed[j, 1] != REAL:
+                    status = _set(functions, components, dst, dst_vr, typed[j, 1], value, vr_buf, val_buf, int_buf)
+                else:
+                    vr_buf[0] = dst_vr
+                    val_buf[0] = value
+                    status = call_set(functions[dst, SET_REAL], components[dst], p_vr, 1, p_val)
                 if status < 2 and orders >= 1:
                     order_buf[0] = 1
                     val_buf[0] = d1
@@ -113,12 +177,15 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
                         f, vr = interlocks[m, 2 * side], interlocks[m, 2 * side + 1]
                         if vr < 0:
                             continue
-                        vr_buf[0] = vr
-                        status = call_set(functions[f, GET_REAL], components[f], p_vr, 1, p_val)
+                        status, read = _get(functions, components, f, vr, interlocks[m, 5 + side], vr_buf, val_buf,
+                                            int_buf)
                         if status >= 2:
                             outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, f, vr
                             return
-                        value = value + val_buf[0] if side == 0 else value - val_buf[0]
+                        if not np.isfinite(read):
+                            outcome[0], outcome[1], outcome[2], outcome[3] = k, NOT_FINITE, f, vr
+                            return
+                        value = value + read if side == 0 else value - read
                     if abs(value) >= limits[m]:
                         if trips[m, 0] == 0:
                             trips[m, 1], trips[m, 2] = k, value
@@ -129,30 +196,48 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
                 if k % every == 0:
                     row = k // every
                     for j in range(log_vars.shape[0]):
-                        vr_buf[0] = log_vars[j, 1]
-                        f = log_vars[j, 0]
-                        status = call_set(functions[f, GET_REAL], components[f], p_vr, 1, p_val)
+                        f, vr = log_vars[j, 0], log_vars[j, 1]
+                        status, value = _get(functions, components, f, vr, log_vars[j, 2], vr_buf, val_buf, int_buf)
                         if status >= 2:
-                            outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, f, log_vars[j, 1]
+                            outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, f, vr
                             return
-                        log[row, j] = val_buf[0]
+                        if not np.isfinite(value):
+                            outcome[0], outcome[1], outcome[2], outcome[3] = k, NOT_FINITE, f, vr
+                            return
+                        log[row, j] = value
                 if k == n_points - 1:
                     outcome[0] = k + 1
                     return
                 for f in range(components.shape[0]):
                     if fast[f] == 0:
                         status = call_step(functions[f, DO_STEP], components[f], t, h, 1)
-                        if status >= 2:
-                            outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, f, -1
+                        if status != 0 and _step_ended(status, functions, components, f, warnings, outcome, k,
+                                                       int_buf):
                             return
             if n_inner > 1:
                 for f in range(components.shape[0]):
                     if fast[f] == 1:
                         status = call_step(functions[f, DO_STEP], components[f], t + dt, h_inner, 1)
-                        if status >= 2:
-                            outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, f, -1
+                        if status != 0 and _step_ended(status, functions, components, f, warnings, outcome, k,
+                                                       int_buf):
                             return
         outcome[0] = k + 1
+
+
+def _step_ended(status, functions, components, f, warnings, outcome, k, int_buf):
+    """After an fmi2DoStep that did not return fmi2OK: count a warning (False: go on), or record why the run
+    ends (True): fmi2Terminated after a Discard, else the FMU's failure."""
+    if status == FMI_WARNING:
+        warnings[f] += 1
+        return False
+    if status == FMI_DISCARD:
+        int_buf[0] = 0
+        if call_status(functions[f, GET_BOOLEAN_STATUS], components[f], FMI_TERMINATED,
+                       int_buf.ctypes.data) < 2 and int_buf[0] != 0:
+            outcome[0], outcome[1], outcome[2], outcome[3] = k + 1, TERMINATED, f, -1
+            return True
+    outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, f, -1
+    return True
 
 
 # ---- python driver: ctypes callers -------------------------------------------------------------------
@@ -161,6 +246,7 @@ _SET = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c
 _DER = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p,
                         ctypes.c_void_p)
 _STEP = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)
+_STATUS = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p)
 
 
 class _CtypesCaller:
@@ -177,6 +263,7 @@ class _CtypesCaller:
 
 
 call_set, call_der, call_step = _CtypesCaller(_SET), _CtypesCaller(_DER), _CtypesCaller(_STEP)
+call_status = _CtypesCaller(_STATUS)
 
 
 # ---- numba driver: the same loop, compiled, with intrinsics that call an address ---------------------
@@ -193,10 +280,13 @@ def _compile_numba():
 
         from . import _intrinsics
         namespace = dict(globals(), call_set=_intrinsics.call_set, call_der=_intrinsics.call_der,
-                         call_step=_intrinsics.call_step)
-        # the same code object, with globals in which the callers are intrinsics
-        compiled_source = pytypes.FunctionType(_loop.__code__, namespace, "_loop")
-        _numba_loop = njit(cache=True)(compiled_source)
+                         call_step=_intrinsics.call_step, call_status=_intrinsics.call_status)
+        # the same code objects, with globals in which the callers are intrinsics (helpers first: the loop
+        # calls them through the same globals)
+        for helper in (_get, _set, _step_ended):
+            namespace[helper.__name__] = njit(cache=True)(pytypes.FunctionType(helper.__code__, namespace,
+                                                                                helper.__name__))
+        _numba_loop = njit(cache=True)(pytypes.FunctionType(_loop.__code__, namespace, "_loop"))
     return _numba_loop
 
 

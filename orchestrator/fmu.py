@@ -18,7 +18,8 @@ from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, 
 STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 # the per-step functions, in the column order of the driver's function table
 STEP_FUNCTIONS = ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep", "fmi2SetRealInputDerivatives",
-                  "fmi2GetRealOutputDerivatives")
+                  "fmi2GetRealOutputDerivatives", "fmi2SetInteger", "fmi2GetInteger", "fmi2SetBoolean",
+                  "fmi2GetBoolean", "fmi2GetBooleanStatus")
 
 
 class FMUError(RuntimeError):
@@ -131,9 +132,11 @@ def read_fmu(name: str, path: Path) -> LoadedFMU:
     return fmu
 
 
-def instantiate(fmu: LoadedFMU, parameters: dict, start_time: float, stop_time: float,
-                logging_on: bool = False) -> None:
-    """Extract, instantiate, set parameters and start values, initialise."""
+def instantiate(fmu: LoadedFMU, parameters: dict, start_time: float, stop_time: float | None,
+                logging_on: bool = False, tolerance: float | None = None, initialise: bool = True) -> None:
+    """Extract, instantiate, set up the experiment (the tolerance given, else the DefaultExperiment's), set
+    parameters and start values, enter initialisation mode and, unless ``initialise`` is False (the master
+    then sets the connected inputs' t = 0 values and calls ``exit_initialisation``), leave it."""
     md = fmu.description
     unzipped = extract(str(fmu.path))
     slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
@@ -145,15 +148,48 @@ def instantiate(fmu: LoadedFMU, parameters: dict, start_time: float, stop_time: 
         raise FMUError(f"FMU '{fmu.name}' could not be instantiated: {fmu.last_error()} ({exc})") from None
     fmu.slave = slave
     try:
-        slave.setupExperiment(startTime=start_time, stopTime=stop_time)
+        if tolerance is None and md.defaultExperiment is not None and md.defaultExperiment.tolerance:
+            tolerance = float(md.defaultExperiment.tolerance)
+        slave.setupExperiment(tolerance=tolerance, startTime=start_time, stopTime=stop_time)
         set_values(fmu, parameters)
         slave.enterInitializationMode()
-        slave.exitInitializationMode()
     except Exception as exc:
         free(fmu)
         if isinstance(exc, FMUError):
             raise
         raise FMUError(f"FMU '{fmu.name}' failed to initialise: {fmu.last_error()}") from None
+    if initialise:
+        exit_initialisation(fmu)
+
+
+def exit_initialisation(fmu: LoadedFMU) -> None:
+    try:
+        fmu.slave.exitInitializationMode()
+    except Exception:
+        free(fmu)
+        raise FMUError(f"FMU '{fmu.name}' failed to initialise: {fmu.last_error()}") from None
+
+
+def get_value(fmu: LoadedFMU, var) -> float:
+    """One variable of any connectable type, as a float (initialisation; the loop has its own readers)."""
+    vr = [var.valueReference]
+    if var.type == "Real":
+        return fmu.slave.getReal(vr)[0]
+    if var.type == "Boolean":
+        return float(bool(fmu.slave.getBoolean(vr)[0]))
+    return float(fmu.slave.getInteger(vr)[0])
+
+
+def set_value(fmu: LoadedFMU, var, value: float) -> None:
+    """Set one variable of any connectable type from a float, as the loop does (Integer: nearest; Boolean:
+    non-zero is true)."""
+    vr = [var.valueReference]
+    if var.type == "Real":
+        fmu.slave.setReal(vr, [value])
+    elif var.type == "Boolean":
+        fmu.slave.setBoolean(vr, [value != 0])
+    else:
+        fmu.slave.setInteger(vr, [int(round(value))])
 
 
 def set_values(fmu: LoadedFMU, values: dict) -> None:

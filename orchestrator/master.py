@@ -1,10 +1,12 @@
 """The master algorithm: wire FMUs, order the value propagation by direct feedthrough, step them all.
 
-Semantics (``shared/spec/architecture.md``): at each communication point t_k every input is given its value
-*at t_k* (outputs are read only after all inputs they depend on directly have been set), then every FMU steps
-from t_k to t_{k+1}. Coupled inputs carry input derivatives over the step (per connection: ``exact`` from the
-source's output derivatives, ``extrapolate`` from the last two values, or ``hold``). The master knows nothing
-about any particular model.
+Semantics: at each communication point t_k every input is given its value *at t_k* (outputs are read only
+after all inputs they depend on directly have been set; a connection with ``delay`` takes its source's value
+as it stands before any input of t_k is set), then every FMU steps from t_k to t_{k+1}. Coupled inputs carry
+input derivatives over the step (per connection: ``exact`` from the source's output derivatives,
+``extrapolate`` from the last two values, or ``hold``). At t = 0 the same propagation runs once in
+initialisation mode, before fmi2ExitInitializationMode. The master knows nothing about any particular model;
+``docs/any-fmu.md`` describes the options.
 """
 
 from __future__ import annotations
@@ -16,14 +18,10 @@ from pathlib import Path
 import numpy as np
 
 from . import drivers
-from .fmu import FMUError, LoadedFMU, free, instantiate, read_fmu
+from .fmu import FMUError, LoadedFMU, exit_initialisation, free, get_value, instantiate, read_fmu, set_value
+from .wiring import COUPLINGS, Wiring, WiringError  # noqa: F401  (the master's public names)
 
-COUPLINGS = {"hold": drivers.HOLD, "extrapolate": drivers.EXTRAPOLATE, "exact": drivers.EXACT}
 CHUNK = 4096  # communication points per call of the compiled loop (progress and Ctrl-C in between)
-
-
-class WiringError(ValueError):
-    """A connection that cannot work: unknown FMU or variable, wrong causality, loop, double driver."""
 
 
 @dataclass
@@ -75,144 +73,8 @@ class RunResult:
     timings: dict[str, float] = field(default_factory=dict)
     coupling: list[dict] = field(default_factory=list)  # resolved connections, in execution order
     interlocks: list[dict] = field(default_factory=list)  # each with its count and first trip
-
-
-def _split(ref: str) -> tuple[str, str]:
-    name, dot, var = ref.partition(".")
-    if not dot:
-        raise WiringError(f"'{ref}' is not of the form fmu.variable")
-    return name, var
-
-
-class Wiring:
-    """Connection tables for the drivers, from loaded (not yet instantiated) FMUs."""
-
-    def __init__(self, system: System, fmus: dict[str, LoadedFMU]):
-        self.system, self.fmus = system, fmus
-        self.index = {name: k for k, name in enumerate(fmus)}
-        self.excitation_index = {name: k for k, name in enumerate(system.excitations)}
-        self.n_inner, self.fast = self._rates(system, fmus)
-        resolved = [self._resolve(c) for c in system.connections]
-        self._check_single_driver(resolved)
-        self.order = self._order(resolved)
-
-    @staticmethod
-    def _rates(system: System, fmus) -> tuple[int, np.ndarray]:
-        for name, rate in system.rates.items():
-            if name not in fmus:
-                raise WiringError(f"rate given for unknown FMU '{name}'")
-            if not (isinstance(rate, int) and rate >= 1):
-                raise WiringError(f"FMU '{name}': rate must be a positive integer, got {rate!r}")
-        rates = {system.rates.get(name, 1) for name in fmus}
-        inner = max(rates)
-        if rates - {1, inner}:
-            raise WiringError(f"one inner rate per run: FMUs step at tau or tau/{inner}, not at {sorted(rates)}")
-        return inner, np.array([int(system.rates.get(name, 1) > 1) for name in fmus], dtype=np.int64)
-
-    def _variable(self, ref: str, causality: str):
-        name, var = _split(ref)
-        if name not in self.fmus:
-            raise WiringError(f"connection names unknown FMU '{name}' in '{ref}' (FMUs: {', '.join(self.fmus)})")
-        v = self.fmus[name].variable(var)
-        if v.causality != causality:
-            raise WiringError(f"'{ref}' is a{'n' if v.causality[0] in 'aeiou' else ''} {v.causality}, "
-                              f"a connection needs an {causality} there")
-        if v.type != "Real":
-            raise WiringError(f"'{ref}' is {v.type}; only Real variables can be connected")
-        return name, v
-
-    def _resolve(self, c: Connection) -> dict:
-        dst_fmu, dst = self._variable(c.target, "input")
-        dst_interpolates = self.fmus[dst_fmu].can_interpolate_inputs
-        if c.source in self.excitation_index:
-            kind, src_fmu, src, order = 0, c.source, None, 1
-            best = "exact"
-        else:
-            src_fmu, src = self._variable(c.source, "output")
-            kind, order = 1, min(self.fmus[src_fmu].max_output_derivative_order, 2)
-            best = "exact" if order > 0 else "extrapolate"
-        coupling = c.coupling or (best if dst_interpolates else "hold")
-        if coupling not in COUPLINGS:
-            raise WiringError(f"coupling '{coupling}' of {c.source} -> {c.target} is not one of {list(COUPLINGS)}")
-        if coupling != "hold" and not dst_interpolates:
-            raise WiringError(f"{c.target}: FMU '{dst_fmu}' cannot interpolate inputs (canInterpolateInputs is "
-                              f"false); use coupling: hold")
-        if coupling == "exact" and order == 0:
-            raise WiringError(f"{c.source} -> {c.target}: FMU '{src_fmu}' provides no output derivatives "
-                              f"(maxOutputDerivativeOrder = 0); use coupling: extrapolate")
-        return {"kind": kind, "src_fmu": src_fmu, "src": src, "dst_fmu": dst_fmu, "dst": dst, "coupling": coupling,
-                "order": order if coupling == "exact" else 0, "source": c.source, "target": c.target}
-
-    @staticmethod
-    def _check_single_driver(resolved: list[dict]) -> None:
-        seen: dict[str, str] = {}
-        for r in resolved:
-            if r["target"] in seen:
-                raise WiringError(f"input {r['target']} is driven twice: by {seen[r['target']]} and {r['source']}")
-            seen[r["target"]] = r["source"]
-
-    def _order(self, resolved: list[dict]) -> list[dict]:
-        """Topological order of the connections by the FMUs' declared direct feedthrough."""
-        feeds = {name: fmu.feedthrough() for name, fmu in self.fmus.items()}
-        by_target = {r["target"]: k for k, r in enumerate(resolved)}
-        needs: list[set[int]] = []
-        for r in resolved:
-            deps: set[int] = set()
-            if r["kind"] == 1:
-                for inp in feeds[r["src_fmu"]].get(r["src"].name, set()):
-                    k = by_target.get(f"{r['src_fmu']}.{inp}")
-                    if k is not None:
-                        deps.add(k)
-            needs.append(deps)
-        done: list[int] = []
-        remaining = set(range(len(resolved)))
-        while remaining:
-            ready = sorted(k for k in remaining if needs[k] <= set(done))
-            if not ready:
-                loop = sorted(remaining)
-                names = ", ".join(f"{resolved[k]['source']} -> {resolved[k]['target']}" for k in loop)
-                raise WiringError(f"algebraic loop through direct feedthrough: {names}")
-            done.append(ready[0])
-            remaining.discard(ready[0])
-        return [resolved[k] for k in done]
-
-    def interlock_table(self) -> tuple[np.ndarray, np.ndarray]:
-        table = np.zeros((len(self.system.interlocks), 5), dtype=np.int64)
-        limits = np.zeros(len(self.system.interlocks))
-        for m, il in enumerate(self.system.interlocks):
-            ends = []
-            for ref in (il.signal, il.minus):
-                ends += [0, -1] if ref is None else self._real_signal(ref, "interlock")
-            table[m] = (*ends, drivers.ABORT if il.action == "abort" else drivers.WARN)
-            limits[m] = il.limit
-        return table, limits
-
-    def _real_signal(self, ref: str, what: str) -> list[int]:
-        """[FMU index, value reference] of a Real variable the loop reads."""
-        name, var = _split(ref)
-        if name not in self.fmus:
-            raise WiringError(f"{what} names unknown FMU '{name}' in '{ref}'")
-        v = self.fmus[name].variable(var)
-        if v.type != "Real":
-            raise WiringError(f"{what}: '{ref}' is {v.type}; only Real variables are read")
-        return [self.index[name], v.valueReference]
-
-    def fmu_log(self) -> list[str]:
-        """The logged signals the driver reads from FMUs (excitations are known up front)."""
-        return [ref for ref in self.system.log if ref not in self.excitation_index]
-
-    def tables(self):
-        ops = np.zeros((len(self.order), 8), dtype=np.int64)
-        for j, r in enumerate(self.order):
-            src = self.excitation_index[r["src_fmu"]] if r["kind"] == 0 else self.index[r["src_fmu"]]
-            dst = self.index[r["dst_fmu"]]
-            inner = 0 if not self.fast[dst] else 2 if r["kind"] == 1 and self.fast[src] else 1
-            ops[j] = (r["kind"], src, -1 if r["src"] is None else r["src"].valueReference, dst,
-                      r["dst"].valueReference, COUPLINGS[r["coupling"]], r["order"], inner)
-        log_vars = np.zeros((len(self.fmu_log()), 2), dtype=np.int64)
-        for j, ref in enumerate(self.fmu_log()):
-            log_vars[j] = self._real_signal(ref, "log")
-        return ops, log_vars
+    ended_by: dict | None = None   # {"fmu", "time"} when an FMU ended the run (fmi2Discard + fmi2Terminated)
+    warnings: dict = field(default_factory=dict)  # FMU -> {"count": fmi2Warning returns of fmi2DoStep, "last"}
 
 
 def load_fmus(system: System) -> dict[str, LoadedFMU]:
@@ -266,6 +128,62 @@ class RealTimePacer:
                 "lateness_histogram": np.histogram(late, self.EDGES_US)[0].tolist()}
 
 
+def set_initial_inputs(wiring: Wiring, system: System) -> None:
+    """Every connected input's t = 0 value, set in initialisation mode in the loop's order: an output is read
+    (in initialisation mode) only after the inputs it depends on are set, as FMI 2.0 and fmpy do."""
+    fmus = wiring.fmus
+
+    def read(r) -> float:
+        fmu = fmus[r["src_fmu"]]
+        try:
+            return get_value(fmu, r["src"])
+        except Exception:
+            raise FMUError(f"FMU '{fmu.name}' failed in initialisation mode reading {r['src'].name}: "
+                           f"{fmu.last_error()}") from None
+
+    held = {j: read(r) for j, r in enumerate(wiring.order) if r["delay"]}
+    for j, r in enumerate(wiring.order):
+        value = system.excitations[r["source"]][0][0] if r["source_kind"] == drivers.EXCITATION \
+            else held[j] if j in held else read(r)
+        if not np.isfinite(value):
+            raise FMUError(f"{r['source']} is {value} at t = 0 (initialisation), feeding {r['target']}")
+        target = fmus[r["dst_fmu"]]
+        try:
+            set_value(target, r["dst"], value * r["scale"] + r["offset"])
+        except Exception:
+            raise FMUError(f"FMU '{target.name}' refused {r['dst'].name} = {value!r} in initialisation mode: "
+                           f"{target.last_error()}") from None
+
+
+def start_fmus(system: System, fmus: dict[str, LoadedFMU], wiring: Wiring) -> None:
+    """Instantiate and initialise every FMU: set up (tolerance), parameters, connected inputs at t = 0."""
+    stop_time = (system.n_points - 1) * system.tau
+    for name, fmu in fmus.items():
+        instantiate(fmu, system.fmus[name][1], 0.0, stop_time, tolerance=system.tolerances.get(name),
+                    initialise=False)
+    set_initial_inputs(wiring, system)
+    for fmu in fmus.values():
+        exit_initialisation(fmu)
+
+
+def loop_arrays(system: System, wiring: Wiring, fmus: dict[str, LoadedFMU], log: np.ndarray,
+                outcome: np.ndarray, trips: np.ndarray, warnings: np.ndarray) -> tuple:
+    """The arguments of ``drivers._loop`` after (k_begin, k_end, n_points, t0, h), for started FMUs."""
+    ops, log_vars = wiring.tables()
+    typed, gains, delayed = wiring.general_tables()
+    interlocks, limits = wiring.interlock_table()
+    components = np.array([f.component for f in fmus.values()], dtype=np.int64)
+    functions = np.array([f.function_addresses() for f in fmus.values()], dtype=np.int64)
+    values = np.array([system.excitations[n][0] for n in system.excitations]).reshape(-1, system.n_points)
+    slopes = np.array([system.excitations[n][1] for n in system.excitations]).reshape(-1, system.n_points)
+    previous = np.zeros(len(ops))
+    poly = np.zeros((len(ops), 4))  # value, d1, d2, orders set at t_k (multi-rate sub-steps evaluate it)
+    buffers = np.zeros(1, dtype=np.uint32), np.zeros(1), np.zeros(1, dtype=np.int32)
+    return (components, functions, ops, values, slopes, log_vars, system.log_every, log, previous, outcome,
+            *buffers, wiring.fast, wiring.n_inner, poly, interlocks, limits, trips, typed, gains, delayed,
+            np.zeros(len(ops)), np.zeros(1, dtype=np.int32), warnings)
+
+
 def run(system: System, driver: str = "numba", progress=None, realtime: dict | None = None,
         log_file: Path | None = None, outcome: np.ndarray | None = None) -> RunResult:
     """Run a system to its end or to the first failure; what was computed is always returned.
@@ -279,27 +197,18 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
     t_start = _time.perf_counter()
     fmus = load_fmus(system)
     wiring = Wiring(system, fmus)
-    ops, log_vars = wiring.tables()
-    interlocks, limits = wiring.interlock_table()
-    trips = np.zeros((len(limits), 3))  # count, first point, value there
-    stop_time = (system.n_points - 1) * system.tau
+    trips = np.zeros((len(system.interlocks), 3))  # count, first point, value there
+    warnings = np.zeros(len(fmus), dtype=np.int64)
+    ended_by = None
     try:
-        for name, fmu in fmus.items():
-            instantiate(fmu, system.fmus[name][1], 0.0, stop_time)
+        start_fmus(system, fmus, wiring)
         timings["setup_s"] = _time.perf_counter() - t_start
-        components = np.array([f.component for f in fmus.values()], dtype=np.int64)
-        functions = np.array([f.function_addresses() for f in fmus.values()], dtype=np.int64)
         n_rows = (system.n_points - 1) // system.log_every + 1
-        shape = (n_rows, len(log_vars))
+        shape = (n_rows, len(wiring.fmu_log()))
         log = np.lib.format.open_memmap(log_file, mode="w+", dtype=np.float64, shape=shape) if log_file \
             else np.zeros(shape)
-        values = np.array([system.excitations[n][0] for n in system.excitations]).reshape(-1, system.n_points)
-        slopes = np.array([system.excitations[n][1] for n in system.excitations]).reshape(-1, system.n_points)
-        previous = np.zeros(len(ops))
-        poly = np.zeros((len(ops), 4))  # value, d1, d2, orders set at t_k (multi-rate sub-steps evaluate it)
         outcome = np.zeros(4, dtype=np.int64) if outcome is None else outcome
         outcome[:] = 0
-        buffers = np.zeros(1, dtype=np.uint32), np.zeros(1), np.zeros(1, dtype=np.int32)
         step = drivers.DRIVERS[driver]
         if driver == "numba":
             t0 = _time.perf_counter()
@@ -308,8 +217,7 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
         reason, status = "", "complete"
         t_loop = _time.perf_counter()
         k = 0
-        args = (components, functions, ops, values, slopes, log_vars, system.log_every, log, previous, outcome, *buffers,
-                wiring.fast, wiring.n_inner, poly, interlocks, limits, trips)
+        args = loop_arrays(system, wiring, fmus, log, outcome, trips, warnings)
         pacer = None
         if realtime is not None:
             step(0, 0, system.n_points, 0.0, system.tau, *args)  # no step: loads the compiled loop before the clock
@@ -319,6 +227,12 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
                 k_end = min(k + (1 if pacer else CHUNK), system.n_points)
                 began = pacer.begin() if pacer else 0
                 step(k, k_end, system.n_points, 0.0, system.tau, *args)
+                if outcome[1] == drivers.TERMINATED:
+                    name = list(fmus)[int(outcome[2])]
+                    ended_by = {"fmu": name, "time": (int(outcome[0]) - 1) * system.tau}
+                    reason = (f"FMU '{name}' ended the simulation at t = {ended_by['time']:.6f} s (fmi2DoStep "
+                              f"returned fmi2Discard with fmi2Terminated true)")
+                    break
                 if outcome[1] != drivers.DONE:
                     status, reason = "incomplete", _describe_failure(outcome, fmus, system, trips)
                     break
@@ -338,25 +252,26 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
         if pacer:
             timings["realtime"] = pacer.summary()
         completed = int(outcome[0])
+        fmu_warnings = {name: {"count": int(n), "last": next((m for m in reversed(f.messages) if "Warning" in m), "")}
+                        for (name, f), n in zip(fmus.items(), warnings) if n}
     finally:
         for fmu in fmus.values():
             free(fmu)
     # rows of the communication points that completed (each is logged before its step)
     rows = min(n_rows, (completed + system.log_every - 1) // system.log_every)
     time = np.arange(n_rows)[:rows] * system.log_every * system.tau
-    logged = {ref: log[:rows, j] if log_file else log[:rows, j].copy() for j, ref in enumerate(wiring.fmu_log())}
+    logged = wiring.typed_columns(log, rows, copy=not log_file)
     signals = {ref: logged[ref] if ref in logged else system.excitations[ref][0][::system.log_every][:rows].copy()
                for ref in system.log}
     timings["total_s"] = _time.perf_counter() - t_start
-    coupling = [{"from": r["source"], "to": r["target"], "coupling": r["coupling"], "order": r["order"]}
-                for r in wiring.order]
     tripped = [{"signal": il.signal if il.minus is None else f"{il.signal} - {il.minus}", "limit": il.limit,
                 "action": il.action, "count": int(trips[m, 0]),
                 "first_time": None if trips[m, 0] == 0 else float(trips[m, 1] * system.tau),
                 "first_value": None if trips[m, 0] == 0 else float(trips[m, 2])}
                for m, il in enumerate(system.interlocks)]
     return RunResult(time=time, signals=signals, completed_points=completed, status=status, reason=reason,
-                     timings=timings, coupling=coupling, interlocks=tripped)
+                     timings=timings, coupling=wiring.describe(), interlocks=tripped, ended_by=ended_by,
+                     warnings=fmu_warnings)
 
 
 def _describe_failure(outcome: np.ndarray, fmus: dict[str, LoadedFMU], system: System, trips: np.ndarray) -> str:
@@ -369,10 +284,13 @@ def _describe_failure(outcome: np.ndarray, fmus: dict[str, LoadedFMU], system: S
     fmu = list(fmus.values())[f] if 0 <= f < len(fmus) else None
     if fmu is None:
         return f"stopped {where}"
-    var = next((v.name for v in fmu.description.modelVariables if v.valueReference == vr and v.type == "Real"), None)
+    # a value reference is unique per type: a non-finite value is a Real, an access prefers the Real of that vr
+    candidates = sorted((v for v in fmu.description.modelVariables if v.valueReference == vr),
+                        key=lambda v: v.type != "Real")
+    var = candidates[0] if candidates else None
     if kind == drivers.NOT_FINITE:
-        return f"FMU '{fmu.name}' output {var} is not finite {where}"
-    what = "fmi2DoStep" if vr < 0 else f"access to {var}"
+        return f"FMU '{fmu.name}' {var.causality} {var.name} is not finite {where}"
+    what = "fmi2DoStep" if vr < 0 else f"access to {var.name if var else vr}"
     return f"FMU '{fmu.name}' failed in {what} {where}: {fmu.last_error()}"
 
 

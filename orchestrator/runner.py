@@ -144,11 +144,10 @@ def _run_isolated(scenario: Scenario, driver: str, progress, realtime, log_file:
         result = RunResult(time=np.zeros(0), signals={}, completed_points=completed, status="incomplete",
                            reason=f"the FMU process died ({cause}) after t = {completed * system.tau:.6f} s "
                                   f"(step {completed}); the results up to that step are kept",
-                           coupling=[{"from": r["source"], "to": r["target"], "coupling": r["coupling"],
-                                      "order": r["order"]} for r in wiring.order])
+                           coupling=wiring.describe())
     rows = min(len(log), (completed + system.log_every - 1) // system.log_every)
     result.time = np.arange(rows) * system.log_every * system.tau
-    columns = {ref: log[:rows, j] for j, ref in enumerate(wiring.fmu_log())}
+    columns = wiring.typed_columns(log, rows, copy=False)
     result.signals = {ref: columns[ref] if ref in columns else system.excitations[ref][0][::system.log_every][:rows]
                       for ref in system.log}
     return result

@@ -23,9 +23,10 @@ from .master import Connection, Interlock, System
 
 TAU = 1.0 / 4096.0
 TOP_KEYS = {"extends", "description", "tau", "stop_time", "benchmark", "values", "fmus", "excitations", "connections", "log",
-            "evaluation", "output", "provenance", "interlocks"}
+            "evaluation", "output", "provenance", "interlocks", "coupling_scheme", "algebraic_loops"}
 INTERLOCK_KEYS = {"signal", "minus", "limit", "action", "optional"}
-FMU_KEYS = {"model", "fmu", "parameters", "use", "rate", "map"}
+FMU_KEYS = {"model", "fmu", "parameters", "use", "rate", "map", "step", "tolerance"}
+CONNECTION_OPTIONS = ("delay", "scale", "offset", "convert", "units")  # any-FMU keys, see _any_fmu_keys
 OUTPUT_KEYS = {"folder", "format", "plots"}
 LOG_KEYS = {"signals", "optional", "every"}
 EVALUATION_KEYS = {"criteria", "designated", "reference", "experimental", "tracking"}
@@ -383,7 +384,7 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
         if not isinstance(c, dict) or "from" not in c or "to" not in c:
             problem(where, "expected {from: fmu.output or excitation, to: fmu.input}")
             continue
-        unknown_keys(c, ("from", "to", "coupling"), where)
+        unknown_keys(c, ("from", "to", "coupling", *CONNECTION_OPTIONS), where)
         src = str(c["from"])
         head = src.partition(".")[0]
         # an FMU or excitation entry with a problem of its own is still a name connections may use (no cascade)
@@ -396,7 +397,8 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
         if not isinstance(c.get("coupling"), (str, type(None))):
             problem(f"{where}.coupling", f"expected hold, extrapolate or exact, got {c['coupling']!r}")
             continue
-        connections.append(Connection(rename(src), rename(str(c["to"])), c.get("coupling")))
+        connections.append(Connection(rename(src), rename(str(c["to"])), c.get("coupling"),
+                                      **{k: c[k] for k in CONNECTION_OPTIONS if k in c}))
 
     def section(key: str, kind: type, default):
         value = data.get(key, default)
@@ -501,7 +503,7 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
     data = dict(data, tau=tau, stop_time=stop_time)
     system = System(fmus=fmus, excitations=excitations, connections=connections, log=signals, tau=tau,
                     n_points=n_points, log_every=1, rates={k: v for k, v in rates.items() if v > 1},
-                    interlocks=interlocks)
+                    interlocks=interlocks, **_any_fmu_keys(data, fmus_spec))
     from .check import check_system  # every FMU against what the scenario asks of it, before anything runs
     fmu_problems = check_system(system)
     if fmu_problems:
@@ -510,6 +512,14 @@ def load(source: Path | str | dict, sets: list[str] = (), builtin_fmu=None) -> S
     try:  # loops, doubly driven inputs, couplings the ends cannot do: before anything runs or is written
         Wiring(system, load_fmus(system))
     except WiringError as e:
-        raise ScenarioError([f"{label}: {e}"]) from None
+        raise ScenarioError([f"{label}: {p}" for p in e.problems]) from None
     return Scenario(path=path, data=data, system=system, evaluation=evaluation,
                     output=dict(output, every=every))
+
+
+def _any_fmu_keys(data: dict, fmus_spec: dict) -> dict:
+    """Pass-through of the any-FMU keys into System (their validation belongs to the scenario schema)."""
+    return {"steps": {n: s["step"] for n, s in fmus_spec.items() if isinstance(s, dict) and "step" in s},
+            "tolerances": {n: s["tolerance"] for n, s in fmus_spec.items() if isinstance(s, dict) and "tolerance" in s},
+            "coupling_scheme": data.get("coupling_scheme", "gauss_seidel"),
+            "loop_solver": data.get("algebraic_loops")}

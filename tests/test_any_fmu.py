@@ -1,0 +1,396 @@
+"""Any standard FMU, any wiring: foreign-style FMUs built here without our runtime (a C model written against
+the FMI 2.0 headers, a pythonfmu model), each with one habit of exported FMUs, run by `rths run` and checked
+against independent oracles: fmpy.simulate_fmu for single FMUs, hand-written loops over fmpy's FMU2Slave for
+coupled ones. Measure: max |error| over the run / the signal's range <= 1e-12."""
+
+import json
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import fmpy
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+from fmpy.fmi2 import FMU2Slave
+
+from orchestrator.cli import main
+from orchestrator.master import run
+from orchestrator.scenario import load
+
+FOREIGN = Path(__file__).parent / "data" / "foreign"
+RUNTIME_HEADERS = Path(__file__).parents[1] / "models" / "runtime"
+TAU = 1.0 / 1024
+STOP = 0.5
+
+
+@pytest.fixture(scope="module")
+def stepper(tmp_path_factory) -> Path:
+    """The C model stepper.c, compiled and zipped with stepper.xml."""
+    if shutil.which("cc") is None:
+        pytest.skip("no C compiler")
+    root = tmp_path_factory.mktemp("stepper")
+    (root / "binaries" / "linux64").mkdir(parents=True)
+    shutil.copy(FOREIGN / "stepper.xml", root / "modelDescription.xml")
+    subprocess.run(["cc", "-O2", "-shared", "-fPIC", f"-I{RUNTIME_HEADERS}", "-o",
+                    str(root / "binaries" / "linux64" / "stepper.so"), str(FOREIGN / "stepper.c")], check=True)
+    fmu = root.parent / "stepper.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        for f in ("modelDescription.xml", "binaries/linux64/stepper.so"):
+            z.write(root / f, f)
+    return fmu
+
+
+@pytest.fixture(scope="module")
+def lag(tmp_path_factory) -> Path:
+    pytest.importorskip("pythonfmu", reason="pythonfmu is not installed (pip install pythonfmu)")
+    out = tmp_path_factory.mktemp("lag")
+    subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(FOREIGN / "lag.py"), "-d", str(out)], check=True,
+                   capture_output=True)
+    return out / "lag.fmu"
+
+
+def scenario(fmus: dict, connections=(), log=(), **extra) -> dict:
+    return {"tau": TAU, "stop_time": STOP, "fmus": fmus, "connections": list(connections),
+            "log": {"signals": list(log)}, "output": {"plots": False, "format": "csv"}, **extra}
+
+
+NOISE = {"u": {"type": "white_noise", "power": 1e-3, "seed": 7, "sample_time": 1 / 64, "duration": STOP}}
+
+
+def rths(tmp_path: Path, data: dict, *args) -> tuple[int, dict, pd.DataFrame | None]:
+    path = tmp_path / "scenario.yaml"
+    path.write_text(yaml.safe_dump(data))
+    out = tmp_path / "out"
+    code = main(["run", str(path), "--out", str(out), *args])
+    record = json.loads((out / "run.json").read_text()) if (out / "run.json").exists() else {}
+    table = pd.read_csv(out / "timeseries.csv") if (out / "timeseries.csv").exists() else None
+    return code, record, table
+
+
+def relative_error(ours, oracle) -> float:
+    ours, oracle = np.asarray(ours, dtype=float), np.asarray(oracle, dtype=float)
+    assert ours.shape == oracle.shape
+    span = np.ptp(oracle) or max(1.0, float(np.max(np.abs(oracle))))
+    return float(np.max(np.abs(ours - oracle)) / span)
+
+
+def excitation_values(tmp_path, data) -> np.ndarray:
+    path = tmp_path / "oracle.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return load(path).system.excitations["u"][0]
+
+
+@pytest.mark.parametrize("driver", ["numba", "python"])
+def test_c_model_alone_equals_fmpy(tmp_path, stepper, driver):
+    """Fixed internal step, no input interpolation, Integer and Boolean outputs, an input non-zero at t = 0."""
+    data = scenario({"s": {"fmu": str(stepper), "parameters": {"mode": 1, "enable": True}}},
+                    [{"from": "u", "to": "s.u"}], ["s.y", "s.count", "s.rising", "s.bad"], excitations=NOISE)
+    code, record, table = rths(tmp_path, data, "--driver", driver)
+    assert code == 0 and record["status"] == "complete", record.get("reason")
+    u = excitation_values(tmp_path, data)
+    assert u[0] != 0
+    signal = np.array(list(zip(np.arange(len(u)) * TAU, u)), dtype=[("time", float), ("u", float)])
+    oracle = fmpy.simulate_fmu(str(stepper), stop_time=STOP, step_size=TAU, output_interval=TAU, input=signal,
+                               start_values={"mode": 1, "enable": True}, output=["y", "count", "bad"])
+    for name in ("y", "count", "bad"):
+        assert relative_error(table[f"s.{name}"], oracle[name]) <= 1e-12, name
+    # fmpy records after each step, before the next input is set: a direct-feedthrough output is compared with
+    # a loop over FMU2Slave that reads it after the input of the point is set, as the master does
+    rising = single_loop(stepper, {"mode": 1, "enable": True}, u, "rising")
+    assert relative_error(table["s.rising"], rising) <= 1e-12
+    assert rising.any() and not rising.all()
+
+
+def test_logged_integer_and_boolean_keep_their_type(tmp_path, stepper):
+    data = scenario({"s": {"fmu": str(stepper), "parameters": {"mode": 1, "enable": True}}},
+                    [{"from": "u", "to": "s.u"}], ["s.y", "s.count", "s.rising"], excitations=NOISE)
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(data))
+    result = run(load(path).system, driver="python")
+    assert result.signals["s.count"].dtype == np.int32 and result.signals["s.rising"].dtype == np.bool_
+    np.testing.assert_array_equal(result.signals["s.count"], np.arange(len(result.time)))
+
+
+def test_discard_with_terminated_ends_the_run_normally(tmp_path, stepper):
+    end = 0.25
+    data = scenario({"s": {"fmu": str(stepper), "parameters": {"stop_at": end, "mode": 0, "enable": True}}},
+                    [{"from": "u", "to": "s.u"}], ["s.y", "s.count"], excitations=NOISE)
+    code, record, table = rths(tmp_path, data)
+    assert code == 0 and record["status"] == "complete"
+    assert "FMU 's' ended the simulation at t = 0.250000 s" in record["reason"]
+    u = excitation_values(tmp_path, data)
+    signal = np.array(list(zip(np.arange(len(u)) * TAU, u)), dtype=[("time", float), ("u", float)])
+    oracle = fmpy.simulate_fmu(str(stepper), stop_time=STOP, step_size=TAU, input=signal, output=["y", "count"],
+                               start_values={"stop_at": end})
+    oracle = oracle[:-1] if oracle["time"][-1] == oracle["time"][-2] else oracle  # fmpy repeats the last point
+    assert table["time"].iloc[-1] == pytest.approx(end) and len(table) == len(oracle)
+    assert relative_error(table["s.y"], oracle["y"]) <= 1e-12
+
+
+def test_nan_in_a_logged_output_stops_the_run_naming_it(tmp_path, stepper):
+    data = scenario({"s": {"fmu": str(stepper), "parameters": {"nan_at": 0.125, "mode": 0, "enable": True}}},
+                    [{"from": "u", "to": "s.u"}], ["s.y", "s.bad"], excitations=NOISE)
+    code, record, _ = rths(tmp_path, data)
+    assert code == 1 and record["status"] == "incomplete"
+    assert "FMU 's' output bad is not finite at t = 0.125000 s" in record["reason"]
+
+
+def test_pythonfmu_lag_alone_equals_fmpy(tmp_path, lag):
+    """Feedthrough without declared dependencies, state set from the t = 0 input in initialisation mode, the
+    DefaultExperiment tolerance passed to fmi2SetupExperiment, a String parameter."""
+    params = {"T": 0.05, "d": 0.5, "bias": 0.2, "x0": 0.1, "label": "crane"}
+    data = scenario({"g": {"fmu": str(lag), "parameters": params}}, [{"from": "u", "to": "g.u"}],
+                    ["g.y", "g.steps", "g.above", "g.tolerance_seen"], excitations=NOISE)
+    code, record, table = rths(tmp_path, data)
+    assert code == 0, record.get("reason")
+    u = excitation_values(tmp_path, data)
+    signal = np.array(list(zip(np.arange(len(u)) * TAU, u)), dtype=[("time", float), ("u", float)])
+    oracle = fmpy.simulate_fmu(str(lag), stop_time=STOP, step_size=TAU, output_interval=TAU, input=signal,
+                               start_values=params, output=["steps", "above", "tolerance_seen"])
+    assert oracle["tolerance_seen"][0] == 1e-7
+    for name in ("steps", "above", "tolerance_seen"):
+        assert relative_error(table[f"g.{name}"], oracle[name]) <= 1e-12, name
+    assert relative_error(table["g.y"], single_loop(lag, params, u, "y")) <= 1e-12  # feedthrough, as above
+
+
+def single_loop(path, parameters: dict, u, output: str) -> np.ndarray:
+    """One FMU over FMU2Slave: at every point set u, then read the output (t = 0: in initialisation mode too)."""
+    md = fmpy.read_model_description(str(path))
+    variables = {v.name: v for v in md.modelVariables}
+    s = FMU2Slave(guid=md.guid, unzipDirectory=fmpy.extract(str(path)), modelIdentifier=md.coSimulation.modelIdentifier,
+                  instanceName="single")
+    s.instantiate()
+    tolerance = md.defaultExperiment.tolerance if md.defaultExperiment else None
+    s.setupExperiment(tolerance=None if tolerance is None else float(tolerance), startTime=0.0)
+    for name, value in parameters.items():
+        v = variables[name]
+        setter = {"Real": s.setReal, "Integer": s.setInteger, "Boolean": s.setBoolean, "String": s.setString}[v.type]
+        setter([v.valueReference], [value])
+    s.enterInitializationMode()
+    s.setReal([variables["u"].valueReference], [u[0]])
+    s.exitInitializationMode()
+    out = variables[output]
+    getter = {"Real": s.getReal, "Integer": s.getInteger, "Boolean": s.getBoolean}[out.type]
+    values = np.zeros(len(u))
+    for k in range(len(u)):
+        s.setReal([variables["u"].valueReference], [u[k]])
+        values[k] = getter([out.valueReference])[0]
+        if k < len(u) - 1:
+            s.doStep(k * TAU, TAU)
+    s.terminate()
+    s.freeInstance()
+    return values
+
+
+def pair(lag):
+    a = {"T": 0.05, "d": 0.5, "bias": 1.0, "x0": 0.3}
+    b = {"T": 0.2, "d": -0.4, "bias": 0.0, "x0": -0.2}
+    return a, b, {"a": {"fmu": str(lag), "parameters": a}, "b": {"fmu": str(lag), "parameters": b}}
+
+
+def slaves(lag, parameters: list[dict]):
+    md = fmpy.read_model_description(str(lag))
+    unzipped = fmpy.extract(str(lag))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    out = []
+    for k, params in enumerate(parameters):
+        s = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier="lag", instanceName=f"oracle{k}")
+        s.instantiate()
+        s.setupExperiment(tolerance=1e-7, startTime=0.0, stopTime=STOP)
+        s.setReal([vr[n] for n in params], list(params.values()))
+        s.enterInitializationMode()
+        out.append(s)
+    return out, vr
+
+
+def oracle_pair(lag, a, b, delayed: set[str]) -> np.ndarray:
+    """A hand-written loop over FMU2Slave: a.y -> b.u, b.y -> a.u; a delayed connection reads its source before
+    any input of the point is set (Jacobi when both are); the other is read after."""
+    (sa, sb), vr = slaves(lag, [a, b])
+    n = int(round(STOP / TAU)) + 1
+    y = np.zeros((n, 2))
+
+    def exchange():
+        early = {c: (sa if c == "a.y" else sb).getReal([vr["y"]])[0] for c in delayed}
+        for source, src, dst in (("a.y", sa, sb), ("b.y", sb, sa)) if "a.y" in delayed else \
+                (("b.y", sb, sa), ("a.y", sa, sb)):
+            dst.setReal([vr["u"]], [early[source] if source in early else src.getReal([vr["y"]])[0]])
+
+    exchange()
+    sa.exitInitializationMode()
+    sb.exitInitializationMode()
+    for k in range(n):
+        exchange()
+        y[k] = sa.getReal([vr["y"]])[0], sb.getReal([vr["y"]])[0]
+        if k < n - 1:
+            sa.doStep(k * TAU, TAU)
+            sb.doStep(k * TAU, TAU)
+    for s in (sa, sb):
+        s.terminate()
+        s.freeInstance()
+    return y
+
+
+def test_feedback_pair_without_declared_dependencies_is_refused_naming_the_loop(tmp_path, lag, capsys):
+    _, _, fmus = pair(lag)
+    data = scenario(fmus, [{"from": "a.y", "to": "b.u"}, {"from": "b.y", "to": "a.u"}], ["a.y"])
+    code, _, _ = rths(tmp_path, data)
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "algebraic loop through direct feedthrough: a.y -> b.u, b.y -> a.u; break it with 'delay: true'" in err
+
+
+@pytest.mark.parametrize("how", ["jacobi", "delay_a", "delay_b"])
+def test_feedback_pair_delayed_equals_a_hand_written_loop(tmp_path, lag, how):
+    a, b, fmus = pair(lag)
+    connections = [{"from": "a.y", "to": "b.u"}, {"from": "b.y", "to": "a.u"}]
+    extra = {"coupling_scheme": "jacobi"} if how == "jacobi" else {}
+    if how != "jacobi":
+        connections[0 if how == "delay_a" else 1]["delay"] = True
+    code, record, table = rths(tmp_path, scenario(fmus, connections, ["a.y", "b.y"], **extra))
+    assert code == 0, record.get("reason")
+    delayed = {"a.y", "b.y"} if how == "jacobi" else {"a.y"} if how == "delay_a" else {"b.y"}
+    oracle = oracle_pair(lag, a, b, delayed)
+    assert relative_error(table["a.y"], oracle[:, 0]) <= 1e-12
+    assert relative_error(table["b.y"], oracle[:, 1]) <= 1e-12
+    assert np.ptp(oracle[:, 1]) > 0.1
+
+
+def test_integer_boolean_and_unit_converted_connections_equal_a_hand_written_loop(tmp_path, stepper):
+    """a.count -> b.mode (Integer), a.rising -> b.enable (Boolean), a.y [mm] -> b.u [m] (units: convert)."""
+    fmus = {"a": {"fmu": str(stepper), "parameters": {"mode": -1, "enable": True}},
+            "b": {"fmu": str(stepper), "parameters": {"internal_step": 1 / 2048}}}
+    connections = [{"from": "u", "to": "a.u"}, {"from": "a.count", "to": "b.mode"},
+                   {"from": "a.rising", "to": "b.enable"}, {"from": "a.y", "to": "b.u", "units": "convert"}]
+    data = scenario(fmus, connections, ["a.y", "b.y", "b.count"], excitations=NOISE)
+    data["stop_time"] = 64 * TAU
+    code, record, table = rths(tmp_path, data)
+    assert code == 0, record.get("reason")
+    u = excitation_values(tmp_path, data)
+    oracle = hand_loop(stepper, u)
+    assert relative_error(table["a.y"], oracle[:, 0]) <= 1e-12
+    assert relative_error(table["b.y"], oracle[:, 1]) <= 1e-12
+    assert np.ptp(oracle[:, 1]) > 0
+
+
+def hand_loop(stepper, u) -> np.ndarray:
+    md = fmpy.read_model_description(str(stepper))
+    unzipped = fmpy.extract(str(stepper))
+    sa, sb = (FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier="stepper", instanceName=n)
+              for n in ("ha", "hb"))
+    for s in (sa, sb):
+        s.instantiate()
+        s.setupExperiment(startTime=0.0)
+    sa.setInteger([1], [-1])
+    sb.setReal([5], [1 / 2048])
+    for s in (sa, sb):
+        s.enterInitializationMode()
+
+    def exchange(k):
+        sa.setReal([0], [u[k]])
+        sb.setInteger([1], sa.getInteger([0]))
+        sb.setBoolean([1], sa.getBoolean([0]))
+        sb.setReal([0], [sa.getReal([1])[0] * 1e-3])
+
+    exchange(0)
+    sa.exitInitializationMode()
+    sb.exitInitializationMode()
+    y = np.zeros((len(u), 2))
+    for k in range(len(u)):
+        exchange(k)
+        y[k] = sa.getReal([1])[0], sb.getReal([1])[0]
+        if k < len(u) - 1:
+            sa.doStep(k * TAU, TAU)
+            sb.doStep(k * TAU, TAU)
+    return y
+
+
+def test_every_wiring_problem_is_listed_at_once(tmp_path, stepper, capsys):
+    fmus = {"a": {"fmu": str(stepper), "parameters": {"mode": 0, "enable": True}},
+            "b": {"fmu": str(stepper), "parameters": {"enable": True}}}
+    connections = [{"from": "u", "to": "a.u"}, {"from": "a.count", "to": "b.u"},
+                   {"from": "a.y", "to": "b.mode"}]
+    code, _, _ = rths(tmp_path, scenario(fmus, connections, ["a.y"], excitations=NOISE))
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and not (tmp_path / "out").exists()
+    assert len(err) == 2, err
+    assert "a.count -> b.u: Integer into Real; add 'convert: true'" in err[0]
+    assert "a.y -> b.mode: Real into Integer; add 'convert: true'" in err[1]
+
+
+def test_parameter_values_are_checked_against_type_and_declared_range(tmp_path, stepper, capsys):
+    params = {"mode": 9, "enable": 1, "internal_step": "fast", "nan_at": float("inf")}
+    code, _, _ = rths(tmp_path, scenario({"s": {"fmu": str(stepper), "parameters": params}},
+                                         [{"from": "u", "to": "s.u"}], ["s.y"], excitations=NOISE))
+    err = capsys.readouterr().err
+    assert code == 2 and not (tmp_path / "out").exists()
+    assert "parameter 'mode' = 9 is outside its declared range [-5, 5]" in err
+    assert "parameter 'enable' is Boolean; got 1" in err
+    assert "parameter 'internal_step' is Real; got 'fast'" in err
+    assert "parameter 'nan_at' is inf; it must be finite" in err
+
+
+def rezip(source: Path, target: Path, replace: dict[str, bytes | None]) -> Path:
+    with zipfile.ZipFile(source) as zin, zipfile.ZipFile(target, "w") as zout:
+        for name in zin.namelist():
+            if name not in replace:
+                zout.writestr(name, zin.read(name))
+        for name, data in replace.items():
+            if data is not None:
+                zout.writestr(name, data)
+    return target
+
+
+def test_guid_mismatch_between_xml_and_binary_is_refused(tmp_path, stepper, capsys):
+    xml = (FOREIGN / "stepper.xml").read_text().replace("8c4e810f-3df3-4a00-8276-176fa3c9f000",
+                                                       "00000000-1111-2222-3333-444444444444")
+    fmu = rezip(stepper, tmp_path / "other.fmu", {"modelDescription.xml": xml.encode()})
+    assert main(["fmus", "info", str(fmu)]) == 2
+    code, _, _ = rths(tmp_path, scenario({"s": {"fmu": str(fmu), "parameters": {"mode": 0, "enable": True}}},
+                                         [{"from": "u", "to": "s.u"}], ["s.y"], excitations=NOISE))
+    err = capsys.readouterr().err
+    assert code == 2 and not (tmp_path / "out").exists()
+    assert "GUID mismatch: modelDescription.xml says {00000000-1111-2222-3333-444444444444}, the binary was " \
+           "built for {8c4e810f-3df3-4a00-8276-176fa3c9f000}" in err
+
+
+def test_fmus_info_lists_every_variable_with_names_whole(tmp_path, stepper, capsys):
+    long_name = "a_very_long_parameter_name_that_other_tools_write_in_full_" * 2
+    xml = (FOREIGN / "stepper.xml").read_text().replace('name="stop_at"', f'name="{long_name}"')
+    fmu = rezip(stepper, tmp_path / "long.fmu", {"modelDescription.xml": xml.encode()})
+    assert main(["fmus", "info", str(fmu)]) == 0
+    out = capsys.readouterr().out
+    md = fmpy.read_model_description(str(fmu))
+    rows = {line.split()[0]: line.split() for line in out.splitlines() if line and not line.startswith(" ")}
+    for v in md.modelVariables:
+        assert rows[v.name][1:4] == [v.causality, v.variability, v.type], v.name
+    assert main(["fmus", "info", "--brief", str(fmu)]) == 0
+    brief = capsys.readouterr().out
+    assert "nan_at" not in brief and "mode " in brief and "count " in brief
+
+
+@pytest.mark.parametrize("case, expected", [
+    ("text", "not an FMU (not a zip archive)"),
+    ("empty_zip", "not an FMU (no modelDescription.xml in the archive)"),
+    ("broken_xml", "unreadable modelDescription.xml"),
+    ("fmi3", "FMI 3.0, but the master runs FMI 2.0 co-simulation FMUs"),
+])
+def test_fmus_info_refuses_a_broken_or_unsupported_fmu_in_one_line(tmp_path, stepper, capsys, case, expected):
+    path = tmp_path / f"{case}.fmu"
+    if case == "text":
+        path.write_text("not a zip\n")
+    elif case == "empty_zip":
+        zipfile.ZipFile(path, "w").close()
+    elif case == "broken_xml":
+        rezip(stepper, path, {"modelDescription.xml": b"<fmiModelDescription fmiVersion='2.0'"})
+    else:
+        rezip(stepper, path, {"modelDescription.xml": b'<?xml version="1.0"?><fmiModelDescription fmiVersion="3.0" '
+                              b'modelName="m" instantiationToken="{x}"><CoSimulation modelIdentifier="m"/>'
+                              b'<ModelVariables/><ModelStructure/></fmiModelDescription>'})
+    assert main(["fmus", "info", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and expected in err[0] and err[0].startswith("rths: ")
