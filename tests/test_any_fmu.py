@@ -277,7 +277,8 @@ def test_integer_boolean_and_unit_converted_connections_equal_a_hand_written_loo
     assert np.ptp(oracle[:, 1]) > 0
 
 
-def hand_loop(stepper, u) -> np.ndarray:
+def hand_loop(stepper, u, scale=1e-3, offset=0.0) -> np.ndarray:
+    """a: u from the excitation; b: mode = a.count, enable = a.rising, u = scale * a.y + offset."""
     md = fmpy.read_model_description(str(stepper))
     unzipped = fmpy.extract(str(stepper))
     sa, sb = (FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier="stepper", instanceName=n)
@@ -294,7 +295,7 @@ def hand_loop(stepper, u) -> np.ndarray:
         sa.setReal([0], [u[k]])
         sb.setInteger([1], sa.getInteger([0]))
         sb.setBoolean([1], sa.getBoolean([0]))
-        sb.setReal([0], [sa.getReal([1])[0] * 1e-3])
+        sb.setReal([0], [scale * sa.getReal([1])[0] + offset])
 
     exchange(0)
     sa.exitInitializationMode()
@@ -394,3 +395,47 @@ def test_fmus_info_refuses_a_broken_or_unsupported_fmu_in_one_line(tmp_path, ste
     assert main(["fmus", "info", str(path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and expected in err[0] and err[0].startswith("rths: ")
+
+
+def test_scale_and_offset_on_a_connection_equal_a_hand_written_loop(tmp_path, stepper):
+    fmus = {"a": {"fmu": str(stepper), "parameters": {"mode": -1, "enable": True}},
+            "b": {"fmu": str(stepper), "parameters": {"internal_step": 1 / 2048}}}
+    connections = [{"from": "u", "to": "a.u"}, {"from": "a.count", "to": "b.mode"},
+                   {"from": "a.rising", "to": "b.enable"},
+                   {"from": "a.y", "to": "b.u", "scale": 0.002, "offset": 0.1}]
+    data = scenario(fmus, connections, ["a.y", "b.y"], excitations=NOISE)
+    data["stop_time"] = 64 * TAU
+    code, record, table = rths(tmp_path, data)
+    assert code == 0, record.get("reason")
+    oracle = hand_loop(stepper, excitation_values(tmp_path, data), scale=0.002, offset=0.1)
+    assert relative_error(table["b.y"], oracle[:, 1]) <= 1e-12
+
+
+def test_different_units_without_conversion_are_refused(tmp_path, stepper, capsys):
+    fmus = {"a": {"fmu": str(stepper), "parameters": {"mode": 0, "enable": True}},
+            "b": {"fmu": str(stepper), "parameters": {"mode": 0, "enable": True}}}
+    code, _, _ = rths(tmp_path, scenario(fmus, [{"from": "u", "to": "a.u"}, {"from": "a.y", "to": "b.u"}], ["b.y"],
+                                         excitations=NOISE))
+    assert code == 2 and "connection a.y -> b.u: unit mm into unit m" in capsys.readouterr().err
+
+
+def test_interlock_on_an_integer_output(tmp_path, stepper):
+    data = scenario({"s": {"fmu": str(stepper), "parameters": {"mode": 0, "enable": True}}},
+                    [{"from": "u", "to": "s.u"}], ["s.count"], excitations=NOISE,
+                    interlocks=[{"signal": "s.count", "limit": 10, "action": "abort"}])
+    code, record, table = rths(tmp_path, data)
+    assert code == 1  # count = k: the 11th point (t = 10 tau) reaches the limit
+    assert record["reason"] == f"interlock tripped: |s.count| = 10 reached the limit 10 at t = {10 * TAU:.6f} s (step 10)"
+    np.testing.assert_array_equal(table["s.count"], np.arange(len(table)))
+
+
+def test_fmi2_warning_is_counted_not_fatal(tmp_path, stepper):
+    warn_at = 0.25
+    data = scenario({"s": {"fmu": str(stepper), "parameters": {"warn_at": warn_at, "mode": 0, "enable": True}}},
+                    [{"from": "u", "to": "s.u"}], ["s.y"], excitations=NOISE)
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(data))
+    result = run(load(path).system)
+    steps = np.arange(int(round(STOP / TAU))) * TAU  # the start time of every fmi2DoStep
+    assert result.status == "complete"
+    assert result.warnings["s"]["count"] == int(np.count_nonzero(steps >= warn_at)) > 0

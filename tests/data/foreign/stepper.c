@@ -1,7 +1,7 @@
 /* A foreign-style FMI 2.0 co-simulation FMU written directly against the standard's headers (no rths runtime):
  * a first-order lag with a fixed internal step, Integer and Boolean inputs and outputs, no input interpolation,
  * no state get/set, an output that turns NaN at `nan_at`, and an end by fmi2Discard + fmi2Terminated at
- * `stop_at`. Built at test time by tests/test_any_fmu.py with its modelDescription.xml (stepper.xml).
+ * `stop_at`; fmi2DoStep returns fmi2Warning from `warn_at` on. Built at test time by tests/test_any_fmu.py with its modelDescription.xml (stepper.xml).
  *   x' = enable ? (u - x + mode) : 0 (explicit Euler, step internal_step), y = 1000 x (mm), count = steps done,
  *   rising = u > x, bad = t (NaN from nan_at on). */
 #include <math.h>
@@ -10,7 +10,7 @@
 #include <string.h>
 #include "fmi2Functions.h"
 
-enum { U, Y, BAD, NAN_AT, STOP_AT, INTERNAL_STEP, N_REAL };
+enum { U, Y, BAD, NAN_AT, STOP_AT, INTERNAL_STEP, WARN_AT, N_REAL };
 enum { COUNT, MODE, N_INT };
 enum { RISING, ENABLE, N_BOOL };
 
@@ -42,7 +42,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     Model *m = calloc(1, sizeof(Model));
     m->cb = *cb;
     snprintf(m->name, sizeof m->name, "%s", name);
-    m->r[NAN_AT] = m->r[STOP_AT] = 1e9;
+    m->r[NAN_AT] = m->r[STOP_AT] = m->r[WARN_AT] = 1e9;
     m->r[INTERNAL_STEP] = 1.0 / 4096;
     m->i[MODE] = 0;
     m->b[ENABLE] = 1;
@@ -117,7 +117,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_se
         if (m->b[ENABLE]) m->x += dt * (m->r[U] - m->x + m->i[MODE]);
     m->t = t + h;
     m->i[COUNT] += 1;
-    return fmi2OK;
+    return t >= m->r[WARN_AT] ? fmi2Warning : fmi2OK;
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c) { return fmi2Error; }

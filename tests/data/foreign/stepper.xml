@@ -15,6 +15,7 @@
     <ScalarVariable name="nan_at" valueReference="3" causality="parameter" variability="fixed" initial="exact"><Real start="1e9"/></ScalarVariable>
     <ScalarVariable name="stop_at" valueReference="4" causality="parameter" variability="fixed" initial="exact"><Real start="1e9"/></ScalarVariable>
     <ScalarVariable name="internal_step" valueReference="5" causality="parameter" variability="fixed" initial="exact"><Real start="0.000244140625" min="1e-6" max="0.1"/></ScalarVariable>
+    <ScalarVariable name="warn_at" valueReference="6" causality="parameter" variability="fixed" initial="exact"><Real start="1e9"/></ScalarVariable>
     <ScalarVariable name="count" valueReference="0" causality="output" variability="discrete" initial="exact"><Integer start="0"/></ScalarVariable>
     <ScalarVariable name="mode" valueReference="1" causality="input" variability="discrete"><Integer start="0" min="-5" max="5"/></ScalarVariable>
     <ScalarVariable name="rising" valueReference="0" causality="output" variability="discrete" initial="exact"><Boolean start="false"/></ScalarVariable>
@@ -24,8 +25,8 @@
     <Outputs>
       <Unknown index="2" dependencies=""/>
       <Unknown index="3" dependencies=""/>
-      <Unknown index="7" dependencies=""/>
-      <Unknown index="9" dependencies="1"/>
+      <Unknown index="8" dependencies=""/>
+      <Unknown index="10" dependencies="1"/>
     </Outputs>
   </ModelStructure>
 </fmiModelDescription>
