@@ -37,6 +37,7 @@ SET_REAL, GET_REAL, DO_STEP, SET_INPUT_DER, GET_OUTPUT_DER, SET_INTEGER, GET_INT
 DONE, FMI_ERROR, NOT_FINITE, INTERLOCK, TERMINATED = 0, 1, 2, 3, 4
 ABORT, WARN = 0, 1
 FMI_WARNING, FMI_DISCARD = 1, 2  # statuses >= FMI_DISCARD stop the run (a Discard with fmi2Terminated: normally)
+INT32_MIN, INT32_MAX = -2147483648.0, 2147483647.0
 FMI_TERMINATED = 3  # fmi2StatusKind: fmi2DoStepStatus, fmi2PendingStatus, fmi2LastSuccessfulTime, fmi2Terminated
 
 
@@ -54,19 +55,20 @@ def _get(functions, components, f, vr, kind, vr_buf, val_buf, int_buf):
 
 
 def _set(functions, components, f, vr, kind, value, vr_buf, val_buf, int_buf):
-    """Set one variable of any type from a float (Integer: rounded to nearest; Boolean: non-zero is true)."""
+    """Set one variable of any type from a float (Integer: rounded to nearest, clipped to 32 bits; Boolean:
+    non-zero is true)."""
     vr_buf[0] = vr
     if kind == REAL:
         val_buf[0] = value
         return call_set(functions[f, SET_REAL], components[f], vr_buf.ctypes.data, 1, val_buf.ctypes.data)
-    int_buf[0] = int(np.rint(value)) if kind == INTEGER else (1 if value != 0 else 0)
+    int_buf[0] = int(np.rint(min(max(value, INT32_MIN), INT32_MAX))) if kind == INTEGER else (1 if value != 0 else 0)
     return call_set(functions[f, SET_INTEGER if kind == INTEGER else SET_BOOLEAN], components[f],
                     vr_buf.ctypes.data, 1, int_buf.ctypes.data)
 
 
 def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_values, src_slopes, log_vars, every,
           log, previous, outcome, vr_buf, val_buf, order_buf, fast, n_inner, poly, interlocks, limits, trips,
-          typed, gains, delayed, delay_values, int_buf, warnings):
+          typed, gains, delayed, delay_values, int_buf, warnings, period, refresh):
     """Communication points k_begin .. k_end-1. Written once: run as Python with ctypes callers, or compiled
     by numba with the same code and intrinsic callers (``_compile_numba``).
 
@@ -74,6 +76,12 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
     i > 0 the inputs they receive are set again: from a fast source, read anew (``ops[j, 7] = 2``); from a
     slow source or an excitation, the polynomial set at t_k evaluated at the sub-step (``ops[j, 7] = 1``).
     ``poly[j]`` keeps (value, d1, d2, orders) as set at t_k.
+
+    Slower FMUs: FMU f with ``period[f] = P > 1`` communicates every P points, at t_s = k_s h (k_s a multiple
+    of P): its inputs are set there only, and it steps from t_s by P h at the last point of its period, so its
+    outputs stay those of t_s in between. Op j is refreshed every ``refresh[j]`` points (the larger period of its
+    two ends); in between, an op into a faster target sets the polynomial of t_s at the point (held, or with
+    the slope where the coupling gives one).
 
     Interlocks, checked at every communication point: ``interlocks[m] = (fmu, vr, fmu2, vr2, action, type,
     type2)`` trips when |value (minus the second signal, if vr2 >= 0)| >= ``limits[m]``; ``trips[m]`` counts the
@@ -102,9 +110,13 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
                 if i > 0 and inner == 0:
                     continue
                 source = kind if kind != GENERAL else typed[j, 2]
-                if i > 0 and inner == 1:
-                    value = poly[j, 0] + dt * (poly[j, 1] + 0.5 * dt * poly[j, 2])
-                    d1, d2, orders = poly[j, 1] + dt * poly[j, 2], poly[j, 2], int(poly[j, 3])
+                between = refresh[j] > 1 and k % refresh[j] != 0  # between the points of a slower FMU
+                if between and period[dst] > 1:
+                    continue
+                if (i > 0 and inner == 1) or between:
+                    since = dt if i > 0 else (k % refresh[j]) * h
+                    value = poly[j, 0] + since * (poly[j, 1] + 0.5 * since * poly[j, 2])
+                    d1, d2, orders = poly[j, 1] + since * poly[j, 2], poly[j, 2], int(poly[j, 3])
                 else:
                     if kind == EXCITATION:
                         value = src_values[src, k]
@@ -132,7 +144,7 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
                         value = value * gains[j, 0] + gains[j, 1]
                     d1, d2, orders = 0.0, 0.0, 0
                     if coupling == EXTRAPOLATE and (k > 0 or i > 0):
-                        d1, orders = (value - previous[j]) / (h_inner if inner == 2 else h), 1
+                        d1, orders = (value - previous[j]) / (h_inner if inner == 2 else h * refresh[j]), 1
                     elif coupling == EXACT and source == EXCITATION:
                         d1, orders = src_slopes[src, k], 1
                     elif coupling == EXACT:
@@ -209,8 +221,14 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
                     outcome[0] = k + 1
                     return
                 for f in range(components.shape[0]):
-                    if fast[f] == 0:
+                    if fast[f] == 0 and period[f] == 1:
                         status = call_step(functions[f, DO_STEP], components[f], t, h, 1)
+                        if status != 0 and _step_ended(status, functions, components, f, warnings, outcome, k,
+                                                       int_buf):
+                            return
+                    elif fast[f] == 0 and (k + 1) % period[f] == 0:
+                        status = call_step(functions[f, DO_STEP], components[f], t0 + (k + 1 - period[f]) * h,
+                                           period[f] * h, 1)
                         if status != 0 and _step_ended(status, functions, components, f, warnings, outcome, k,
                                                        int_buf):
                             return

@@ -181,15 +181,15 @@ def get_value(fmu: LoadedFMU, var) -> float:
 
 
 def set_value(fmu: LoadedFMU, var, value: float) -> None:
-    """Set one variable of any connectable type from a float, as the loop does (Integer: nearest; Boolean:
-    non-zero is true)."""
+    """Set one variable of any connectable type from a float, as the loop does (Integer: nearest, clipped to
+    32 bits; Boolean: non-zero is true)."""
     vr = [var.valueReference]
     if var.type == "Real":
         fmu.slave.setReal(vr, [value])
     elif var.type == "Boolean":
         fmu.slave.setBoolean(vr, [value != 0])
     else:
-        fmu.slave.setInteger(vr, [int(round(value))])
+        fmu.slave.setInteger(vr, [int(round(min(max(value, -2 ** 31), 2 ** 31 - 1)))])
 
 
 def set_values(fmu: LoadedFMU, values: dict) -> None:

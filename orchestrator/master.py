@@ -170,7 +170,7 @@ def loop_arrays(system: System, wiring: Wiring, fmus: dict[str, LoadedFMU], log:
                 outcome: np.ndarray, trips: np.ndarray, warnings: np.ndarray) -> tuple:
     """The arguments of ``drivers._loop`` after (k_begin, k_end, n_points, t0, h), for started FMUs."""
     ops, log_vars = wiring.tables()
-    typed, gains, delayed = wiring.general_tables()
+    typed, gains, delayed, refresh = wiring.general_tables()
     interlocks, limits = wiring.interlock_table()
     components = np.array([f.component for f in fmus.values()], dtype=np.int64)
     functions = np.array([f.function_addresses() for f in fmus.values()], dtype=np.int64)
@@ -181,7 +181,7 @@ def loop_arrays(system: System, wiring: Wiring, fmus: dict[str, LoadedFMU], log:
     buffers = np.zeros(1, dtype=np.uint32), np.zeros(1), np.zeros(1, dtype=np.int32)
     return (components, functions, ops, values, slopes, log_vars, system.log_every, log, previous, outcome,
             *buffers, wiring.fast, wiring.n_inner, poly, interlocks, limits, trips, typed, gains, delayed,
-            np.zeros(len(ops)), np.zeros(1, dtype=np.int32), warnings)
+            np.zeros(len(ops)), np.zeros(1, dtype=np.int32), warnings, wiring.period, refresh)
 
 
 def run(system: System, driver: str = "numba", progress=None, realtime: dict | None = None,
@@ -228,10 +228,7 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
                 began = pacer.begin() if pacer else 0
                 step(k, k_end, system.n_points, 0.0, system.tau, *args)
                 if outcome[1] == drivers.TERMINATED:
-                    name = list(fmus)[int(outcome[2])]
-                    ended_by = {"fmu": name, "time": (int(outcome[0]) - 1) * system.tau}
-                    reason = (f"FMU '{name}' ended the simulation at t = {ended_by['time']:.6f} s (fmi2DoStep "
-                              f"returned fmi2Discard with fmi2Terminated true)")
+                    ended_by, reason = _ended(outcome, fmus, system)
                     break
                 if outcome[1] != drivers.DONE:
                     status, reason = "incomplete", _describe_failure(outcome, fmus, system, trips)
@@ -253,7 +250,7 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
             timings["realtime"] = pacer.summary()
         completed = int(outcome[0])
         fmu_warnings = {name: {"count": int(n), "last": next((m for m in reversed(f.messages) if "Warning" in m), "")}
-                        for (name, f), n in zip(fmus.items(), warnings) if n}
+                        for (name, f), n in zip(fmus.items(), warnings) if n}  # before free: messages stay
     finally:
         for fmu in fmus.values():
             free(fmu)
@@ -264,14 +261,25 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
     signals = {ref: logged[ref] if ref in logged else system.excitations[ref][0][::system.log_every][:rows].copy()
                for ref in system.log}
     timings["total_s"] = _time.perf_counter() - t_start
-    tripped = [{"signal": il.signal if il.minus is None else f"{il.signal} - {il.minus}", "limit": il.limit,
-                "action": il.action, "count": int(trips[m, 0]),
-                "first_time": None if trips[m, 0] == 0 else float(trips[m, 1] * system.tau),
-                "first_value": None if trips[m, 0] == 0 else float(trips[m, 2])}
-               for m, il in enumerate(system.interlocks)]
     return RunResult(time=time, signals=signals, completed_points=completed, status=status, reason=reason,
-                     timings=timings, coupling=wiring.describe(), interlocks=tripped, ended_by=ended_by,
-                     warnings=fmu_warnings)
+                     timings=timings, coupling=wiring.describe(), interlocks=_tripped(system, trips),
+                     ended_by=ended_by, warnings=fmu_warnings)
+
+
+def _ended(outcome: np.ndarray, fmus: dict, system: System) -> tuple[dict, str]:
+    """Who ended the run by fmi2Discard + fmi2Terminated, and when (the last point it completed)."""
+    name = list(fmus)[int(outcome[2])]
+    ended_by = {"fmu": name, "time": (int(outcome[0]) - 1) * system.tau}
+    return ended_by, (f"FMU '{name}' ended the simulation at t = {ended_by['time']:.6f} s (fmi2DoStep returned "
+                      f"fmi2Discard with fmi2Terminated true)")
+
+
+def _tripped(system: System, trips: np.ndarray) -> list[dict]:
+    return [{"signal": il.signal if il.minus is None else f"{il.signal} - {il.minus}", "limit": il.limit,
+             "action": il.action, "count": int(trips[m, 0]),
+             "first_time": None if trips[m, 0] == 0 else float(trips[m, 1] * system.tau),
+             "first_value": None if trips[m, 0] == 0 else float(trips[m, 2])}
+            for m, il in enumerate(system.interlocks)]
 
 
 def _describe_failure(outcome: np.ndarray, fmus: dict[str, LoadedFMU], system: System, trips: np.ndarray) -> str:

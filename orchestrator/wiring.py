@@ -44,7 +44,11 @@ class Wiring:
         self.index = {name: k for k, name in enumerate(fmus)}
         self.excitation_index = {name: k for k, name in enumerate(system.excitations)}
         problems: list[str] = []
+        self.period = self._periods(system, fmus, problems)
         self.n_inner, self.fast = self._rates(system, fmus, problems)
+        if self.n_inner > 1 and self.period.max(initial=1) > 1:
+            problems.append("FMUs step faster and slower than tau in one run: give every FMU a step of tau/N, "
+                            "or every FMU a step of N tau")
         resolved = []
         for c in system.connections:
             try:
@@ -64,15 +68,28 @@ class Wiring:
             raise WiringError(problems)
 
     @staticmethod
-    def _rates(system, fmus, problems) -> tuple[int, np.ndarray]:
-        rates = dict(system.rates)
+    def _steps(system, fmus, problems) -> tuple[dict, dict]:
+        """fmus.NAME.step -> (rates: steps per tau, periods: points per step), each N >= 1 an integer."""
+        rates, periods = {}, {}
         for name, step in system.steps.items():
-            ratio = system.tau / step if step > 0 else 0
-            if name in fmus and abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1:
-                rates[name] = int(round(ratio))
+            faster, slower = (system.tau / step, step / system.tau) if step > 0 else (0, 0)
+            if name not in fmus:
+                problems.append(f"step given for unknown FMU '{name}'")
+            elif abs(faster - round(faster)) < 1e-9 and round(faster) >= 1:
+                rates[name] = int(round(faster))
+            elif abs(slower - round(slower)) < 1e-9 and round(slower) >= 2:
+                periods[name] = int(round(slower))
             else:
-                problems.append(f"FMU '{name}': step {step!r} s must be tau/N for an integer N >= 1 "
-                                f"(tau = {system.tau} s; steps longer than tau are not available in this version)")
+                problems.append(f"FMU '{name}': step {step!r} s must be tau/N or N tau for an integer N "
+                                f"(tau = {system.tau} s)")
+        return rates, periods
+
+    def _periods(self, system, fmus, problems) -> np.ndarray:
+        periods = self._steps(system, fmus, [])[1]
+        return np.array([periods.get(name, 1) for name in fmus], dtype=np.int64)
+
+    def _rates(self, system, fmus, problems) -> tuple[int, np.ndarray]:
+        rates = dict(system.rates, **self._steps(system, fmus, problems)[0])
         for name, rate in rates.items():
             if name not in fmus:
                 problems.append(f"rate given for unknown FMU '{name}'")
@@ -242,13 +259,16 @@ class Wiring:
         return ops, log_vars
 
     def general_tables(self):
-        """Per op: typed = (source type, target type, source kind, delayed), gains = (scale, offset); delayed: the ops
-        whose source is read before any input is set (``delay``)."""
+        """Per op: typed = (source type, target type, source kind, delayed), gains = (scale, offset), refresh =
+        the points between two refreshes (the larger period of its ends); delayed: the ops whose source is read
+        before any input is set (``delay``)."""
         typed = np.array([(r["src_type"], r["dst_type"], r["source_kind"], int(r["delay"])) for r in self.order],
                          dtype=np.int64).reshape(-1, 4)
         gains = np.array([(r["scale"], r["offset"]) for r in self.order], dtype=np.float64).reshape(-1, 2)
         delayed = np.array([j for j, r in enumerate(self.order) if r["delay"]], dtype=np.int64)
-        return typed, gains, delayed
+        refresh = np.array([max(self.period[self.index[r["dst_fmu"]]], 1 if r["source_kind"] == drivers.EXCITATION
+                                else self.period[self.index[r["src_fmu"]]]) for r in self.order], dtype=np.int64)
+        return typed, gains, delayed, refresh
 
     def describe(self) -> list[dict]:
         """The resolved connections, in execution order (for run.json)."""

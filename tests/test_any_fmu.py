@@ -439,3 +439,87 @@ def test_fmi2_warning_is_counted_not_fatal(tmp_path, stepper):
     steps = np.arange(int(round(STOP / TAU))) * TAU  # the start time of every fmi2DoStep
     assert result.status == "complete"
     assert result.warnings["s"]["count"] == int(np.count_nonzero(steps >= warn_at)) > 0
+
+
+def test_a_slower_fmu_equals_fmpy_at_its_own_step_and_holds_in_between(tmp_path, stepper):
+    """fmus.NAME.step: 4 tau. Its input is the excitation at its own communication points; in between its
+    outputs are those of its last communication point."""
+    period = 4
+    data = scenario({"s": {"fmu": str(stepper), "step": period * TAU, "parameters": {"mode": 1, "enable": True}}},
+                    [{"from": "u", "to": "s.u"}], ["s.y", "s.count"], excitations=NOISE)
+    code, record, table = rths(tmp_path, data)
+    assert code == 0, record.get("reason")
+    u = excitation_values(tmp_path, data)[::period]
+    signal = np.array(list(zip(np.arange(len(u)) * period * TAU, u)), dtype=[("time", float), ("u", float)])
+    oracle = fmpy.simulate_fmu(str(stepper), stop_time=STOP, step_size=period * TAU, output_interval=period * TAU,
+                               input=signal, start_values={"mode": 1, "enable": True}, output=["y", "count"])
+    for name in ("y", "count"):
+        held = np.repeat(oracle[name], period)[:len(table)]
+        assert relative_error(table[f"s.{name}"], held) <= 1e-12, name
+    assert table["s.count"].iloc[-1] == (len(table) - 1) // period
+
+
+def test_a_slow_source_feeds_a_fast_target_held(tmp_path, stepper):
+    """a at 4 tau -> b at tau: b gets a's value of a's last communication point, against a hand-written loop."""
+    period = 4
+    fmus = {"a": {"fmu": str(stepper), "step": period * TAU, "parameters": {"mode": -1, "enable": True}},
+            "b": {"fmu": str(stepper), "parameters": {"enable": True}}}
+    connections = [{"from": "u", "to": "a.u"}, {"from": "a.count", "to": "b.mode"},
+                   {"from": "a.y", "to": "b.u", "scale": 1e-3}]
+    data = scenario(fmus, connections, ["a.y", "b.y"], excitations=NOISE)
+    data["stop_time"] = 64 * TAU
+    code, record, table = rths(tmp_path, data)
+    assert code == 0, record.get("reason")
+    u = excitation_values(tmp_path, data)
+    md = fmpy.read_model_description(str(stepper))
+    unzipped = fmpy.extract(str(stepper))
+    sa, sb = (FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier="stepper", instanceName=n)
+              for n in ("sa", "sb"))
+    for s in (sa, sb):
+        s.instantiate()
+        s.setupExperiment(startTime=0.0)
+    sa.setInteger([1], [-1])
+    for s in (sa, sb):
+        s.enterInitializationMode()
+    sa.setReal([0], [u[0]])
+    sb.setInteger([1], sa.getInteger([0]))
+    sb.setReal([0], [1e-3 * sa.getReal([1])[0]])
+    for s in (sa, sb):
+        s.exitInitializationMode()
+    b_y = np.zeros(len(u))
+    for k in range(len(u)):
+        if k % period == 0:  # a's communication point: a's input set, a's outputs read for b
+            sa.setReal([0], [u[k]])
+            a_y, a_count = sa.getReal([1])[0], sa.getInteger([0])
+            sa.doStep(k * TAU, period * TAU)
+        sb.setInteger([1], a_count)
+        sb.setReal([0], [1e-3 * a_y])
+        b_y[k] = sb.getReal([1])[0]
+        sb.doStep(k * TAU, TAU)
+    assert relative_error(table["b.y"], b_y) <= 1e-12
+
+
+def test_real_into_integer_with_convert_rounds_to_nearest(tmp_path, stepper):
+    data = scenario({"s": {"fmu": str(stepper), "parameters": {"enable": True}}},
+                    [{"from": "u", "to": "s.u"}, {"from": "u", "to": "s.mode", "convert": True, "scale": 20.0}],
+                    ["s.y"], excitations=NOISE)
+    code, record, table = rths(tmp_path, data)
+    assert code == 0, record.get("reason")
+    u = excitation_values(tmp_path, data)
+    md = fmpy.read_model_description(str(stepper))
+    s = FMU2Slave(guid=md.guid, unzipDirectory=fmpy.extract(str(stepper)), modelIdentifier="stepper",
+                  instanceName="convert")
+    s.instantiate()
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    y = np.zeros(len(u))
+    for k in range(len(u)):
+        s.setReal([0], [u[k]])
+        s.setInteger([1], [int(np.rint(20.0 * u[k]))])
+        if k == 0:
+            s.exitInitializationMode()
+        y[k] = s.getReal([1])[0]
+        if k < len(u) - 1:
+            s.doStep(k * TAU, TAU)
+    assert len(set(np.rint(20.0 * u))) > 3  # the mode takes several integer values
+    assert relative_error(table["s.y"], y) <= 1e-12

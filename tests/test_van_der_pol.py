@@ -59,7 +59,9 @@ def test_bls_forgetting_factor_uses_the_two_norm_of_the_gain():
         P = np.stack([signals[g] for g in gain], axis=1).reshape(-1, n, n)
         assert np.array_equal(P, np.transpose(P, (0, 2, 1)))
         expected = 200 * np.maximum(0.0, 1 - np.linalg.eigvalsh(P)[:, -1] / 4000)
-        np.testing.assert_allclose(signals["controller.theta"], expected, rtol=1e-9, atol=1e-9)
+        # atol: the FMU's closed-form eigenvalue loses ~1e-11 of |P|_2 where P is near a multiple of I (the
+        # first steps, now that the t = 0 inputs reach the FMU in initialisation mode): 200 * 1e-11 * 5
+        np.testing.assert_allclose(signals["controller.theta"], expected, rtol=1e-9, atol=1e-8)
         assert 0 < np.median(expected) < 200  # the forgetting is active, not pinned at a bound
 
 
