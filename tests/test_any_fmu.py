@@ -277,19 +277,27 @@ def test_integer_boolean_and_unit_converted_connections_equal_a_hand_written_loo
     assert np.ptp(oracle[:, 1]) > 0
 
 
-def hand_loop(stepper, u, scale=1e-3, offset=0.0) -> np.ndarray:
-    """a: u from the excitation; b: mode = a.count, enable = a.rising, u = scale * a.y + offset."""
+def stepper_slaves(stepper, parameters: list[dict]) -> list[FMU2Slave]:
+    """Instances of the stepper over fmpy's FMU2Slave, each with its parameters, in initialisation mode."""
     md = fmpy.read_model_description(str(stepper))
     unzipped = fmpy.extract(str(stepper))
-    sa, sb = (FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier="stepper", instanceName=n)
-              for n in ("ha", "hb"))
-    for s in (sa, sb):
+    variables = {v.name: v for v in md.modelVariables}
+    out = []
+    for k, params in enumerate(parameters):
+        s = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier="stepper", instanceName=f"oracle{k}")
         s.instantiate()
         s.setupExperiment(startTime=0.0)
-    sa.setInteger([1], [-1])
-    sb.setReal([5], [1 / 2048])
-    for s in (sa, sb):
+        for name, value in params.items():
+            v = variables[name]
+            {"Real": s.setReal, "Integer": s.setInteger, "Boolean": s.setBoolean}[v.type]([v.valueReference], [value])
         s.enterInitializationMode()
+        out.append(s)
+    return out
+
+
+def hand_loop(stepper, u, scale=1e-3, offset=0.0) -> np.ndarray:
+    """a: u from the excitation; b: mode = a.count, enable = a.rising, u = scale * a.y + offset."""
+    sa, sb = stepper_slaves(stepper, [{"mode": -1}, {"internal_step": 1 / 2048}])
 
     def exchange(k):
         sa.setReal([0], [u[k]])
@@ -471,16 +479,7 @@ def test_a_slow_source_feeds_a_fast_target_held(tmp_path, stepper):
     code, record, table = rths(tmp_path, data)
     assert code == 0, record.get("reason")
     u = excitation_values(tmp_path, data)
-    md = fmpy.read_model_description(str(stepper))
-    unzipped = fmpy.extract(str(stepper))
-    sa, sb = (FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier="stepper", instanceName=n)
-              for n in ("sa", "sb"))
-    for s in (sa, sb):
-        s.instantiate()
-        s.setupExperiment(startTime=0.0)
-    sa.setInteger([1], [-1])
-    for s in (sa, sb):
-        s.enterInitializationMode()
+    sa, sb = stepper_slaves(stepper, [{"mode": -1}, {}])
     sa.setReal([0], [u[0]])
     sb.setInteger([1], sa.getInteger([0]))
     sb.setReal([0], [1e-3 * sa.getReal([1])[0]])
@@ -506,12 +505,7 @@ def test_real_into_integer_with_convert_rounds_to_nearest(tmp_path, stepper):
     code, record, table = rths(tmp_path, data)
     assert code == 0, record.get("reason")
     u = excitation_values(tmp_path, data)
-    md = fmpy.read_model_description(str(stepper))
-    s = FMU2Slave(guid=md.guid, unzipDirectory=fmpy.extract(str(stepper)), modelIdentifier="stepper",
-                  instanceName="convert")
-    s.instantiate()
-    s.setupExperiment(startTime=0.0)
-    s.enterInitializationMode()
+    (s,) = stepper_slaves(stepper, [{}])
     y = np.zeros(len(u))
     for k in range(len(u)):
         s.setReal([0], [u[k]])
