@@ -242,6 +242,10 @@ def main() -> None:
               "ratios": {"numba / c (total)": us["numba"] / us["c"],
                          "numba / c (overhead)": overhead["numba"] / overhead["c"],
                          "numba / python": us["numba"] / us["python"], "numba / fmpy": us["numba"] / us["fmpy"]}}
+    # the same ratio within each interleaved repetition: its spread shows how disturbed the machine was
+    paired = sorted(n / c for n, c in zip(samples["numba"], samples["c"]))
+    report["ratios"]["numba / c (total), per repetition"] = {"min": paired[0], "median": statistics.median(paired),
+                                                            "max": paired[-1]}
     for name, value in engines.items():
         if isinstance(value, float):
             report["us_per_step"][name] = 1e6 * value / steps

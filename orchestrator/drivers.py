@@ -34,7 +34,7 @@ REAL, INTEGER, BOOLEAN = 0, 1, 2
 SET_REAL, GET_REAL, DO_STEP, SET_INPUT_DER, GET_OUTPUT_DER, SET_INTEGER, GET_INTEGER, SET_BOOLEAN, GET_BOOLEAN, \
     GET_BOOLEAN_STATUS = range(10)
 # outcome[0] = communication points done, outcome[1] = what stopped the run, [2] = FMU, [3] = value reference
-DONE, FMI_ERROR, NOT_FINITE, INTERLOCK, TERMINATED = 0, 1, 2, 3, 4
+DONE, FMI_ERROR, NOT_FINITE, INTERLOCK, TERMINATED, LOOP_DIVERGED = 0, 1, 2, 3, 4, 5
 ABORT, WARN = 0, 1
 FMI_WARNING, FMI_DISCARD = 1, 2  # statuses >= FMI_DISCARD stop the run (a Discard with fmi2Terminated: normally)
 INT32_MIN, INT32_MAX = -2147483648.0, 2147483647.0
@@ -68,7 +68,7 @@ def _set(functions, components, f, vr, kind, value, vr_buf, val_buf, int_buf):
 
 def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_values, src_slopes, log_vars, every,
           log, previous, outcome, vr_buf, val_buf, order_buf, fast, n_inner, poly, interlocks, limits, trips,
-          typed, gains, delayed, delay_values, int_buf, warnings, period, refresh):
+          typed, gains, delayed, delay_values, int_buf, warnings, period, refresh, segments, loop_limits, loop_prev):
     """Communication points k_begin .. k_end-1. Written once: run as Python with ctypes callers, or compiled
     by numba with the same code and intrinsic callers (``_compile_numba``).
 
@@ -87,6 +87,12 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
     type2)`` trips when |value (minus the second signal, if vr2 >= 0)| >= ``limits[m]``; ``trips[m]`` counts the
     points, keeps the first and the value there; ``action`` ABORT stops the run at that point.
 
+    Algebraic loops (``algebraic_loops``): ``segments[s] = (first op, last op + 1, iterate)`` cover the ops in
+    order; an iterated segment (its connections form a loop through direct feedthrough) is run again until no
+    value it sets changes by more than ``loop_limits[1]`` from one pass to the next, at most ``loop_limits[0]``
+    passes (``outcome[1] = LOOP_DIVERGED`` else). Inputs are set and outputs read again at the same
+    communication point, which FMI 2.0 allows: no FMU state is rolled back.
+
     An fmi2Discard of fmi2DoStep with fmi2GetBooleanStatus(fmi2Terminated) true ends the run normally
     (``outcome[1] = TERMINATED``) after the point k, the last the FMU completed."""
     p_vr, p_val, p_order = vr_buf.ctypes.data, val_buf.ctypes.data, order_buf.ctypes.data  # once per call
@@ -104,84 +110,98 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
                         outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, ops[j, 1], ops[j, 2]
                         return
                     delay_values[j] = value
-            for j in range(ops.shape[0]):
-                kind, src, src_vr, dst, dst_vr, coupling, order, inner = ops[j, 0], ops[j, 1], ops[j, 2], \
-                    ops[j, 3], ops[j, 4], ops[j, 5], ops[j, 6], ops[j, 7]
-                if i > 0 and inner == 0:
-                    continue
-                source = kind if kind != GENERAL else typed[j, 2]
-                between = refresh[j] > 1 and k % refresh[j] != 0  # between the points of a slower FMU
-                if between and period[dst] > 1:
-                    continue
-                if (i > 0 and inner == 1) or between:
-                    since = dt if i > 0 else (k % refresh[j]) * h
-                    value = poly[j, 0] + since * (poly[j, 1] + 0.5 * since * poly[j, 2])
-                    d1, d2, orders = poly[j, 1] + since * poly[j, 2], poly[j, 2], int(poly[j, 3])
-                else:
-                    if kind == EXCITATION:
-                        value = src_values[src, k]
-                    elif kind == FMU_OUTPUT:
-                        vr_buf[0] = src_vr
-                        status = call_set(functions[src, GET_REAL], components[src], p_vr, 1, p_val)
-                        if status >= 2:
-                            outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, src, src_vr
-                            return
-                        value = val_buf[0]
-                    elif source == EXCITATION:
-                        value = src_values[src, k]
-                    elif typed[j, 3] == 1:
-                        value = delay_values[j]
-                    else:
-                        status, value = _get(functions, components, src, src_vr, typed[j, 0], vr_buf, val_buf,
-                                             int_buf)
-                        if status >= 2:
-                            outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, src, src_vr
-                            return
-                    if not np.isfinite(value):
-                        outcome[0], outcome[1], outcome[2], outcome[3] = k, NOT_FINITE, src, src_vr
-                        return
-                    if kind == GENERAL:
-                        value = value * gains[j, 0] + gains[j, 1]
-                    d1, d2, orders = 0.0, 0.0, 0
-                    if coupling == EXTRAPOLATE and (k > 0 or i > 0):
-                        d1, orders = (value - previous[j]) / (h_inner if inner == 2 else h * refresh[j]), 1
-                    elif coupling == EXACT and source == EXCITATION:
-                        d1, orders = src_slopes[src, k], 1
-                    elif coupling == EXACT:
-                        for n in range(1, order + 1):
-                            vr_buf[0] = src_vr
-                            order_buf[0] = n
-                            status = call_der(functions[src, GET_OUTPUT_DER], components[src], p_vr, 1, p_order,
-                                              p_val)
-                            if status >= 2:
-                                outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, src, src_vr
-                                return
-                            if n == 1:
-                                d1 = val_buf[0]
+            for seg in range(segments.shape[0]):  # a segment: ops run once, or an algebraic loop iterated
+                first, last, iterate = segments[seg, 0], segments[seg, 1], segments[seg, 2]
+                passes = int(loop_limits[0]) if iterate == 1 else 1
+                for it in range(passes):
+                    change = 0.0
+                    for j in range(first, last):
+                        kind, src, src_vr, dst, dst_vr, coupling, order, inner = ops[j, 0], ops[j, 1], ops[j, 2], \
+                            ops[j, 3], ops[j, 4], ops[j, 5], ops[j, 6], ops[j, 7]
+                        if i > 0 and inner == 0:
+                            continue
+                        source = kind if kind != GENERAL else typed[j, 2]
+                        between = refresh[j] > 1 and k % refresh[j] != 0  # between the points of a slower FMU
+                        if between and period[dst] > 1:
+                            continue
+                        if (i > 0 and inner == 1) or between:
+                            since = dt if i > 0 else (k % refresh[j]) * h
+                            value = poly[j, 0] + since * (poly[j, 1] + 0.5 * since * poly[j, 2])
+                            d1, d2, orders = poly[j, 1] + since * poly[j, 2], poly[j, 2], int(poly[j, 3])
+                        else:
+                            if kind == EXCITATION:
+                                value = src_values[src, k]
+                            elif kind == FMU_OUTPUT:
+                                vr_buf[0] = src_vr
+                                status = call_set(functions[src, GET_REAL], components[src], p_vr, 1, p_val)
+                                if status >= 2:
+                                    outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, src, src_vr
+                                    return
+                                value = val_buf[0]
+                            elif source == EXCITATION:
+                                value = src_values[src, k]
+                            elif typed[j, 3] == 1:
+                                value = delay_values[j]
                             else:
-                                d2 = val_buf[0]
-                        orders = order
-                    if kind == GENERAL and orders > 0:
-                        d1, d2 = d1 * gains[j, 0], d2 * gains[j, 0]
-                    previous[j] = value
-                    poly[j, 0], poly[j, 1], poly[j, 2], poly[j, 3] = value, d1, d2, orders
-                if kind == GENERAL and typed[j, 1] != REAL:
-                    status = _set(functions, components, dst, dst_vr, typed[j, 1], value, vr_buf, val_buf, int_buf)
-                else:
-                    vr_buf[0] = dst_vr
-                    val_buf[0] = value
-                    status = call_set(functions[dst, SET_REAL], components[dst], p_vr, 1, p_val)
-                if status < 2 and orders >= 1:
-                    order_buf[0] = 1
-                    val_buf[0] = d1
-                    status = call_der(functions[dst, SET_INPUT_DER], components[dst], p_vr, 1, p_order, p_val)
-                if status < 2 and orders >= 2:
-                    order_buf[0] = 2
-                    val_buf[0] = d2
-                    status = call_der(functions[dst, SET_INPUT_DER], components[dst], p_vr, 1, p_order, p_val)
-                if status >= 2:
-                    outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, dst, dst_vr
-                    return
+                                status, value = _get(functions, components, src, src_vr, typed[j, 0], vr_buf, val_buf,
+                                                     int_buf)
+                                if status >= 2:
+                                    outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, src, src_vr
+                                    return
+                            if not np.isfinite(value):
+                                outcome[0], outcome[1], outcome[2], outcome[3] = k, NOT_FINITE, src, src_vr
+                                return
+                            if kind == GENERAL:
+                                value = value * gains[j, 0] + gains[j, 1]
+                            d1, d2, orders = 0.0, 0.0, 0
+                            if coupling == EXTRAPOLATE and (k > 0 or i > 0):
+                                d1, orders = (value - previous[j]) / (h_inner if inner == 2 else h * refresh[j]), 1
+                            elif coupling == EXACT and source == EXCITATION:
+                                d1, orders = src_slopes[src, k], 1
+                            elif coupling == EXACT:
+                                for n in range(1, order + 1):
+                                    vr_buf[0] = src_vr
+                                    order_buf[0] = n
+                                    status = call_der(functions[src, GET_OUTPUT_DER], components[src], p_vr, 1, p_order,
+                                                      p_val)
+                                    if status >= 2:
+                                        outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, src, src_vr
+                                        return
+                                    if n == 1:
+                                        d1 = val_buf[0]
+                                    else:
+                                        d2 = val_buf[0]
+                                orders = order
+                            if kind == GENERAL and orders > 0:
+                                d1, d2 = d1 * gains[j, 0], d2 * gains[j, 0]
+                            previous[j] = value
+                            poly[j, 0], poly[j, 1], poly[j, 2], poly[j, 3] = value, d1, d2, orders
+                        if kind == GENERAL and typed[j, 1] != REAL:
+                            status = _set(functions, components, dst, dst_vr, typed[j, 1], value, vr_buf, val_buf,
+                                          int_buf)
+                        else:
+                            vr_buf[0] = dst_vr
+                            val_buf[0] = value
+                            status = call_set(functions[dst, SET_REAL], components[dst], p_vr, 1, p_val)
+                        if status < 2 and orders >= 1:
+                            order_buf[0] = 1
+                            val_buf[0] = d1
+                            status = call_der(functions[dst, SET_INPUT_DER], components[dst], p_vr, 1, p_order, p_val)
+                        if status < 2 and orders >= 2:
+                            order_buf[0] = 2
+                            val_buf[0] = d2
+                            status = call_der(functions[dst, SET_INPUT_DER], components[dst], p_vr, 1, p_order, p_val)
+                        if status >= 2:
+                            outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, dst, dst_vr
+                            return
+                        if iterate == 1:
+                            change = max(change, abs(value - loop_prev[j]))
+                            loop_prev[j] = value
+                    if iterate == 0 or (it > 0 and change <= loop_limits[1]):
+                        break
+                    if it == passes - 1:
+                        outcome[0], outcome[1], outcome[2], outcome[3] = k, LOOP_DIVERGED, seg, -1
+                        return
             if i == 0:
                 for m in range(interlocks.shape[0]):
                     value = 0.0

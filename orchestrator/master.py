@@ -19,7 +19,7 @@ import numpy as np
 
 from . import drivers
 from .fmu import FMUError, LoadedFMU, exit_initialisation, free, get_value, instantiate, read_fmu, set_value
-from .wiring import COUPLINGS, Wiring, WiringError  # noqa: F401  (the master's public names)
+from .wiring import COUPLINGS, LOOP_DEFAULTS, Wiring, WiringError  # noqa: F401  (the master's public names)
 
 CHUNK = 4096  # communication points per call of the compiled loop (progress and Ctrl-C in between)
 
@@ -141,18 +141,28 @@ def set_initial_inputs(wiring: Wiring, system: System) -> None:
             raise FMUError(f"FMU '{fmu.name}' failed in initialisation mode reading {r['src'].name}: "
                            f"{fmu.last_error()}") from None
 
-    held = {j: read(r) for j, r in enumerate(wiring.order) if r["delay"]}
-    for j, r in enumerate(wiring.order):
+    def propagate(j: int, r: dict) -> float:
         value = system.excitations[r["source"]][0][0] if r["source_kind"] == drivers.EXCITATION \
             else held[j] if j in held else read(r)
         if not np.isfinite(value):
             raise FMUError(f"{r['source']} is {value} at t = 0 (initialisation), feeding {r['target']}")
-        target = fmus[r["dst_fmu"]]
+        target, value = fmus[r["dst_fmu"]], value * r["scale"] + r["offset"]
         try:
-            set_value(target, r["dst"], value * r["scale"] + r["offset"])
+            set_value(target, r["dst"], value)
         except Exception:
             raise FMUError(f"FMU '{target.name}' refused {r['dst'].name} = {value!r} in initialisation mode: "
                            f"{target.last_error()}") from None
+        return value
+
+    held = {j: read(r) for j, r in enumerate(wiring.order) if r["delay"]}
+    segments, (iterations, tolerance) = wiring.segments()
+    for first, last, iterate in segments:
+        last_pass = None
+        for _ in range(int(iterations) if iterate else 1):  # an algebraic loop: iterated as in the loop
+            values = [propagate(j, wiring.order[j]) for j in range(first, last)]
+            if last_pass is not None and max(abs(a - b) for a, b in zip(values, last_pass)) <= tolerance:
+                break
+            last_pass = values
 
 
 def start_fmus(system: System, fmus: dict[str, LoadedFMU], wiring: Wiring) -> None:
@@ -181,7 +191,8 @@ def loop_arrays(system: System, wiring: Wiring, fmus: dict[str, LoadedFMU], log:
     buffers = np.zeros(1, dtype=np.uint32), np.zeros(1), np.zeros(1, dtype=np.int32)
     return (components, functions, ops, values, slopes, log_vars, system.log_every, log, previous, outcome,
             *buffers, wiring.fast, wiring.n_inner, poly, interlocks, limits, trips, typed, gains, delayed,
-            np.zeros(len(ops)), np.zeros(1, dtype=np.int32), warnings, wiring.period, refresh)
+            np.zeros(len(ops)), np.zeros(1, dtype=np.int32), warnings, wiring.period, refresh, *wiring.segments(),
+            np.zeros(len(ops)))
 
 
 def run(system: System, driver: str = "numba", progress=None, realtime: dict | None = None,
@@ -285,6 +296,9 @@ def _tripped(system: System, trips: np.ndarray) -> list[dict]:
 def _describe_failure(outcome: np.ndarray, fmus: dict[str, LoadedFMU], system: System, trips: np.ndarray) -> str:
     k, kind, f, vr = (int(x) for x in outcome)
     where = f"at t = {k * system.tau:.6f} s (step {k})"
+    if kind == drivers.LOOP_DIVERGED:
+        limits = {**LOOP_DEFAULTS, **(system.loop_solver or {})}
+        return f"algebraic loop not converged in {limits['iterations']} passes to {limits['tolerance']:g} {where}"
     if kind == drivers.INTERLOCK:
         il = system.interlocks[f]
         what = il.signal if il.minus is None else f"{il.signal} - {il.minus}"

@@ -16,8 +16,11 @@ COUPLINGS = {"hold": drivers.HOLD, "extrapolate": drivers.EXTRAPOLATE, "exact": 
 TYPES = {"Real": drivers.REAL, "Integer": drivers.INTEGER, "Enumeration": drivers.INTEGER,
          "Boolean": drivers.BOOLEAN}
 DTYPES = {drivers.REAL: np.float64, drivers.INTEGER: np.int32, drivers.BOOLEAN: np.bool_}
-BREAK_HINT = ("break it with 'delay: true' on one of these connections, or 'coupling_scheme: jacobi' "
-              "for every connection")
+BREAK_HINT = ("break it with 'delay: true' on one of these connections or 'coupling_scheme: jacobi' for "
+              "every connection, or solve it at each point with 'algebraic_loops: {iterations: N, tolerance: x}'")
+
+
+LOOP_DEFAULTS = {"iterations": 20, "tolerance": 1e-10}  # algebraic_loops without its keys
 
 
 class WiringError(ValueError):
@@ -61,9 +64,7 @@ class Wiring:
                                             problems)
         self.interlock_refs = self._signal_table([ref for il in system.interlocks for ref in (il.signal, il.minus)
                                                   if ref is not None], "interlock", problems)
-        if system.loop_solver:
-            problems.append("algebraic_loops: fixed-point iteration is not available in this version; "
-                            + BREAK_HINT)
+        self._hold_in_loops(problems)
         if problems:
             raise WiringError(problems)
 
@@ -158,7 +159,8 @@ class Wiring:
         general = discrete or delay or scale != 1.0 or offset != 0.0
         if delay and (self.fast[self.index[dst_fmu]] or self.fast[self.index[src_fmu]]) and self.n_inner > 1:
             raise WiringError(f"{where}: a delayed connection cannot touch an FMU of the fast group (rate > 1)")
-        return {"kind": drivers.GENERAL if general else kind, "source_kind": kind, "src_fmu": src_fmu, "src": src,
+        return {"explicit_coupling": c.coupling is not None, "kind": drivers.GENERAL if general else kind,
+                "source_kind": kind, "src_fmu": src_fmu, "src": src,
                 "dst_fmu": dst_fmu, "dst": dst, "coupling": coupling, "order": order if coupling == "exact" else 0,
                 "source": c.source, "target": c.target, "src_type": src_type, "dst_type": dst_type,
                 "delay": delay, "scale": scale, "offset": offset}
@@ -186,30 +188,59 @@ class Wiring:
                         deps.add(k)
             needs.append(deps)
         done: list[int] = []
+        self.loops: list[tuple[int, int]] = []  # (first, last + 1) in the order: loops iterated at each point
         remaining = set(range(len(resolved)))
         while remaining:
             ready = sorted(k for k in remaining if needs[k] <= set(done))
-            if not ready:
-                problems += self._loops(resolved, needs, remaining)
+            if ready:
+                done.append(ready[0])
+                remaining.discard(ready[0])
+                continue
+            loops = self._loops(needs, remaining)
+            block = next((m for m in loops if all(needs[k] <= set(done) | set(m) for k in m)), None)
+            if not self.system.loop_solver or block is None:
+                problems += [f"algebraic loop through direct feedthrough: "
+                             f"{', '.join(resolved[k]['source'] + ' -> ' + resolved[k]['target'] for k in m)}; "
+                             f"{BREAK_HINT}" for m in loops]
                 break
-            done.append(ready[0])
-            remaining.discard(ready[0])
+            self.loops.append((len(done), len(done) + len(block)))
+            done += block
+            remaining -= set(block)
         return [resolved[k] for k in done]
 
     @staticmethod
-    def _loops(resolved, needs, remaining) -> list[str]:
-        """One line per algebraic loop (strongly connected set of connections), naming each connection."""
+    def _loops(needs, remaining) -> list[list[int]]:
+        """The algebraic loops among the remaining connections: strongly connected sets, each sorted."""
         rows = [(k, d) for k in remaining for d in needs[k] if d in remaining]
-        n = len(resolved)
+        n = max(remaining) + 1
         graph = csr_matrix((np.ones(len(rows)), ([k for k, _ in rows], [d for _, d in rows])), shape=(n, n))
         _, labels = connected_components(graph, directed=True, connection="strong")
-        lines = []
-        for label in sorted({labels[k] for k in remaining}):
-            members = sorted(k for k in remaining if labels[k] == label)
-            if len(members) > 1 or members[0] in needs[members[0]]:
-                names = ", ".join(f"{resolved[k]['source']} -> {resolved[k]['target']}" for k in members)
-                lines.append(f"algebraic loop through direct feedthrough: {names}; {BREAK_HINT}")
-        return lines
+        members = [sorted(k for k in remaining if labels[k] == label)
+                   for label in sorted({labels[k] for k in remaining})]
+        return [m for m in members if len(m) > 1 or m[0] in needs[m[0]]]
+
+    def _hold_in_loops(self, problems: list[str]) -> None:
+        """A connection of an iterated loop is held (its value changes from pass to pass: no slope)."""
+        for first, last in self.loops:
+            for r in self.order[first:last]:
+                if r["coupling"] != "hold" and r["explicit_coupling"]:
+                    problems.append(f"{r['source']} -> {r['target']}: a connection of an iterated algebraic loop "
+                                    f"is coupling: hold, not {r['coupling']}")
+                elif self.fast[self.index[r["dst_fmu"]]]:
+                    problems.append(f"{r['source']} -> {r['target']}: an iterated algebraic loop cannot touch an "
+                                    f"FMU of the fast group (rate > 1)")
+                r["coupling"], r["order"] = "hold", 0
+
+    def segments(self) -> tuple[np.ndarray, np.ndarray]:
+        """(first op, last op + 1, iterate) covering the order, and (iterations, tolerance) of the loops."""
+        bounds, at = [], 0
+        for first, last in self.loops:
+            bounds += [(at, first, 0), (first, last, 1)]
+            at = last
+        bounds.append((at, len(self.order), 0))
+        solver = {**LOOP_DEFAULTS, **(self.system.loop_solver or {})}
+        limits = np.array([float(solver["iterations"]), float(solver["tolerance"])])
+        return np.array([b for b in bounds if b[1] > b[0]] or [(0, 0, 0)], dtype=np.int64).reshape(-1, 3), limits
 
     def _signal_table(self, refs: list[str], what: str, problems: list[str]) -> dict[str, tuple[int, int, int]]:
         """ref -> (FMU index, value reference, type) of variables the loop reads."""

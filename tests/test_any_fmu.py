@@ -48,8 +48,8 @@ def stepper(tmp_path_factory) -> Path:
 def lag(tmp_path_factory) -> Path:
     pytest.importorskip("pythonfmu", reason="pythonfmu is not installed (pip install pythonfmu)")
     out = tmp_path_factory.mktemp("lag")
-    subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(FOREIGN / "lag.py"), "-d", str(out)], check=True,
-                   capture_output=True)
+    subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(FOREIGN / "lag.py"), "-d", str(out)],
+                   check=True, capture_output=True)
     return out / "lag.fmu"
 
 
@@ -433,7 +433,8 @@ def test_interlock_on_an_integer_output(tmp_path, stepper):
                     interlocks=[{"signal": "s.count", "limit": 10, "action": "abort"}])
     code, record, table = rths(tmp_path, data)
     assert code == 1  # count = k: the 11th point (t = 10 tau) reaches the limit
-    assert record["reason"] == f"interlock tripped: |s.count| = 10 reached the limit 10 at t = {10 * TAU:.6f} s (step 10)"
+    assert record["reason"] == (f"interlock tripped: |s.count| = 10 reached the limit 10 at t = {10 * TAU:.6f} s "
+                                f"(step 10)")
     np.testing.assert_array_equal(table["s.count"], np.arange(len(table)))
 
 
@@ -517,3 +518,46 @@ def test_real_into_integer_with_convert_rounds_to_nearest(tmp_path, stepper):
             s.doStep(k * TAU, TAU)
     assert len(set(np.rint(20.0 * u))) > 3  # the mode takes several integer values
     assert relative_error(table["s.y"], y) <= 1e-12
+
+
+def test_an_iterated_algebraic_loop_equals_its_exact_solution(tmp_path, lag):
+    """algebraic_loops: the pair's loop y_a = x_a + d_a y_b, y_b = x_b + d_b y_a solved at every point (and in
+    initialisation mode), against the closed-form solution, with x_a, x_b read from the FMUs at zero input."""
+    a, b, fmus = pair(lag)
+    connections = [{"from": "a.y", "to": "b.u"}, {"from": "b.y", "to": "a.u"}]
+    data = scenario(fmus, connections, ["a.y", "b.y"], algebraic_loops={"iterations": 60, "tolerance": 1e-15})
+    code, record, table = rths(tmp_path, data)
+    assert code == 0, record.get("reason")
+    (sa, sb), vr = slaves(lag, [a, b])
+    n = int(round(STOP / TAU)) + 1
+    oracle = np.zeros((n, 2))
+
+    def solve():
+        for s in (sa, sb):
+            s.setReal([vr["u"]], [0.0])
+        x_a, x_b = sa.getReal([vr["y"]])[0], sb.getReal([vr["y"]])[0]
+        y_a = (x_a + a["d"] * x_b) / (1 - a["d"] * b["d"])
+        y_b = x_b + b["d"] * y_a
+        sa.setReal([vr["u"]], [y_b])
+        sb.setReal([vr["u"]], [y_a])
+        return y_a, y_b
+
+    solve()
+    sa.exitInitializationMode()
+    sb.exitInitializationMode()
+    for k in range(n):
+        oracle[k] = solve()
+        if k < n - 1:
+            sa.doStep(k * TAU, TAU)
+            sb.doStep(k * TAU, TAU)
+    assert relative_error(table["a.y"], oracle[:, 0]) <= 1e-12
+    assert relative_error(table["b.y"], oracle[:, 1]) <= 1e-12
+
+
+def test_an_algebraic_loop_that_does_not_converge_stops_the_run(tmp_path, lag):
+    _, _, fmus = pair(lag)
+    fmus["a"]["parameters"]["d"], fmus["b"]["parameters"]["d"] = 2.0, 1.5  # |d_a d_b| > 1: the iteration diverges
+    data = scenario(fmus, [{"from": "a.y", "to": "b.u"}, {"from": "b.y", "to": "a.u"}], ["a.y"],
+                    algebraic_loops={"iterations": 10, "tolerance": 1e-12})
+    code, record, _ = rths(tmp_path, data)
+    assert code == 1 and "algebraic loop not converged in 10 passes to 1e-12 at t = 0.000000 s" in record["reason"]
