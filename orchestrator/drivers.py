@@ -54,6 +54,15 @@ def _get(functions, components, f, vr, kind, vr_buf, val_buf, int_buf):
     return status, 1.0 if int_buf[0] != 0 else 0.0
 
 
+def _get_finite(functions, components, f, vr, kind, vr_buf, val_buf, int_buf, outcome, k):
+    """(True, value), or (False, 0.0) with outcome recording why: the FMU refused, or the value is not finite."""
+    status, value = _get(functions, components, f, vr, kind, vr_buf, val_buf, int_buf)
+    if status >= 2 or not np.isfinite(value):
+        outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR if status >= 2 else NOT_FINITE, f, vr
+        return False, 0.0
+    return True, value
+
+
 def _set(functions, components, f, vr, kind, value, vr_buf, val_buf, int_buf):
     """Set one variable of any type from a float (Integer: rounded to nearest, clipped to 32 bits; Boolean:
     non-zero is true)."""
@@ -104,12 +113,10 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
             if i == 0:
                 for d in range(delayed.shape[0]):  # delayed sources: read before any input of this point is set
                     j = delayed[d]
-                    status, value = _get(functions, components, ops[j, 1], ops[j, 2], typed[j, 0], vr_buf, val_buf,
-                                         int_buf)
-                    if status >= 2:
-                        outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, ops[j, 1], ops[j, 2]
+                    ok, delay_values[j] = _get_finite(functions, components, ops[j, 1], ops[j, 2], typed[j, 0], vr_buf,
+                                                      val_buf, int_buf, outcome, k)
+                    if not ok:
                         return
-                    delay_values[j] = value
             for seg in range(segments.shape[0]):  # a segment: ops run once, or an algebraic loop iterated
                 first, last, iterate = segments[seg, 0], segments[seg, 1], segments[seg, 2]
                 passes = int(loop_limits[0]) if iterate == 1 else 1
@@ -143,10 +150,9 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
                             elif typed[j, 3] == 1:
                                 value = delay_values[j]
                             else:
-                                status, value = _get(functions, components, src, src_vr, typed[j, 0], vr_buf, val_buf,
-                                                     int_buf)
-                                if status >= 2:
-                                    outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, src, src_vr
+                                ok, value = _get_finite(functions, components, src, src_vr, typed[j, 0], vr_buf,
+                                                        val_buf, int_buf, outcome, k)
+                                if not ok:
                                     return
                             if not np.isfinite(value):
                                 outcome[0], outcome[1], outcome[2], outcome[3] = k, NOT_FINITE, src, src_vr
@@ -209,13 +215,9 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
                         f, vr = interlocks[m, 2 * side], interlocks[m, 2 * side + 1]
                         if vr < 0:
                             continue
-                        status, read = _get(functions, components, f, vr, interlocks[m, 5 + side], vr_buf, val_buf,
-                                            int_buf)
-                        if status >= 2:
-                            outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, f, vr
-                            return
-                        if not np.isfinite(read):
-                            outcome[0], outcome[1], outcome[2], outcome[3] = k, NOT_FINITE, f, vr
+                        ok, read = _get_finite(functions, components, f, vr, interlocks[m, 5 + side], vr_buf,
+                                               val_buf, int_buf, outcome, k)
+                        if not ok:
                             return
                         value = value + read if side == 0 else value - read
                     if abs(value) >= limits[m]:
@@ -229,14 +231,10 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
                     row = k // every
                     for j in range(log_vars.shape[0]):
                         f, vr = log_vars[j, 0], log_vars[j, 1]
-                        status, value = _get(functions, components, f, vr, log_vars[j, 2], vr_buf, val_buf, int_buf)
-                        if status >= 2:
-                            outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, f, vr
+                        ok, log[row, j] = _get_finite(functions, components, f, vr, log_vars[j, 2], vr_buf, val_buf,
+                                                      int_buf, outcome, k)
+                        if not ok:
                             return
-                        if not np.isfinite(value):
-                            outcome[0], outcome[1], outcome[2], outcome[3] = k, NOT_FINITE, f, vr
-                            return
-                        log[row, j] = value
                 if k == n_points - 1:
                     outcome[0] = k + 1
                     return
@@ -321,7 +319,7 @@ def _compile_numba():
                          call_step=_intrinsics.call_step, call_status=_intrinsics.call_status)
         # the same code objects, with globals in which the callers are intrinsics (helpers first: the loop
         # calls them through the same globals)
-        for helper in (_get, _set, _step_ended):
+        for helper in (_get, _get_finite, _set, _step_ended):
             namespace[helper.__name__] = njit(cache=True)(pytypes.FunctionType(helper.__code__, namespace,
                                                                                 helper.__name__))
         _numba_loop = njit(cache=True)(pytypes.FunctionType(_loop.__code__, namespace, "_loop"))

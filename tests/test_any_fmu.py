@@ -561,3 +561,21 @@ def test_an_algebraic_loop_that_does_not_converge_stops_the_run(tmp_path, lag):
                     algebraic_loops={"iterations": 10, "tolerance": 1e-12})
     code, record, _ = rths(tmp_path, data)
     assert code == 1 and "algebraic loop not converged in 10 passes to 1e-12 at t = 0.000000 s" in record["reason"]
+
+
+@pytest.mark.parametrize("change, expected", [
+    ({"connections": [{"from": "u", "to": "s.u", "delay": True}]},
+     "u -> s.u: delay: an excitation is known at every point; delay FMU outputs only"),
+    ({"step": 1.5 * TAU}, "FMU 's': step 0.00146484375 s must be tau/N or N tau for an integer N"),
+    ({"connections": [{"from": "u", "to": "s.u", "units": "convert"}]},
+     "u -> s.u: units: convert needs two FMU ends; give scale: and offset:"),
+])
+def test_connection_and_step_options_that_cannot_work_are_refused(tmp_path, stepper, capsys, change, expected):
+    fmu = {"fmu": str(stepper), "parameters": {"mode": 0, "enable": True}}
+    if "step" in change:
+        fmu["step"] = change["step"]
+    data = scenario({"s": fmu}, change.get("connections", [{"from": "u", "to": "s.u"}]), ["s.y"],
+                    excitations=NOISE)
+    code, _, _ = rths(tmp_path, data)
+    err = capsys.readouterr().err
+    assert code == 2 and expected in err and not (tmp_path / "out").exists()
