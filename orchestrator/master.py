@@ -19,7 +19,7 @@ import numpy as np
 
 from . import drivers
 from .fmu import FMUError, LoadedFMU, exit_initialisation, free, get_value, instantiate, read_fmu, set_value
-from .wiring import COUPLINGS, LOOP_DEFAULTS, Wiring, WiringError  # noqa: F401  (the master's public names)
+from .wiring import LOOP_DEFAULTS, Wiring, WiringError  # noqa: F401  (WiringError: the master's public name)
 
 CHUNK = 4096  # communication points per call of the compiled loop (progress and Ctrl-C in between)
 
