@@ -6,14 +6,15 @@ Two drivers run the same loop over the same tables and give bit-identical result
   arrive as plain integers (so the compiled code holds no addresses and can be cached);
 * ``python``: the same statements in plain Python with ctypes calls, the fallback and the debugging path.
 
-Tables (built by ``master.py``; the loop knows nothing about particular models):
+Tables (built by ``wiring.py``; the loop knows nothing about particular models):
 
 ``ops[j] = (kind, src, src_vr, dst, dst_vr, coupling, order, inner)``, executed in this order at every
 communication point; kind 0 = an excitation (``src`` indexes ``src_values``), kind 1 = a Real FMU output into a
 Real input (``src`` is the FMU), kind 2 = a general connection: ``typed[j] = (source type, target type, source
 kind, delayed)`` with the types REAL, INTEGER, BOOLEAN, ``gains[j] = (scale, offset)``, and, for the ops listed in
 ``delayed``, the source's value read at the start of the communication point, before any input is set (a
-one-step delay: what a Jacobi master does). The all-Real benchmark runs kinds 0 and 1 only, the path of before.
+one-step delay: what a Jacobi master does). The all-Real benchmark runs kinds 0 and 1 only, whose path does
+not touch these tables.
 coupling 0 = hold, 1 = extrapolate linearly from the last two values, 2 = the source's output derivatives up to
 ``order`` (for excitations: their exact slope); inner 0 = the target steps at h, 1 = the target is in the fast
 group and the source is not, 2 = both are in the fast group (multi-rate).
