@@ -1,0 +1,184 @@
+"""The figures the documentation states, checked against the stored results (scenarios/baselines/) and
+against independent computations: a doc table that drifts from the data fails here."""
+
+from __future__ import annotations
+
+import csv
+import re
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from conftest import REPO
+from orchestrator.benchmark.building_cases import BUILDING_CASES
+from orchestrator.benchmark.criteria import unrounded
+
+BASELINES = REPO / "scenarios" / "baselines"
+J = [f"J{i}" for i in range(1, 10)]
+
+
+def rows(name):
+    with open(BASELINES / name, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+PUBLISHED, MONOLITHIC, OURS = rows("published_elcentro.csv"), rows("monolithic_paper.csv"), rows("project_full.csv")
+
+
+def select(table, **coords):
+    return [r for r in table if all(r[k] == str(v) for k, v in coords.items())]
+
+
+def one(table, **coords):
+    found = select(table, **coords)
+    assert len(found) == 1, (coords, len(found))
+    return found[0]
+
+
+def gap(a, b) -> float:
+    """|a - b| of two stated values, in their own 0.01 resolution."""
+    return round(abs(float(a) - float(b)), 2)
+
+
+def markdown_tables(path):
+    """Every table of a Markdown file as (header cells, body rows of cells)."""
+    tables, current = [], None
+    for line in path.read_text(encoding="utf-8").splitlines() + [""]:
+        if line.startswith("|"):
+            cells = [c.strip().replace("*", "").replace("`", "") for c in line.strip().strip("|").split("|")]
+            if current is None:
+                current = (cells, [])
+            elif not set("".join(cells)) <= set("-: "):
+                current[1].append(cells)
+        elif current is not None:
+            tables.append(current)
+            current = None
+    return tables
+
+
+def source_row(source, structure, case):
+    """The stored row a table row's 'source' names, for El Centro and the nominal plant."""
+    where = dict(structure=structure, case=case, plant="nominal")
+    if source == "published":
+        return one(PUBLISHED, excitation="elcentro", **where)
+    configuration = source.split(", ")[1]
+    if source.startswith("monolithic"):
+        return one(MONOLITHIC, excitation="elcentro", configuration=configuration, **where)
+    return one(OURS, excitation="elcentro", configuration=configuration, **where)
+
+
+def criteria_tables():
+    for path in (REPO / "docs" / "reproduction.md", REPO / "README.md"):
+        for header, body in markdown_tables(path):
+            if "source" in header and "J1" in header:
+                yield path, header, body
+
+
+def test_the_nominal_tables_equal_the_stored_results():
+    checked = 0
+    for path, header, body in criteria_tables():
+        for cells in body:
+            row = dict(zip(header, cells))
+            structure = row.get("structure", "damaged_with_damper")
+            stored = source_row(row["source"], structure, int(row.get("case", 4)))
+            for name in J:
+                assert float(row[name]) == float(stored[name]), (path.name, row["source"], structure, name)
+                checked += 1
+    assert checked >= 9 * (16 + 6 + 4)
+
+
+def _range(table, name):
+    values = [float(r[name]) for r in table]
+    return f"{min(values):.2f}–{max(values):.2f}"
+
+
+def test_the_perturbed_ranges_equal_the_stored_results():
+    (header, body), = [t for t in markdown_tables(REPO / "docs" / "reproduction.md")
+                       if t[0][:2] == ["case", "source"] and "J1" not in t[0]]
+    assert len(body) == 12
+    for cells in body:
+        row = dict(zip(header, cells))
+        case = int(row["case"])
+        if row["source"].startswith("published"):
+            group = select(PUBLISHED, case=case, plant="perturbed")
+        else:
+            configuration = row["source"].split(", ")[1].split(" ")[0]
+            group = [r for r in select(OURS, structure="damaged_with_damper", case=case, excitation="elcentro",
+                                       configuration=configuration) if r["plant"] in "12345"]
+        assert len(group) == 5
+        for name in header[2:]:
+            assert row[name] == _range(group, name), (row["source"], case, name)
+
+
+def test_the_other_excitations_table_equals_the_stored_results():
+    (header, body), = [t for t in markdown_tables(REPO / "docs" / "reproduction.md") if t[0][0] == "excitation"]
+    assert len(body) == 12
+    for cells in body:
+        excitation, structure, *maxima = cells
+        for configuration, stated in zip(("paper", "paper_calibrated"), maxima):
+            group = select(OURS, structure=structure, case=4, excitation=excitation, configuration=configuration)
+            assert len(group) == 6
+            assert float(stated) == max(float(r[n]) for r in group for n in J[3:]), (excitation, structure)
+
+
+def test_the_stated_findings_hold_in_the_stored_results():
+    nominal = [(r, one(OURS, structure="damaged_with_damper", case=r["case"], excitation="elcentro", plant="nominal",
+                       configuration=c)) for r in select(PUBLISHED, plant="nominal") for c in ("paper", "paper_calibrated")]
+    assert max(gap(p[n], o[n]) for p, o in nominal for n in J[:3]) <= 0.02  # J1-J3 +-0.02 pp
+    calibrated = [(p, o) for p, o in nominal if o["configuration"] == "paper_calibrated"]
+    assert max(gap(p[n], o[n]) for p, o in calibrated for n in J[3:]) <= 0.14
+    stated = [(p, o) for p, o in nominal if o["configuration"] == "paper"]
+    ratios = [float(o[n]) / float(p[n]) for p, o in stated for n in J[3:]]
+    assert 0.3 <= min(ratios) and max(ratios) <= 0.85  # "0.3-0.8x the published values"
+    for m in MONOLITHIC:  # "ours lie within 0.04 pp of it"
+        o = one(OURS, excitation="elcentro", **{k: m[k] for k in ("structure", "case", "plant", "configuration")})
+        if m["structure"] == "damaged_with_damper":
+            assert max(gap(m[n], o[n]) for n in J) <= 0.04
+    over = [(r["structure"], r["excitation"], r["plant"], r["configuration"], n) for r in OURS for n in J[1:]
+            if float(r[n]) >= 5.0]
+    assert len(OURS) == 288 and over == [("intact_with_damper", "chirp_0.1_40", "2", "paper_calibrated", "J4")]
+    assert float(one(OURS, structure="intact_with_damper", case=4, excitation="chirp_0.1_40", plant="2",
+                     configuration="paper_calibrated")["J4"]) == 5.00
+
+
+def test_the_x_exp_table_of_the_criteria_page_equals_the_stored_results():
+    (header, body), = [t for t in markdown_tables(REPO / "docs" / "criteria.md") if t[0][0] == "x_exp"]
+    stored = one(OURS, structure="damaged_with_damper", case=4, excitation="elcentro", plant="nominal",
+                 configuration="paper")
+    for cells, suffix in zip(body, ("", "_measured", "_true")):
+        for name, stated in zip(header[1:], cells[1:]):
+            assert float(stated) == float(stored[name + suffix]), (cells[0], name)
+
+
+def test_the_partitioning_cases_table_equals_eigen_analysis_of_the_building_cases():
+    """Masses from M, modal damping ratios from the mass-normalised modes (scipy.linalg.eigh), frequencies."""
+    (header, body), = [t for t in markdown_tables(REPO / "docs" / "concepts.md") if t[0][0] == "case"]
+    assert len(body) == 4
+    for case, mass, damping, frequencies in body:
+        M, K, C = (np.array(BUILDING_CASES[int(case)][k]) for k in "MKC")
+        w2, modes = scipy.linalg.eigh(K, M)  # modes are M-orthonormal
+        omega = np.sqrt(w2)
+        zeta = np.diag(modes.T @ C @ modes) / (2 * omega)
+        assert np.allclose(np.diag(M), float(mass))
+        assert [f"{100 * z:.0f} %" for z in zeta] == [damping] * 3  # the same ratio in every mode
+        assert [f"{f:.2f}" for f in omega / (2 * np.pi)] == frequencies.split(", ")
+
+
+def test_the_criteria_formulas_as_the_criteria_page_states_them():
+    """J1-J9 written out from docs/criteria.md with numpy's corrcoef and std, against the implementation."""
+    rng = np.random.default_rng(7)
+    tau, n = 1 / 4096, 3000
+    t = np.arange(n) * tau
+    xd = [np.sin(2 * np.pi * f * t) + 0.1 * rng.standard_normal(n) for f in (3.0, 3.2, 3.4)]
+    r = [x + 0.05 * rng.standard_normal(n) for x in xd]
+    x_exp = np.concatenate([np.zeros(5), xd[0][:-5]]) + 0.02 * rng.standard_normal(n)
+    rho = [np.corrcoef(x_exp[j:], xd[0][:n - j])[0, 1] for j in range(50)]
+    std = lambda a, b: 100 * np.std(a) / np.std(b)
+    peak = lambda a, b: 100 * np.max(np.abs(a)) / np.max(np.abs(b))
+    by_the_page = [1000 * int(np.argmax(rho)) * tau, std(x_exp - xd[0], xd[0]), peak(x_exp - xd[0], xd[0]),
+                   std(x_exp - r[0], r[0]), peak(x_exp - r[0], r[0]), std(xd[1] - r[1], r[1]),
+                   std(xd[2] - r[2], r[2]), peak(xd[1] - r[1], r[1]), peak(xd[2] - r[2], r[2])]
+    got = unrounded(x_exp, xd, r, tau)
+    assert got["J1"] == pytest.approx(1000 * 5 * tau)
+    assert [got[name] for name in J] == pytest.approx(by_the_page, rel=1e-9)
