@@ -159,7 +159,7 @@ class Trajectory:
 
 def tracking_trajectory(t_grid: np.ndarray, power: float, seed: int, duration: float, sample_rate: float = 1024.0,
                         f_pass: float = 3.0, f_stop: float = 6.0, scale: float = 1.0) -> Trajectory:
-    """seed-method.md §4: white noise sqrt(P/Ts) N(0,1) at 1/sample_rate, a minimum-order elliptic low-pass
+    """The seed paper's designated trajectory for its Van der Pol example: white noise sqrt(P/Ts) N(0,1) at 1/sample_rate, a minimum-order elliptic low-pass
     (f_pass, f_stop, 0.1 dB ripple, 80 dB attenuation) applied causally, and a cubic spline through the
     filtered samples for x_d, v_d, a_d (slopes: the spline's next derivative)."""
     from scipy.interpolate import CubicSpline

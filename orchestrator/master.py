@@ -1,6 +1,6 @@
 """The master algorithm: wire FMUs, order the value propagation by direct feedthrough, step them all.
 
-Semantics (``shared/spec/architecture.md``): at each communication point t_k every input is given its value
+Semantics: at each communication point t_k every input is given its value
 *at t_k* (outputs are read only after all inputs they depend on directly have been set), then every FMU steps
 from t_k to t_{k+1}. Coupled inputs carry input derivatives over the step (per connection: ``exact`` from the
 source's output derivatives, ``extrapolate`` from the last two values, or ``hold``). The master knows nothing

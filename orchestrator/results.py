@@ -169,7 +169,7 @@ def report(folder: Path, run: dict, criteria: dict | None) -> None:
     if criteria and "measured" in criteria:
         lines += ["## Criteria (J1 in ms, J2–J9 in %)", "", j_criteria.table(criteria), ""]
     if criteria and "tracking" in criteria:
-        lines += ["## Peak tracking errors (seed-method.md Eq. 64)", "", tracking.table(criteria["tracking"]), ""]
+        lines += ["## Peak tracking errors (the seed paper's Eq. 64)", "", tracking.table(criteria["tracking"]), ""]
     for png in run["plots"]:
         lines += [f"![{png}]({png})", ""]
     if run.get("interlocks"):

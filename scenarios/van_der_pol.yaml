@@ -1,4 +1,4 @@
-# The seed method's illustrative example (seed-method.md §4): the forced Van der Pol oscillator with
+# The seed paper's illustrative example: the forced Van der Pol oscillator with
 # time-varying coefficients, tracked by the BLS + SMC controller designed on reformed plant 1
 # (x'' = -a11 x - a12 x' + b1 u). Embedded: needs nothing from outside the repository.
 description: Van der Pol example, control plant reformed 1

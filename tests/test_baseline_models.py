@@ -26,7 +26,7 @@ def lsim(num, den, t, u):
 
 @pytest.mark.parametrize("variant", [0, 1])
 def test_smc_with_zero_kalman_gain_is_model_inverse_feedforward(stepper, variant):
-    """With L = 0 and E(0) = 0, E stays 0 (vrths-benchmark §7.2): x_hat follows the phase-led x_d and
+    """With L = 0 and E(0) = 0, E stays 0 (the steady-state Kalman gain of the SMC code): x_hat follows the phase-led x_d and
     u = alpha1 x_dc + alpha2 v_dc + a_dc; y_gc is the command filter of u."""
     n = 4096
     t, inputs = designated_motion(n)

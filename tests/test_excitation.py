@@ -86,7 +86,7 @@ def test_missing_record():
 
 @pytest.mark.skipif(not (DATA / "ground_motions" / "elcentro.csv").exists(), reason="benchmark data not beside")
 def test_benchmark_records_have_the_documented_peaks():
-    """vrths-benchmark.md §4.1: peak |a| unscaled and t_end of the three records."""
+    """The benchmark's records: peak |a| unscaled and t_end of the three records."""
     for name, peak, t_end in (("elcentro", 3.1349, 41.18), ("kobe", 6.3298, 50.94), ("morgan", 2.3892, 39.97)):
         t, a = exc.read_record(DATA / "ground_motions" / f"{name}.csv")
         assert np.max(np.abs(a)) == pytest.approx(peak, abs=1e-4) and t[-1] == pytest.approx(t_end)
@@ -132,7 +132,7 @@ def test_kanai_tajimi_peak_duration_and_dominant_frequency():
 
 
 def test_tracking_trajectory_follows_the_seed_method_recipe():
-    """seed-method.md §4: noise sqrt(P/Ts) N(0,1) at 1024 Hz, causal elliptic 3/6 Hz, cubic spline."""
+    """The seed paper's Van der Pol trajectory: noise sqrt(P/Ts) N(0,1) at 1024 Hz, causal elliptic 3/6 Hz, cubic spline."""
     traj = exc.tracking_trajectory(GRID[:8 * 4096 + 1], power=4e-4, seed=1, duration=8.0).channels
     x, v, a = traj["x_d"], traj["v_d"], traj["a_d"]
     np.testing.assert_array_equal(x.slopes, v.values)  # consistent: x' = v, v' = a

@@ -4,7 +4,7 @@ Each FMU runs for a second, driven where it has inputs by a free Van der Pol osc
 without direct feedthrough, and every Real output must equal our master's run of the same system (to the
 rounding of the time points). (A Jacobi
 engine and our master agree exactly on such paths; on a feedthrough path a Jacobi engine adds a step of
-delay, vrths-benchmark.md §10.) If an engine cannot be imported the test is skipped with the reason.
+delay.) If an engine cannot be imported the test is skipped with the reason.
 """
 
 import numpy as np

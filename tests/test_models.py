@@ -231,5 +231,5 @@ def test_kalman_gain_against_riccati_solution(stepper):
     # RK4 at tau against a tight LSODA solution: agreement to 1e-4 of each entry's scale
     assert np.max(np.abs(got[:, 0] - sol.y[0])) < 1e-4 * np.max(np.abs(sol.y[0]))
     assert np.max(np.abs(got[:, 1] - sol.y[2])) < 1e-4 * np.max(np.abs(sol.y[2]))
-    L4 = got[4] / R  # about 1 ms: vrths-benchmark.md A.4 gives L(1 ms) = [0.371, -18.4]
+    L4 = got[4] / R  # about 1 ms: an independent computation gave L(1 ms) = [0.371, -18.4]
     assert L4 == pytest.approx([0.371, -18.4], rel=0.05)

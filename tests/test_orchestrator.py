@@ -97,7 +97,7 @@ def test_cli_fmus_list():
 
 @pytest.mark.skipif(not (DATA / "ground_motions" / "elcentro.csv").exists(), reason="benchmark data not beside")
 def test_elcentro_case4_damaged_reproduces_the_monolithic_reference(tmp_path):
-    """rths run prints J1-J9; x_hat criteria within 0.15 pp of seed-method.md §5.8 (case 4, Damaged w/ d)."""
+    """rths run prints J1-J9; x_hat criteria within 0.15 pp of the independent monolithic implementation (case 4, Damaged w/ d)."""
     out = rths("run", str(REPO / "scenarios" / "elcentro_case4_damaged.yaml"), "--out", str(tmp_path), "--quiet")
     assert out.returncode == 0, out.stderr
     assert "estimated (x_hat)" in out.stdout

@@ -91,7 +91,7 @@ def run(name, sets=(), log=(), stop_time=None):
 
 @pytest.mark.parametrize("name", ["van_der_pol_original", "van_der_pol", "van_der_pol_reformed2"])
 def test_van_der_pol_example_tracks_below_one_percent(name):
-    """seed-method.md §4: all three control plants track with peak errors below 1 % (displacement, velocity)."""
+    """The seed paper's claim: all three control plants track with peak errors below 1 % (displacement, velocity)."""
     record, _ = run(name)
     assert record["status"] == "complete"
     errors = record["criteria"]["tracking"]

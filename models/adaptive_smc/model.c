@@ -1,4 +1,4 @@
-/* Adaptive + robust controller (seed-method.md §2-§3, §5.1-§5.4).
+/* Adaptive + robust controller of the seed paper, as applied to the benchmark.
  * BLS:    y = s (x_m - F u),  W = -s [F x_m, sF x_m],  F = 1/(s^2 + z2 s + z1),  s = z1 or 1,
  *         e = W Psi - y,  Psi' = -P W' e,  P' = theta P - P W'W P,  theta = theta0 (1 - |P|_2 / k0),
  *         alpha_hat = Psi + [z1, z2].
@@ -89,7 +89,7 @@ void model_derivatives(Instance *c) {
 
 void model_event(Instance *c, bool end_of_step) {
     (void)end_of_step;
-    /* keep the gains symmetric against rounding (seed-method.md §2) */
+    /* keep the gains symmetric against rounding */
     R(P_1_2) = R(P_2_1) = 0.5 * (R(P_1_2) + R(P_2_1));
     R(P_k_1_2) = R(P_k_2_1) = 0.5 * (R(P_k_1_2) + R(P_k_2_1));
 }

@@ -4,7 +4,7 @@ description: >-
   estimator on x_m and u, time-varying Kalman filter, sliding mode law with adaptive boundary layer, command filter.
 max_output_derivative_order: 0
 variables:
-  # design (seed-method.md §5.1-§5.4, §5.9; defaults: configuration `paper`)
+  # design (the seed paper's; defaults: configuration `paper`)
   - {name: tau_lead, causality: parameter, unit: s, start: 2.44140625e-4, min: 1e-12, description: "phase lead (2 tau s + 1)/(tau s + 1)"}
   - {name: d1, causality: parameter, unit: 1/s2, start: 53354, description: "command filter y_gc = (d3 s + 1)/(d1 d2 s + d1) u"}
   - {name: d2, causality: parameter, unit: s, start: 1.0595e-4, min: 1e-12, description: command filter}

@@ -1,4 +1,4 @@
-/* Second-order BLS + SMC with input-gain uncertainty (seed-method.md §2-§4).
+/* Second-order BLS + SMC with input-gain uncertainty (the seed paper's general second-order form).
  * Control plant  x'' = -alpha f + b u:  original f = [x, (x^2-1) v], reformed 1 f = [x, v], reformed 2 f = [x]
  * BLS     W = [-f, u], y = a, e = W Psi - y, Psi' = -P W' e, P' = theta P - P W'W P, theta = theta0 (1 - |P|/k0)
  * SMC     e = x - x_d, E = e' + lambda e, h = a_d - lambda e',  b_hat u_eq = alpha_hat f + h
@@ -98,7 +98,7 @@ void model_event(Instance *c, bool end_of_step) {
                 b, b0);
         return;
     }
-    double *S = &R(S); /* keep the information matrix symmetric against rounding (seed-method.md §2) */
+    double *S = &R(S); /* keep the information matrix symmetric against rounding */
     for (int i = 0; i < 3; i++)
         for (int j = i + 1; j < 3; j++) S[3 * i + j] = S[3 * j + i] = 0.5 * (S[3 * i + j] + S[3 * j + i]);
 }

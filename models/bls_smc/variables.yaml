@@ -1,6 +1,6 @@
 name: bls_smc
 description: >-
-  The seed method's second-order controller (seed-method.md §2-§4): BLS estimator of the stiffness-, damping-like
+  The seed method's second-order controller: BLS estimator of the stiffness-, damping-like
   parameters and the input gain from full states and acceleration, sliding mode law with input-gain uncertainty
   (rho1, rho2) and an adaptive boundary layer, on one of three control plants.
 max_output_derivative_order: 0

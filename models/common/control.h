@@ -1,4 +1,4 @@
-/* Building blocks shared by the controllers (vrths-benchmark.md §7.1). */
+/* Building blocks shared by the controllers: phase lead, command filter, saturation. */
 #ifndef CONTROL_H
 #define CONTROL_H
 #include <math.h>

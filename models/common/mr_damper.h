@@ -1,4 +1,4 @@
-/* MR damper force-velocity model (seed-method.md §5.5, Eq. 67-69). Parameters in kN and m/s; returns N.
+/* MR damper force-velocity model (the seed paper's Eq. 67-69). Parameters in kN and m/s; returns N.
  *   F = k_d (A_n atan(n0 v) + C_n v),  A_n = q1 + (q2 |V|^e1 + q3 |V|^e2)^(1/3),  C_n = r1 + (r2 |V|^e1 + r3 |V|^e2)^(1/3)
  * The published formula lost an exponent; e1 = e2 = 1 by default, and every reading agrees at V = 1 V. */
 #ifndef MR_DAMPER_H

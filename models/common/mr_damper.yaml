@@ -1,4 +1,4 @@
-# MR damper parameters (seed-method.md §5.5, Table 2), shared by the plant and the reference structure.
+# MR damper parameters (the seed paper's Table 2), shared by the plant and the reference structure.
 - {name: damper, causality: parameter, type: Boolean, start: false, description: MR damper installed at the first floor}
 - {name: k_d, causality: parameter, start: 6.5e-3, min: 0, description: "damper scale (6.5e-3 paper, 7.8e-3 paper_calibrated)"}
 - {name: q1, causality: parameter, start: 2.2, description: "A_n = q1 + (q2 |V|^e1 + q3 |V|^e2)^(1/3), kN"}

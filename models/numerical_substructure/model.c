@@ -1,4 +1,4 @@
-/* Numerical substructure: MN q'' + CN q' + KN q = -M iota a_g - e1 F_fb  (vrths-benchmark.md §2).
+/* Numerical substructure: MN q'' + CN q' + KN q = -M iota a_g - e1 F_fb  (the benchmark's).
  * MN = M - m_e e1e1', KN = K - k_e e1e1', CN = C - c_e e1e1'. F_fb is F_m delayed by one communication
  * step (unit delay, initial output 0), so the outputs have no direct feedthrough from F_m. */
 #include <math.h>

@@ -1,4 +1,4 @@
-/* The benchmark's sample controller V-PI (vrths-benchmark.md §7.5, §3.5), discrete at the communication step.
+/* The benchmark's sample controller V-PI (the benchmark's PI-P, behind A/D and D/A), discrete at the communication step.
  * x_d -> A/D -> G_T(z) -> D/A -> y_p;   (y_p - x_m) -> A/D -> C(z) -> D/A -> y_gc
  * G_T(s) = (n1 s + n0)/(s + p), C(s) = Kp + Ki/s, both by Tustin at sample_time (no prewarping).
  * A/D: saturate to +-range, then quantise; D/A: quantise, then saturate; quantise(u) = q round(u/q).

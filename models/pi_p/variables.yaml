@@ -4,7 +4,7 @@ description: >-
   tracking controller on (y_p - x_m), with A/D and D/A converters (saturation and 2^-18 quantisation).
 max_output_derivative_order: 0
 variables:
-  # design (vrths-benchmark.md §7.5, §3.5)
+  # design (the benchmark's sample controller)
   - {name: sample_time, causality: parameter, unit: s, start: 2.44140625e-4, min: 1e-12, description: "sample time of the Tustin discretisation; step the FMU at this period"}
   - {name: lead_numerator, shape: [2], causality: parameter, start: [50.83163360273612, 8570.397339444286], description: "G_T(s) = (n1 s + n0)/(s + p): [n1, n0 (1/s)]"}
   - {name: lead_pole, causality: parameter, unit: 1/s, start: 8570.397339444286, min: 0, description: "G_T(s) pole p"}

@@ -1,4 +1,4 @@
-/* Servo-hydraulic actuator + specimen + sensors (vrths-benchmark.md §3, seed-method.md §5.5).
+/* Servo-hydraulic actuator + specimen + sensors of the benchmark, with the seed paper's MR damper and damage.
  *   e_v = g y_gc - x,  s_v'' = a1b0 e_v - beta1 s_v' - beta2 s_v,  f' = s_v - a2 x' - a3 f,
  *   f_a = clip(f, +-force_limit),  m_e x'' = f_a - c_e x' - k_e x - F_MR(x'),
  *   x_m = x + n_x,  F_m = f_a + n_F  (noise samples drawn every noise_sample_time, held in between).

@@ -12,7 +12,7 @@ variables:
   - {name: d2, causality: parameter, unit: s, start: 1.0595e-4, min: 1e-12, description: command filter}
   - {name: d3, causality: parameter, unit: s, start: 2.1072e-2, description: command filter}
   - {name: command_gain, causality: parameter, start: 1.0, description: "gain on the command at the servo-valve (1.0261 in V-PI)"}
-  # actuator (Table 5 / vrths-benchmark.md §3.1)
+  # actuator (the benchmark's servo-hydraulic model, nominal values)
   - {name: a1b0, causality: parameter, unit: N/(m.s3), start: 2.1283e13, description: servo-valve gain a1*beta0}
   - {name: a2, causality: parameter, unit: N/m, start: 4.2297e6, description: CSI gain on the specimen velocity}
   - {name: a3, causality: parameter, unit: 1/s, start: 3.3, description: actuator pole}

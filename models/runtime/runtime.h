@@ -79,7 +79,7 @@ void rt_fatal(Instance *c, const char *fmt, ...);
 typedef struct { uint64_t s[4]; } RtRandom;
 void rt_random_seed(RtRandom *g, uint64_t seed);
 double rt_random_normal(RtRandom *g);  /* xoshiro256** + Marsaglia polar, one value per pair */
-/* Simulink's Random Number block (vrths-benchmark.md Appendix B): Park-Miller + polar. */
+/* Simulink's Random Number block (as the benchmark's Simulink model draws its noise): Park-Miller + polar. */
 uint32_t rt_simulink_seed(double seed);
 double rt_simulink_normal(uint32_t *state);
 

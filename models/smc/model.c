@@ -1,4 +1,5 @@
-/* Non-adaptive sliding mode controllers of the benchmark (vrths-benchmark.md §7.1-§7.3).
+/* Non-adaptive sliding mode controllers of the benchmark: V-SMC (the SMC paper's public code) and V-NSMC
+ * (the non-adaptive controller of the public ASMC code).
  * Kalman:  [x, v]' = [v, -alpha1 x - alpha2 v + u] + L (x_m - x)      (L = 0: open-loop design model)
  * E = (v - v_dc) + lambda (x - x_dc),  u_nominal = alpha1 x + alpha2 v + a_dc - lambda (v - v_dc)
  * V-SMC:   k = b_M |v| + c_M |x| + eta,  Phi' = b_M |v_dc| + c_M |x_dc| + eta - lambda Phi,  k-bar = k - Phi'

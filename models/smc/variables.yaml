@@ -4,7 +4,7 @@ description: >-
   Kalman filter with fixed model (steady-state gain L, zero by default), sliding mode law, command filter.
 max_output_derivative_order: 0
 variables:
-  # design (vrths-benchmark.md §7.1-§7.3)
+  # design (V-SMC and V-NSMC)
   - {name: variant, causality: parameter, type: Integer, start: 0, min: 0, max: 1, description: "0: V-SMC (boundary layer driven by the desired state), 1: V-NSMC (driven by the estimated state)"}
   - {name: tau_lead, causality: parameter, unit: s, start: 2.44140625e-4, min: 1e-12, description: "phase lead (2 tau s + 1)/(tau s + 1)"}
   - {name: d1, causality: parameter, unit: 1/s2, start: 53354, description: "command filter y_gc = (d3 s + 1)/(d1 d2 s + d1) u"}
@@ -16,7 +16,7 @@ variables:
   - {name: lambda1, causality: parameter, unit: 1/s, start: 188, min: 0, description: "V-NSMC in-layer cut-off: k = lambda1 Phi"}
   - {name: eta, causality: parameter, start: 0.1, min: 0, description: reaching margin}
   - {name: boundary_layer, causality: parameter, type: Boolean, start: true, description: "boundary layer (sw = 1); false: sign(E)"}
-  - {name: L, shape: [2], causality: parameter, start: [0, 0], description: "Kalman gain [1/s, 1/s2]: 0 is the steady-state solution with Q = 0 (§7.2)"}
+  - {name: L, shape: [2], causality: parameter, start: [0, 0], description: "Kalman gain [1/s, 1/s2]: 0 is the steady-state solution with Q = 0"}
   # inputs
   - {name: x_d, causality: input, unit: m, start: 0, description: designated displacement (uncompensated)}
   - {name: v_d, causality: input, unit: m/s, start: 0, description: designated velocity}

@@ -1,4 +1,4 @@
-/* Forced Van der Pol oscillator with time-varying coefficients (seed-method.md §4, Eq. 53):
+/* Forced Van der Pol oscillator with time-varying coefficients (the seed paper's Eq. 53):
  *   x'' = -alpha_v1(t) x - alpha_v2(t) (x^2 - 1) x' + b_v(t) u,   p(t) = mean + amplitude sin(frequency t + phase)
  * Output derivatives are exact: x' = v, v' = a, and a' by the chain rule with the input's derivative u'. */
 #include <math.h>

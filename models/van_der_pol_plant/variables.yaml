@@ -1,6 +1,6 @@
 name: van_der_pol_plant
 description: >-
-  The seed method's illustrative plant (seed-method.md §4): a forced Van der Pol oscillator with time-varying
+  The seed method's illustrative plant: a forced Van der Pol oscillator with time-varying
   stiffness, damping and input gain, unknown to the controller.
 max_output_derivative_order: 1
 variables:

@@ -1,4 +1,4 @@
-"""The four partitioning cases of the vRTHS benchmark (shared/data/building_cases), full precision.
+"""The four partitioning cases of the vRTHS benchmark (its building cases), full precision.
 
 M in kg, K in N/m, C in N.s/m, row-major. K is the same in all four cases.
 """

@@ -1,4 +1,4 @@
-"""Evaluation criteria J1-J9 of the vRTHS benchmark (vrths-benchmark.md §6), exactly as the scripts compute them.
+"""Evaluation criteria J1-J9 of the vRTHS benchmark, exactly as its evaluation scripts compute them (docs/criteria.md).
 
 J1 is the tracking delay in ms (lag search over 0..49 samples), J2-J9 are normalised errors in percent.
 Rounding is MATLAB's (half away from zero), not Python's (half to even).

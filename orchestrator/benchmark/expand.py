@@ -6,14 +6,14 @@
       excitation: chirp_0.1_40         # elcentro | kobe | morgan | chirp_0.1_40 | chirp_0_10 | {record: file}
       plant: nominal                   # nominal | {perturbation_seed: N}
       controller: adaptive_smc         # adaptive_smc | smc (V-SMC) | pi_p (the benchmark's sample controller)
-      configuration: paper             # paper | paper_calibrated (seed-method.md §5.9)
+      configuration: paper             # paper | paper_calibrated (docs/reproduction.md)
       command_coupling: u              # u: the plant applies the command filter to the adjusted command
                                        # u_held: the same, u held over each step (a plant sampling it once)
                                        # y_gc_held: the actuator command y_gc, held over each step (a D/A)
       inner_rate: 1                    # controller and plant exchange N times per step of tau (multi-rate)
 
 The result is an ordinary explicit scenario (the master does not know it came from here). The coupling
-defaults are the ones that reproduce the benchmark's continuous-time semantics (vrths-benchmark.md §10.1):
+defaults are the ones that reproduce the benchmark's continuous-time semantics:
 x_d, v_d, a_d exact from the numerical substructure's output derivatives, x_m extrapolated linearly, the
 adjusted command u extrapolated linearly into the plant, which applies the command filter itself.
 """
@@ -116,7 +116,7 @@ def expand(spec: dict) -> dict:
     elif controller == "smc":
         controller_entry["use"] = ["command_filter"]
     else:
-        plant_parameters["command_gain"] = 1.0261  # the sample controller's plant (vrths-benchmark.md §3.2, §7.5)
+        plant_parameters["command_gain"] = 1.0261  # the sample controller's plant (its command gain)
     fmus = {
         "numerical_substructure": {"model": "numerical_substructure", "use": ["building", "specimen"]},
         "plant": {"model": "plant", "use": ["command_filter", "damper", "damage", "specimen"],

@@ -1,4 +1,4 @@
-"""Perturbed plants of the benchmark (vrths-benchmark.md §3.6, seed-method.md §5.6).
+"""Perturbed plants of the benchmark: its normal distributions of the plant parameters, with explicit seeds.
 
 Normal draws from ``numpy.random.default_rng(seed)`` in the order k_e, beta1, beta2, a3. The same draw goes to
 every model that needs it: the plant (k_e, beta1, beta2, a3; c_e follows from k_e), the numerical substructure

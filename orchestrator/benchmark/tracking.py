@@ -1,4 +1,4 @@
-"""Peak tracking errors of the seed method's Van der Pol example (seed-method.md §4, Eq. 64)."""
+"""Peak tracking errors of the seed paper's Van der Pol example (its Eq. 64)."""
 
 from __future__ import annotations
 

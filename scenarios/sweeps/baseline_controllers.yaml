@@ -1,4 +1,4 @@
-# The same matrix's nominal runs with the benchmark's baseline controllers (vrths-benchmark.md §7.2, §7.5):
+# The same matrix's nominal runs with the benchmark's baseline controllers (V-SMC, the benchmark's sample controller PI-P):
 # V-SMC (its x_hat is an open-loop model with L = 0, so compare it on x_m and x: rths compare --on measured)
 # and the sample controller pi_p (no state estimate). Default damper (configuration paper). 48 runs.
 description: baseline controllers smc and pi_p, nominal plant

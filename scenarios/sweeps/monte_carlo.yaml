@@ -1,4 +1,4 @@
-# Monte Carlo of perturbed plants (vrths-benchmark.md §3.6): 100 plants drawn from the benchmark's
+# Monte Carlo of perturbed plants: 100 plants drawn from the benchmark's
 # distributions, El Centro, case 4, Damaged w/ d, both configurations (200 runs).
 #   rths sweep scenarios/sweeps/monte_carlo.yaml --out runs/monte_carlo [--executor dask]
 description: Monte Carlo, 100 perturbed plants

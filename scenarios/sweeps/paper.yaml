@@ -1,4 +1,4 @@
-# The adaptive controller's full matrix (seed-method.md §5.6-§5.8): 288 runs.
+# The adaptive controller's full matrix, as in the seed paper (docs/reproduction.md): 288 runs.
 #   rths sweep scenarios/sweeps/paper.yaml --out runs/paper
 #   rths compare runs/paper scenarios/baselines/published_elcentro.csv --select configuration=paper_calibrated --tol all=0.5
 description: the paper's matrix, adaptive SMC, both configurations
