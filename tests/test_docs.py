@@ -235,3 +235,18 @@ def test_every_sweep_snippet_in_the_docs_loads(tmp_path, text):
     (tmp_path / "sweep.yaml").write_text(text, encoding="utf-8")
     coordinates, runs = load_sweep(tmp_path / "sweep.yaml")
     assert coordinates and runs
+
+
+INTERNAL_SOURCES = re.compile(r"vrths-benchmark|seed-method\.md|shared/spec|architecture\.md")
+
+
+def test_no_user_visible_text_cites_the_internal_briefing_files():
+    """Users have the public papers, not our briefing notes: cite the papers by title instead."""
+    suffixes = {".md", ".py", ".c", ".h", ".yaml", ".yml", ".toml"}
+    found = [f"{p.relative_to(REPO)}:{n}" for p in REPO.rglob("*")
+             if p.suffix in suffixes and p != Path(__file__)
+             and not any(part.startswith(".") or part in SKIP_DIRS or part.endswith(".egg-info")
+                         for part in p.relative_to(REPO).parts)
+             for n, line in enumerate(p.read_text(encoding="utf-8", errors="replace").splitlines(), 1)
+             if INTERNAL_SOURCES.search(line)]
+    assert found == []
