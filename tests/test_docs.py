@@ -199,7 +199,7 @@ SNIPPET_FILES = {
 }
 
 
-@pytest.mark.filterwarnings("ignore:divide by zero")  # 0.05 s of a record is its quiet lead-in: criteria are inf
+@pytest.mark.filterwarnings("ignore:divide by zero", "ignore:invalid value")  # 0.05 s of a record: all zeros
 @pytest.mark.parametrize("text,load_only", snippets())
 def test_every_scenario_snippet_in_the_docs_loads_and_runs(tmp_path, text, load_only):
     from orchestrator.runner import load_scenario, run_scenario

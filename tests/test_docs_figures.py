@@ -182,3 +182,31 @@ def test_the_criteria_formulas_as_the_criteria_page_states_them():
     got = unrounded(x_exp, xd, r, tau)
     assert got["J1"] == pytest.approx(1000 * 5 * tau)
     assert [got[name] for name in J] == pytest.approx(by_the_page, rel=1e-9)
+
+
+def test_the_stated_comparisons_pass_with_the_stated_counts():
+    """'Both comparisons pass (72 of 72 and 54 of 54 values)': rths compare's own function on the stored
+    results of the paper's matrix."""
+    from orchestrator.compare import compare, read_table
+    ours = read_table(BASELINES / "project_full.csv")
+    for baseline, configuration, tol, count in (("published_elcentro.csv", "paper_calibrated", 0.5, 72),
+                                                ("monolithic_paper.csv", "paper", 0.15, 54)):
+        checks, problems = compare(ours, read_table(BASELINES / baseline), {"all": tol}, "estimated",
+                                   {"configuration": configuration})
+        assert not problems and len(checks) == count and all(c.ok for c in checks), baseline
+    text = (REPO / "docs" / "reproduction.md").read_text(encoding="utf-8")
+    assert "Both comparisons pass (72 of 72 and 54 of 54 values)" in text
+
+
+def test_the_concepts_page_states_the_benchmarks_constants():
+    """The specimen, the damage and the intensity scale as the benchmark layer expands them."""
+    from orchestrator.benchmark.expand import expand
+    expanded = expand({"structure": "damaged_with_damper", "excitation": "chirp_0.1_40"})
+    text = (REPO / "docs" / "concepts.md").read_text(encoding="utf-8")
+    assert expanded["values"]["damage"] == {"damage": True, "t_damage": 14.0, "damage_factor": 0.1}
+    assert "at t = 14 s its stiffness and damping drop to 10 %" in text
+    assert expanded["values"]["specimen"] == {"k_e": 1.19e6} and "k_e = 1.19e6 N/m" in text
+    assert expanded["excitations"]["ground"]["scale"] == 0.4 and "scales every ground motion by 0.4" in text
+    import yaml
+    variables = yaml.safe_load((REPO / "models" / "plant" / "variables.yaml").read_text())["variables"]
+    assert {v.get("name"): v.get("start") for v in variables}["m_e"] == 29.13 and "m_e = 29.13 kg" in text
