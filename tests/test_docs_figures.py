@@ -210,3 +210,18 @@ def test_the_concepts_page_states_the_benchmarks_constants():
     import yaml
     variables = yaml.safe_load((REPO / "models" / "plant" / "variables.yaml").read_text())["variables"]
     assert {v.get("name"): v.get("start") for v in variables}["m_e"] == 29.13 and "m_e = 29.13 kg" in text
+
+
+def test_the_van_der_pol_table_equals_the_three_runs(tmp_path):
+    """The peak tracking errors the reproduction report states, from the three Van der Pol scenarios."""
+    from orchestrator.runner import load_scenario, run_scenario
+    (header, body), = [t for t in markdown_tables(REPO / "docs" / "reproduction.md") if t[0][0] == "control plant"]
+    scenarios = {"original": "van_der_pol_original", "reformed 1": "van_der_pol", "reformed 2": "van_der_pol_reformed2"}
+    assert [cells[0] for cells in body] == list(scenarios)
+    for plant, displacement, velocity in body:
+        scenario = load_scenario(REPO / "scenarios" / f"{scenarios[plant]}.yaml")
+        scenario.output["plots"] = False
+        record, criteria = run_scenario(scenario, tmp_path / plant.replace(" ", "_"))
+        assert record["status"] == "complete"
+        errors = criteria["tracking"]
+        assert (f"{errors['displacement']:.3f}", f"{errors['velocity']:.3f}") == (displacement, velocity), plant
