@@ -225,3 +225,52 @@ def test_the_van_der_pol_table_equals_the_three_runs(tmp_path):
         assert record["status"] == "complete"
         errors = criteria["tracking"]
         assert (f"{errors['displacement']:.3f}", f"{errors['velocity']:.3f}") == (displacement, velocity), plant
+
+
+@pytest.mark.slow
+def test_the_command_coupling_table_equals_its_runs(tmp_path):
+    """Five whole El Centro runs: the command path and the inner rate as the reproduction report tabulates them."""
+    from orchestrator.runner import load_scenario, run_scenario
+    (header, body), = [t for t in markdown_tables(REPO / "docs" / "reproduction.md") if t[0][0] == "command path"]
+    assert len(body) == 5
+    for path, rate, *stated in body:
+        benchmark = {"structure": "damaged_with_damper", "case": 4, "excitation": "elcentro", "plant": "nominal",
+                     "configuration": "paper", "inner_rate": int(rate),
+                     "command_coupling": "u" if path.startswith("u") else "y_gc_held"}
+        scenario = load_scenario({"benchmark": benchmark})
+        scenario.output["plots"] = False
+        record, criteria = run_scenario(scenario, tmp_path / f"{benchmark['command_coupling']}_{rate}")
+        assert record["status"] == "complete"
+        got = [criteria["estimated"][n] for n in ("J4", "J6", "J9")] + [criteria["true"][n] for n in ("J2", "J3", "J4")]
+        assert [f"{v:.2f}" for v in got] == stated, (path, rate)
+
+
+@pytest.mark.slow
+def test_the_baseline_controllers_paragraph_equals_its_sweep(tmp_path):
+    """The 48 nominal runs of scenarios/sweeps/baseline_controllers.yaml, on x_m, as the paragraph states them."""
+    from orchestrator.sweep import run_sweep
+    text = (REPO / "docs" / "reproduction.md").read_text(encoding="utf-8")
+    assert "J2 2.0 % (Intact w/o d) to 9.1 % (Damaged w/ d) at case 4, El Centro" in text
+    assert "J1 4.6–6.1 ms and J2 10–23 % on the intact structures there, and **goes unstable** in 6 of\nthe 8 damaged runs" in text
+    rows, failed = run_sweep(REPO / "scenarios" / "sweeps" / "baseline_controllers.yaml", tmp_path / "sweep", jobs=2)
+    check_baseline_controllers(rows)
+
+
+def check_baseline_controllers(rows):
+    assert len(rows) == 48
+    by = lambda **c: [r for r in rows if all(str(r[k]) == str(v) for k, v in c.items())]
+    smc = {s: float(by(controller="smc", structure=s, case=4, excitation="elcentro")[0]["J2_measured"])
+           for s in ("intact_without_damper", "intact_with_damper", "damaged_with_damper")}
+    assert (f"{smc['intact_without_damper']:.1f}", f"{smc['damaged_with_damper']:.1f}") == ("2.0", "9.1")
+    assert smc["intact_without_damper"] <= smc["intact_with_damper"] <= smc["damaged_with_damper"]
+    intact = [r for r in by(controller="pi_p", case=4, excitation="elcentro") if r["structure"] != "damaged_with_damper"]
+    j1, j2 = [float(r["J1_measured"]) for r in intact], [float(r["J2_measured"]) for r in intact]
+    assert (f"{min(j1):.1f}", f"{max(j1):.1f}", f"{min(j2):.0f}", f"{max(j2):.0f}") == ("4.6", "6.1", "10", "23")
+    unstable = {(r["structure"], int(r["case"]), r["excitation"]) for r in by(controller="pi_p")
+                if r["status"] != "complete" or float(r["J2_measured"]) > 100}
+    damaged = {(s, c, e) for s, c, e in unstable if s == "damaged_with_damper"}
+    assert damaged == {("damaged_with_damper", c, e) for c, e in [(1, "elcentro"), (4, "elcentro"), (4, "kobe"),
+                                                                 (4, "morgan"), (4, "chirp_0.1_40"), (4, "chirp_0_10")]}
+    assert unstable - damaged == {("intact_without_damper", 4, "chirp_0_10")}
+    assert all(1e5 < float(r["J2_measured"]) < 1e7 for r in by(controller="pi_p", structure="damaged_with_damper")
+               if (r["structure"], int(r["case"]), r["excitation"]) in damaged)
