@@ -274,3 +274,42 @@ def check_baseline_controllers(rows):
     assert unstable - damaged == {("intact_without_damper", 4, "chirp_0_10")}
     assert all(1e5 < float(r["J2_measured"]) < 1e7 for r in by(controller="pi_p", structure="damaged_with_damper")
                if (r["structure"], int(r["case"]), r["excitation"]) in damaged)
+
+
+@pytest.mark.slow
+def test_the_monte_carlo_table_equals_its_sweep(tmp_path):
+    """The 200 runs of scenarios/sweeps/monte_carlo.yaml, as the reproduction report tabulates them."""
+    from orchestrator.sweep import run_sweep
+    rows, failed = run_sweep(REPO / "scenarios" / "sweeps" / "monte_carlo.yaml", tmp_path / "sweep", jobs=2)
+    check_monte_carlo(rows)
+
+
+def check_monte_carlo(rows):
+    from orchestrator.benchmark.perturbation import NOMINAL, STD, draw
+    (header, body), = [t for t in markdown_tables(REPO / "docs" / "reproduction.md") if t[0][0] == "configuration"
+                       and "plants" in t[0]]
+    text = (REPO / "docs" / "reproduction.md").read_text(encoding="utf-8")
+    z = {}
+    for configuration, plants, diverged, j4, j9, largest in body:
+        group = [r for r in rows if r["configuration"] == configuration]
+        stopped = [r for r in group if r["status"] != "complete"]
+        lost = [r for r in group if r["status"] == "complete" and max(float(r[f"J{i}"]) for i in range(2, 10)) >= 5]
+        on_track = [r for r in group if r["status"] == "complete" and r not in lost]
+        assert len(group) == int(plants) == 100
+        assert diverged == ("0" if not stopped else f"{len(stopped)}, and {len(lost)} lost tracking")
+
+        def summary(name):
+            v = np.array([float(r[name]) for r in on_track])
+            p5, p95 = np.percentile(v, [5, 95])
+            return f"{v.mean():.2f} ({p5:.2f}–{p95:.2f})"
+        assert j4.split(", ")[0] == summary("J4") and j9 == summary("J9"), configuration
+        assert float(largest) == max(float(r[f"J{i}"]) for r in on_track for i in range(4, 10))
+        z[configuration] = {r["plant"]: (draw(int(r["plant"]))["beta2"] - NOMINAL["beta2"]) / STD["beta2"]
+                            for r in group}, {r["plant"] for r in stopped + lost}
+    beta2, bad = z["paper"]
+    assert len(bad) == 18 and "loses tracking for one more (J2 above 90 %)" in text
+    assert (f"{min(beta2[p] for p in bad):.2f}", f"{max(beta2[p] for p in bad):.2f}") == ("-2.48", "-0.98")
+    assert f"{min(v for p, v in beta2.items() if p not in bad):.2f}" == "-0.96"
+    times = [float(re.search(r"at t = ([0-9.]+) s", r["reason"]).group(1)) for r in rows
+             if r["configuration"] == "paper" and r["status"] != "complete"]
+    assert (round(min(times)), round(max(times))) == (25, 41) and "25–41 s into the record" in text
