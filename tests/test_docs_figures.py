@@ -313,3 +313,21 @@ def check_monte_carlo(rows):
     times = [float(re.search(r"at t = ([0-9.]+) s", r["reason"]).group(1)) for r in rows
              if r["configuration"] == "paper" and r["status"] != "complete"]
     assert (round(min(times)), round(max(times))) == (25, 41) and "25–41 s into the record" in text
+
+
+def test_the_van_der_pol_estimate_bias_at_tau_is_as_stated(tmp_path):
+    """'at tau ... alpha_hat1 settled near 34 instead of 40': constant plant coefficients, exchange at tau."""
+    import pandas as pd
+    from orchestrator.runner import load_scenario, run_scenario
+    text = (REPO / "docs" / "reproduction.md").read_text(encoding="utf-8")
+    assert "α̂₁ settled near 34 instead of 40" in text
+    sets = ["fmus.plant.parameters.alpha1_amplitude=0", "fmus.plant.parameters.alpha2_amplitude=0",
+            "fmus.plant.parameters.b_amplitude=0", "fmus.controller.parameters.alpha_hat0=[30, 1]",
+            "fmus.controller.parameters.b_hat0=1.5"]
+    scenario = load_scenario(REPO / "scenarios" / "van_der_pol_original.yaml", sets)
+    scenario.output["plots"] = False
+    record, _ = run_scenario(scenario, tmp_path / "run")  # the scenario logs the estimates
+    assert record["status"] == "complete"
+    frame = pd.read_parquet(tmp_path / "run" / "timeseries.parquet")
+    late = frame["time"] > 6
+    assert round(float(np.median(frame["controller.alpha_hat1"][late]))) == 34
