@@ -331,3 +331,28 @@ def test_the_van_der_pol_estimate_bias_at_tau_is_as_stated(tmp_path):
     frame = pd.read_parquet(tmp_path / "run" / "timeseries.parquet")
     late = frame["time"] > 6
     assert round(float(np.median(frame["controller.alpha_hat1"][late]))) == 34
+
+
+def test_the_configurations_table_equals_the_presets():
+    from orchestrator.benchmark.expand import CONFIGURATIONS
+    (header, body), = [t for t in markdown_tables(REPO / "docs" / "reproduction.md")
+                       if t[0][0] == "benchmark.configuration"]
+    for name, z2, theta0, k_d, _ in body:
+        preset = CONFIGURATIONS[name.split(" ")[0]]
+        assert (preset["controller"]["z2"], preset["controller"]["theta0"], preset["k_d"]) == \
+            (float(z2), float(theta0), float(k_d)), name
+
+
+def test_the_own_structure_snippet_has_the_frequencies_and_damping_it_states():
+    """Eigen-analysis of the how-to's M, K, C: its stated natural frequencies and 3 % in modes 1 and 2."""
+    import yaml
+    text = (REPO / "docs" / "how-to.md").read_text(encoding="utf-8")
+    snippet = yaml.safe_load(text.split("## Your own structure", 1)[1].split("```yaml scenario\n", 1)[1].split("```", 1)[0])
+    M, K, C = (np.array(snippet["values"]["building"][k], float) for k in "MKC")
+    w2, modes = scipy.linalg.eigh(K, M)
+    omega = np.sqrt(w2)
+    zeta = np.diag(modes.T @ C @ modes) / (2 * omega)
+    stated = re.search(r"\(([\d.]+), ([\d.]+), ([\d.]+) Hz\)", snippet["description"]).groups()
+    assert [f"{f:.2f}" for f in omega / (2 * np.pi)] == list(stated)
+    assert "3 % Rayleigh damping in modes 1 and 2" in snippet["description"]
+    assert np.allclose(zeta[:2], 0.03, atol=5e-5)
