@@ -1,7 +1,7 @@
 """Scenario YAML: load, override (--set), expand the benchmark layer, resolve shared values, validate.
 
 Every problem is reported on one line naming the file and the key; all problems are collected before the
-run is refused. See the README for the schema and a complete annotated example.
+run is refused. See docs/scenarios.md and docs/reference/scenario.md.
 """
 
 from __future__ import annotations

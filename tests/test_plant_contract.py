@@ -51,11 +51,11 @@ def test_foreign_plant_through_the_map_agrees_with_the_built_in_plant(tmp_path, 
     print("foreign vs built-in plant, largest |difference| (pp):", max(deltas.values()))
     assert all(d <= 0.05 for d in deltas.values()), deltas
     assert foreign["true"] is None  # the foreign plant offers no true displacement: that row is null
-    # how far the held command lies from the continuous-time command path (reported in the README)
+    # how far the held command lies from the continuous-time command path (reported in docs/reproduction.md)
     interpolated = run(tmp_path, "interpolated", BENCHMARK, {"plant": {"parameters": QUIET}})
     gap = {n: round(built_in["estimated"][n] - interpolated["estimated"][n], 2) for n in NAMES}
     print("held minus interpolated command, x_hat criteria (pp):", gap)
-    assert 0.3 < max(map(abs, gap.values())) < 2.0  # measured: about 1 pp on J6-J9 (README)
+    assert 0.3 < max(map(abs, gap.values())) < 2.0  # measured: about 1 pp on J6-J9 (docs/reproduction.md)
 
 
 def rths(*args):
