@@ -122,7 +122,8 @@ def _generator():
 
 def test_the_generated_references_are_up_to_date():
     for path, text in _generator().generated().items():
-        assert path.read_text(encoding="utf-8") == text, f"{path.relative_to(REPO)}: run python docs/generate.py"
+        current = path.read_text(encoding="utf-8") if path.exists() else None
+        assert current == text, f"{path.relative_to(REPO)} is out of date: run python docs/generate.py"
 
 
 def test_the_cli_reference_lists_every_command_and_option():
