@@ -61,6 +61,11 @@ def cmd_run(args) -> int:
     return EXIT_OK
 
 
+def cmd_identify(args) -> int:
+    from .identify_cli import identify_command
+    return identify_command(args)
+
+
 def cmd_export_ssp(args) -> int:
     from .runner import load_scenario
     from .ssp import export_ssp
@@ -190,6 +195,8 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--max-misses", type=int, default=10, metavar="N",
                    help="with --realtime: stop after N consecutive missed deadlines (default 10)")
     r.set_defaults(func=cmd_run)
+    from .identify_cli import add_parser as add_identify
+    add_identify(sub, cmd_identify)
     ex = sub.add_parser("export-ssp", help="write a scenario's system as an SSP 1.0 package (excitations as FMUs)")
     ex.add_argument("scenario", help="scenario YAML file")
     ex.add_argument("--out", required=True, help="the .ssp file to write")

@@ -158,7 +158,7 @@ def resolve(data: dict, sets: list[str] = (), path: Path | None = None) -> dict:
         if not isinstance(data["benchmark"], dict):
             raise ScenarioError([f"{path}: benchmark: expected a mapping"])
         try:
-            expanded = expand(data["benchmark"])
+            expanded = expand(data["benchmark"], path.parent if path else None)
         except BenchmarkError as e:
             raise ScenarioError([f"{path}: {e}"]) from None
         own = {k: v for k, v in data.items() if k != "benchmark"}

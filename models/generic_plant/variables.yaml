@@ -11,7 +11,7 @@ variables:
   - {name: frequency, causality: parameter, unit: Hz, start: 20, min: 1e-6, description: natural frequency of the actuator loop}
   - {name: damping, causality: parameter, start: 0.7, min: 0, description: damping ratio of the actuator loop}
   # specimen
-  - {name: m_e, causality: parameter, unit: kg, start: 29.13, min: 0, description: specimen mass}
+  - {name: m_e, causality: parameter, unit: kg, start: 0, min: 0, description: "specimen mass (0: the measured force is the restoring force)"}
   - {name: k_e, causality: parameter, unit: N/m, start: 1.19e6, min: 0, description: specimen stiffness}
   - {name: c_e, causality: parameter, unit: N.s/m, start: 114.22, min: 0, description: specimen damping}
   # sensors (the benchmark's defaults)

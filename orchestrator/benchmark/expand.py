@@ -11,6 +11,7 @@
                                        # u_held: the same, u held over each step (a plant sampling it once)
                                        # y_gc_held: the actuator command y_gc, held over each step (a D/A)
       inner_rate: 1                    # controller and plant exchange N times per step of tau (multi-rate)
+      tune: identification.json        # the controller tuned from rths identify (benchmark/tune.py)
 
 The result is an ordinary explicit scenario (the master does not know it came from here). The coupling
 defaults are the ones that reproduce the benchmark's continuous-time semantics (vrths-benchmark.md §10.1):
@@ -48,7 +49,7 @@ CONFIGURATIONS = {
 }
 SCALE = 0.4
 KEYS = {"structure", "case", "excitation", "plant", "controller", "configuration", "noise_seeds", "command_coupling",
-        "inner_rate"}
+        "inner_rate", "tune"}
 
 
 class BenchmarkError(ValueError):
@@ -78,7 +79,21 @@ def excitation_entry(name_or_spec) -> dict:
                          f"{list(RECORDS) + list(CHIRPS)} or a mapping such as {{type: record, file: ...}}")
 
 
-def expand(spec: dict) -> dict:
+def _tuned(spec: dict, controller: str, base_dir: Path | None) -> tuple[dict, dict]:
+    """The command filter and the controller parameters: the benchmark's, or tuned from benchmark.tune."""
+    if "tune" not in spec:
+        return COMMAND_FILTER, {}
+    from . import tune
+    if not isinstance(spec["tune"], str):
+        raise BenchmarkError(f"benchmark.tune: expected the path of an identification.json, got {spec['tune']!r}")
+    try:
+        return tune.tuning(tune.read((base_dir or Path.cwd()) / spec["tune"]), controller)
+    except tune.TuneError as e:
+        raise BenchmarkError(str(e)) from None
+
+
+def expand(spec: dict, base_dir: Path | None = None) -> dict:
+    """base_dir: the scenario file's folder (benchmark.tune is relative to it)."""
     unknown = set(spec) - KEYS
     if unknown:
         raise BenchmarkError(f"benchmark: unknown keys {sorted(unknown)} (known: {sorted(KEYS)})")
@@ -117,6 +132,8 @@ def expand(spec: dict) -> dict:
         controller_entry["use"] = ["command_filter"]
     else:
         plant_parameters["command_gain"] = 1.0261  # the sample controller's plant (vrths-benchmark.md §3.2, §7.5)
+    command_filter, tuned = _tuned(spec, controller, base_dir)
+    controller_entry.setdefault("parameters", {}).update(tuned)
     fmus = {
         "numerical_substructure": {"model": "numerical_substructure", "use": ["building", "specimen"]},
         "plant": {"model": "plant", "use": ["command_filter", "damper", "damage", "specimen"],
@@ -148,7 +165,7 @@ def expand(spec: dict) -> dict:
     optional = ["plant.x", "plant.f_a", "plant.F_MR", "plant.y_gc_applied"]
     optional += [f"controller.{name}" for name in CONTROLLER_LOG[controller]]
     return {
-        "values": {"building": building, "command_filter": COMMAND_FILTER, "damper": damper, "damage": damage,
+        "values": {"building": building, "command_filter": command_filter, "damper": damper, "damage": damage,
                    "specimen": specimen},
         "fmus": fmus,
         "excitations": {"ground": excitation_entry(spec.get("excitation", "chirp_0.1_40"))},
@@ -163,5 +180,7 @@ def expand(spec: dict) -> dict:
             "experimental": {"estimated": None if controller == "pi_p" else "controller.x_hat", "measured": "plant.x_m",
                              "true": "plant.x"},
         },
-        "provenance": {"benchmark": dict(spec), "perturbation": drawn if seed is not None else "nominal"},
+        "provenance": {"benchmark": dict(spec), "perturbation": drawn if seed is not None else "nominal",
+                       "reference": dict(structure, structure=spec.get("structure", "damaged_with_damper")),
+                       **({"tuning": dict(command_filter, **tuned)} if tuned else {})},
     }

@@ -1,0 +1,127 @@
+"""rths identify against independent oracles: the analytic G_p(s) of the benchmark plant, the generic plant's
+transfer function; benchmark.tune against the identification it reads; the bad-input lines."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import scipy.signal as sig
+
+from conftest import REPO
+from orchestrator import identify_fit
+from test_models import plant_tf
+
+DC_GAIN = 0.9818872074  # of the analytic G_p (vrths-benchmark Appendix A.3, checked in test_models)
+
+
+def rths(*args, cwd=REPO):
+    return subprocess.run([sys.executable, "-m", "orchestrator.cli", *map(str, args)], capture_output=True,
+                          text=True, cwd=cwd)
+
+
+@pytest.fixture(scope="module")
+def benchmark_identification(tmp_path_factory):
+    out = tmp_path_factory.mktemp("identify")
+    done = rths("identify", REPO / "scenarios" / "default.yaml", "--out", out / "id",
+                "--write-scenario", out / "tuned.yaml")
+    assert done.returncode == 0, done.stderr
+    return out, json.loads((out / "id" / "identification.json").read_text())
+
+
+def test_identified_benchmark_plant_matches_the_analytic_gp(benchmark_identification):
+    """Noise on, default settings: within 2 % / 2 degrees of G_p at 1, 5, 10, 20 Hz, DC gain within 0.5 %."""
+    _, record = benchmark_identification
+    values = {k: p["value"] for k, p in record["parameters"].items()}
+    f = np.array([1.0, 5.0, 10.0, 20.0])
+    _, gp = sig.freqs(*plant_tf(), worN=2 * np.pi * f)
+    fitted = identify_fit.reformed_plant(f, **values)
+    magnitude, phase = np.abs(np.abs(fitted / gp) - 1), np.abs(np.degrees(np.angle(fitted / gp)))
+    print("identified:", values, "|G/Gp| - 1:", magnitude, "phase (deg):", phase, "DC:", record["dc_gain"])
+    assert magnitude.max() < 0.02 and phase.max() < 2.0
+    assert record["dc_gain"] == pytest.approx(DC_GAIN, rel=0.005)
+    for name in ("alpha1", "alpha2", "d1", "d3"):
+        lo, hi = record["parameters"][name]["ci95"]
+        assert lo < values[name] < hi and hi / lo < 1.2, (name, lo, hi)
+    assert record["parameters"]["d2"]["identified"] is False
+    assert record["noise"]["sigma_x_m"] == pytest.approx(1.6e-5, rel=0.1)  # the benchmark's LVDT noise
+
+
+def test_written_scenario_runs_the_controller_tuned_from_the_identification(benchmark_identification):
+    from orchestrator.runner import load_scenario
+    out, record = benchmark_identification
+    scenario = load_scenario(out / "tuned.yaml")
+    controller = scenario.system.fmus["controller"][1]
+    p = {k: v["value"] for k, v in record["parameters"].items()}
+    assert [controller["alpha_hat0[1]"], controller["alpha_hat0[2]"]] == [p["alpha1"], p["alpha2"]]
+    assert [controller["alpha_bar[1]"], controller["alpha_bar[2]"]] == [p["alpha1"], p["alpha2"]]
+    assert controller["R_k"] == pytest.approx(record["noise"]["sigma_x_m"] ** 2)
+    assert [controller[k] for k in ("d1", "d2", "d3")] == [p[k] for k in ("d1", "d2", "d3")]
+    plant = scenario.system.fmus["plant"][1]  # the built-in plant applies the same command filter to u
+    assert [plant[k] for k in ("d1", "d2", "d3")] == [p[k] for k in ("d1", "d2", "d3")]
+    assert scenario.data["provenance"]["benchmark"]["structure"] == "damaged_with_damper"  # the scenario's own
+
+
+def generic_scenario(tmp_path, frequency, damping, delay=0.0):
+    path = tmp_path / f"generic_{frequency}.yaml"
+    path.write_text("benchmark: {structure: intact_without_damper, controller: adaptive_smc, "
+                    "command_coupling: y_gc_held}\n"
+                    f"fmus: {{plant: {{model: generic_plant, parameters: {{frequency: {frequency}, damping: {damping}, "
+                    f"delay: {delay}}}}}}}\n")
+    return path
+
+
+@pytest.mark.parametrize("frequency, damping, delay", [(40.0, 0.7, 0.0), (15.0, 0.4, 3e-3)])
+def test_generic_plant_is_identified_as_its_transfer_function(tmp_path, frequency, damping, delay):
+    """The identified model against w^2 e^(-sT) / (s^2 + 2 zeta w s + w^2) over the band."""
+    done = rths("identify", generic_scenario(tmp_path, frequency, damping, delay), "--out", tmp_path / "id",
+                "--duration", 30, *(["--fit-delay"] if delay else []))
+    assert done.returncode == 0, done.stderr
+    values = {k: p["value"] for k, p in json.loads((tmp_path / "id" / "identification.json").read_text())
+              ["parameters"].items()}
+    f = np.linspace(0.5, 20.0, 40)
+    w = 2 * np.pi * frequency
+    _, g = sig.freqs([w * w], [1, 2 * damping * w, w * w], worN=2 * np.pi * f)
+    g = g * np.exp(-2j * np.pi * f * delay)
+    fitted = identify_fit.reformed_plant(f, **values)
+    assert np.max(np.abs(fitted / g - 1)) < 0.02
+    if delay:
+        assert values["delay"] == pytest.approx(delay, abs=5e-4)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--amplitude", "-1"], "--amplitude: expected a positive RMS command in m"),
+    (["--band", "30", "10"], "--band: expected 0.5 <= F1 < F2 < 2048 Hz"),
+    (["--duration", "3"], "--duration: expected at least 9 s"),
+])
+def test_bad_identification_settings_give_one_line(tmp_path, args, message):
+    done = rths("identify", REPO / "scenarios" / "default.yaml", "--out", tmp_path / "id", *args)
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"rths: {message}"), done.stderr
+    assert not (tmp_path / "id").exists()
+
+
+@pytest.mark.parametrize("tune, content, message", [
+    ("missing.json", None, "benchmark.tune: cannot read"),
+    ("bad.json", "{not json", "is not JSON"),
+    ("other.json", '{"parameters": {}}', "is not an identification.json of rths identify"),
+])
+def test_bad_tune_file_gives_one_line(tmp_path, tune, content, message):
+    if content is not None:
+        (tmp_path / tune).write_text(content)
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text(f"benchmark: {{controller: adaptive_smc, tune: {tune}}}\n")
+    done = rths("run", scenario, "--out", tmp_path / "run")
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1 and message in lines[0] and "benchmark.tune" in lines[0], done.stderr
+    assert not (tmp_path / "run").exists()
+
+
+def test_tune_refuses_the_pi_controller(tmp_path, benchmark_identification):
+    out, _ = benchmark_identification
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text(f"benchmark: {{controller: pi_p, tune: {out / 'id' / 'identification.json'}}}\n")
+    done = rths("run", scenario, "--out", tmp_path / "run")
+    assert done.returncode == 2 and "tunes adaptive_smc and smc" in done.stderr, done.stderr
