@@ -38,6 +38,9 @@ def cmd_run(args) -> int:
     if args.no_plots:
         scenario.output["plots"] = False
     realtime = {"max_misses": args.max_misses} if args.realtime else None
+    note = ((scenario.data.get("provenance") or {}).get("reference") or {}).get("mismatch")
+    if note:
+        print(f"rths: note: {note}", file=sys.stderr)
     record, criteria = run_scenario(scenario, Path(args.out) if args.out else None, args.driver,
                                     progress=None if args.quiet else _progress_bar(Path(args.scenario).stem),
                                     realtime=realtime, isolate=not args.in_process)

@@ -19,6 +19,7 @@ import yaml
 
 from . import excitation as exc
 from .benchmark.expand import BenchmarkError, expand
+from .benchmark.reference import mismatch as reference_mismatch
 from .master import Connection, Interlock, System
 
 TAU = 1.0 / 4096.0
@@ -169,6 +170,7 @@ def resolve(data: dict, sets: list[str] = (), path: Path | None = None) -> dict:
             expanded["fmus"].pop(name, None)
         data = _merge(expanded, own)
         data["provenance"] = expanded["provenance"]
+        data["provenance"]["reference"].update(reference_mismatch(data))  # a drop-in plant: say which reference
     for s in sets:
         if not s.startswith("benchmark."):
             apply_set(data, s)

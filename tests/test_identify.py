@@ -125,3 +125,41 @@ def test_tune_refuses_the_pi_controller(tmp_path, benchmark_identification):
     scenario.write_text(f"benchmark: {{controller: pi_p, tune: {out / 'id' / 'identification.json'}}}\n")
     done = rths("run", scenario, "--out", tmp_path / "run")
     assert done.returncode == 2 and "tunes adaptive_smc and smc" in done.stderr, done.stderr
+
+
+def test_a_drop_in_plant_run_says_which_reference_j4_j9_use(tmp_path):
+    from orchestrator.runner import load_scenario
+    assert "mismatch" not in load_scenario(REPO / "scenarios" / "default.yaml").data["provenance"]["reference"]
+    scenario = generic_scenario(tmp_path, 20.0, 0.7)
+    done = rths("run", scenario, "--set", "stop_time=0.05", "--out", tmp_path / "run", "--no-plots", "--quiet")
+    assert done.returncode == 0, done.stderr
+    assert "rths: note: J4-J9 compare against the benchmark's reference structure 'intact_without_damper' (without " \
+           "the MR damper, intact)" in done.stderr and "this run's plant is generic_plant" in done.stderr
+    reference = json.loads((tmp_path / "run" / "run.json").read_text())["scenario"]["provenance"]["reference"]
+    assert reference["structure"] == "intact_without_damper" and "generic_plant" in reference["mismatch"]
+
+
+def j2_measured(tmp_path, scenario, name):
+    done = rths("run", scenario, "--out", tmp_path / name, "--no-plots", "--quiet")
+    if done.returncode != 0:
+        return None
+    return json.loads((tmp_path / name / "criteria.json").read_text())["measured"]["J2"]
+
+
+@pytest.mark.slow
+def test_tuned_controller_tracks_the_generic_plant(tmp_path):
+    """Default chirp, Intact w/o d, paper, zeta 0.7: tuned from rths identify, J2 on x_m within 2x that of the
+    reference run (the built-in plant, paper_calibrated) at 10-40 Hz; untuned, the 30 Hz actuator diverges."""
+    reference = tmp_path / "reference.yaml"
+    reference.write_text("benchmark: {structure: intact_without_damper, controller: adaptive_smc, "
+                         "configuration: paper_calibrated}\n")
+    j2_reference = j2_measured(tmp_path, reference, "reference")
+    assert j2_reference is not None
+    assert j2_measured(tmp_path, generic_scenario(tmp_path, 30.0, 0.7), "untuned30") is None
+    for frequency in (10.0, 20.0, 30.0, 40.0):
+        scenario, tuned = generic_scenario(tmp_path, frequency, 0.7), tmp_path / f"tuned_{frequency}.yaml"
+        done = rths("identify", scenario, "--out", tmp_path / f"id_{frequency}", "--write-scenario", tuned)
+        assert done.returncode == 0, done.stderr
+        j2 = j2_measured(tmp_path, tuned, f"tuned_{frequency}")
+        print(f"{frequency} Hz: tuned J2 on x_m {j2} %, reference {j2_reference} %")
+        assert j2 is not None and j2 < 2 * j2_reference
