@@ -88,6 +88,16 @@ def cmd_sweep(args) -> int:
     return EXIT_FAILED if failed else EXIT_OK
 
 
+def cmd_map(args) -> int:
+    from .robustness import run_map
+    out = Path(args.out) if args.out else Path("runs") / Path(args.map).stem
+    rows, failed = run_map(Path(args.map), out, args.jobs,
+                           progress=None if args.quiet else _progress_bar(Path(args.map).stem, unit="run", delay=0))
+    print(f"{len(rows) - failed} of {len(rows)} cells complete (the others are marked on the maps); "
+          f"table: {out / 'criteria.csv'}, maps: {out / 'maps.md'}")
+    return EXIT_OK
+
+
 def cmd_compare(args) -> int:
     from .compare import compare, markdown, parse_tolerances, plot, read_table
     select = dict(item.partition("=")[::2] for item in args.select)
@@ -215,6 +225,12 @@ def parser() -> argparse.ArgumentParser:
     sw.add_argument("--address", help="with --executor dask: the scheduler, e.g. tcp://host:8786 (default: a "
                                       "LocalCluster of --jobs workers)")
     sw.set_defaults(func=cmd_sweep)
+    mp = sub.add_parser("map", help="robustness maps: a grid of two plant properties per controller (J2, J4)")
+    mp.add_argument("map", help="map YAML file (orchestrator/robustness.py describes it)")
+    mp.add_argument("--out", help="map folder (default: runs/<map name>); finished cells are not run again")
+    mp.add_argument("--jobs", type=int, help="worker processes (default: the number of cores)")
+    mp.add_argument("--quiet", action="store_true", help="no progress bar")
+    mp.set_defaults(func=cmd_map)
     cp = sub.add_parser("compare", help="compare a criteria table with a baseline; exit 3 outside tolerance")
     cp.add_argument("results", help="criteria.csv or a sweep folder")
     cp.add_argument("baseline", help="baseline criteria CSV, e.g. scenarios/baselines/published_elcentro.csv")

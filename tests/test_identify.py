@@ -163,3 +163,48 @@ def test_tuned_controller_tracks_the_generic_plant(tmp_path):
         j2 = j2_measured(tmp_path, tuned, f"tuned_{frequency}")
         print(f"{frequency} Hz: tuned J2 on x_m {j2} %, reference {j2_reference} %")
         assert j2 is not None and j2 < 2 * j2_reference
+
+
+MAP = """scenario:
+  stop_time: 2.5
+  benchmark: {structure: intact_without_damper, controller: adaptive_smc, command_coupling: y_gc_held}
+  fmus: {plant: {model: generic_plant}}
+x: {key: fmus.plant.parameters.frequency, values: [10, 40]}
+y: {key: fmus.plant.parameters.damping, values: [0.7]}
+controllers:
+  paper: {benchmark: {configuration: paper}}
+  tuned: {benchmark: {configuration: paper}, identify: true}
+"""
+
+
+def test_robustness_map_marks_the_untuned_divergence_and_the_tuned_controller_runs(tmp_path):
+    import csv
+    (tmp_path / "map.yaml").write_text(MAP)
+    done = rths("map", tmp_path / "map.yaml", "--out", tmp_path / "map", "--jobs", 1, "--quiet")
+    assert done.returncode == 0, done.stderr
+    rows = {(r["controller"], r["frequency"]): r for r in csv.DictReader(open(tmp_path / "map" / "criteria.csv"))}
+    assert rows["paper", "40"]["status"] == "incomplete" and "became -nan" in rows["paper", "40"]["reason"]
+    assert all(rows[c, f]["status"] == "complete" for c, f in [("paper", "10"), ("tuned", "10"), ("tuned", "40")])
+    tuned = json.loads((tmp_path / "map" / "identify" / "frequency=40,damping=0.7" / "identification.json").read_text())
+    assert tuned["parameters"]["alpha1"]["value"] == pytest.approx((2 * np.pi * 40) ** 2, rel=0.03)
+    assert (tmp_path / "map" / "map_paper.png").stat().st_size > 0 and (tmp_path / "map" / "map_tuned.png").exists()
+
+
+def test_bad_map_file_gives_one_line_per_problem(tmp_path):
+    (tmp_path / "map.yaml").write_text("x: {key: a.b}\ny: {key: c.d, values: [1]}\ncontrollers: {}\nextra: 1\n")
+    done = rths("map", tmp_path / "map.yaml", "--out", tmp_path / "map")
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 3, done.stderr
+    assert "extra: unknown key" in lines[0] and "x: expected {key:" in lines[1] and "controllers: expected" in lines[2]
+    assert not (tmp_path / "map").exists()
+
+
+@pytest.mark.slow
+def test_tuned_controller_never_diverges_on_the_generic_plant_map(tmp_path):
+    """scenarios/maps/generic_plant.yaml: actuator 10-60 Hz x damping 0.3-1.0, default chirp; the tuned seed
+    controller completes every cell with J2 on x_m below 2x the reference run's 3.15 % (docs/own-plant.md)."""
+    import csv
+    done = rths("map", REPO / "scenarios" / "maps" / "generic_plant.yaml", "--out", tmp_path / "map", "--quiet")
+    assert done.returncode == 0, done.stderr
+    tuned = [r for r in csv.DictReader(open(tmp_path / "map" / "criteria.csv")) if r["controller"] == "tuned"]
+    assert len(tuned) == 9 and all(r["status"] == "complete" and float(r["J2_measured"]) < 6.3 for r in tuned), tuned

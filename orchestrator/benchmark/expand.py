@@ -80,7 +80,8 @@ def excitation_entry(name_or_spec) -> dict:
 
 
 def _tuned(spec: dict, controller: str, base_dir: Path | None) -> tuple[dict, dict]:
-    """The command filter and the controller parameters: the benchmark's, or tuned from benchmark.tune."""
+    """The command filter and the controller parameters: the benchmark's, or tuned from benchmark.tune (a path
+    relative to base_dir, the scenario file's folder)."""
     if "tune" not in spec:
         return COMMAND_FILTER, {}
     from . import tune
@@ -92,8 +93,7 @@ def _tuned(spec: dict, controller: str, base_dir: Path | None) -> tuple[dict, di
         raise BenchmarkError(str(e)) from None
 
 
-def expand(spec: dict, base_dir: Path | None = None) -> dict:
-    """base_dir: the scenario file's folder (benchmark.tune is relative to it)."""
+def expand(spec: dict, base_dir: Path | None = None) -> dict:  # base_dir: the scenario's folder (for tune)
     unknown = set(spec) - KEYS
     if unknown:
         raise BenchmarkError(f"benchmark: unknown keys {sorted(unknown)} (known: {sorted(KEYS)})")
