@@ -10,7 +10,8 @@
       paper: {benchmark: {configuration: paper}}
       tuned: {benchmark: {configuration: paper}, identify: true}   # tuned from rths identify of each cell
 
-``key`` is a dotted scenario path (as ``--set``). ``identify: true`` identifies each cell's plant first
+``key`` is a dotted scenario path (as ``--set``), or a list of them that all take the value (e.g. the
+specimen stiffness of the plant and of the numerical substructure). ``identify: true`` identifies each cell's plant first
 (``rths identify`` with its defaults, in ``identify/<cell>``) and sets ``benchmark.tune`` from it. The runs go
 through the sweep machinery (``orchestrator.sweep``: a process pool, one folder per run, finished runs are not
 run again, ``criteria.csv``); each controller gets ``map_<name>.png``: J2 and J4 on the measured displacement
@@ -37,11 +38,14 @@ def load_map(path: Path) -> tuple[dict, dict, dict]:
     axes = {}
     for name in ("x", "y"):
         axis = data.get(name)
-        if not (isinstance(axis, dict) and isinstance(axis.get("key"), str) and isinstance(axis.get("values"), list)
-                and axis["values"] and set(axis) <= AXIS_KEYS):
-            problems.append(f"{path}: {name}: expected {{key: dotted.scenario.path, values: [...], label: text}}")
+        keys = axis.get("key") if isinstance(axis, dict) else None
+        keys = [keys] if isinstance(keys, str) else keys
+        if not (isinstance(keys, list) and keys and all(isinstance(k, str) for k in keys) and set(axis) <= AXIS_KEYS
+                and isinstance(axis.get("values"), list) and axis["values"]):
+            problems.append(f"{path}: {name}: expected {{key: dotted.scenario.path (or a list of them), values: [...], "
+                            f"label: text}}")
             continue
-        axes[name] = dict(axis, label=axis.get("label", axis["key"].rsplit(".", 1)[-1]))
+        axes[name] = dict(axis, keys=keys, label=axis.get("label", keys[0].rsplit(".", 1)[-1]))
     controllers = data.get("controllers")
     if not (isinstance(controllers, dict) and controllers and all(isinstance(v, dict) for v in controllers.values())):
         problems.append(f"{path}: controllers: expected a mapping name: {{scenario keys, identify: true|false}}")
@@ -61,17 +65,19 @@ def load_map(path: Path) -> tuple[dict, dict, dict]:
 
 def cells(x: dict, y: dict, controllers: dict) -> tuple[list[str], list[dict]]:
     """(coordinate names, runs {coords, scenario, identify}) of the grid, controller by controller."""
-    xname, yname = x["key"].rsplit(".", 1)[-1], y["key"].rsplit(".", 1)[-1]
+    xname, yname = x["keys"][0].rsplit(".", 1)[-1], y["keys"][0].rsplit(".", 1)[-1]
     if xname == yname:
-        xname, yname = x["key"], y["key"]
+        xname, yname = x["keys"][0], y["keys"][0]
     runs = []
     for name, spec in controllers.items():
         own = {k: v for k, v in spec.items() if k not in ("identify", "scenario")}
         for yv in y["values"]:
             for xv in x["values"]:
                 scenario = _merge(spec["scenario"], own)
-                apply_set(scenario, f"{x['key']}={xv}")
-                apply_set(scenario, f"{y['key']}={yv}")
+                for key in x["keys"]:
+                    apply_set(scenario, f"{key}={xv}")
+                for key in y["keys"]:
+                    apply_set(scenario, f"{key}={yv}")
                 scenario.setdefault("log", {}).setdefault("every", sweep.DEFAULT_LOG_EVERY)
                 runs.append({"coords": {"controller": name, xname: xv, yname: yv}, "scenario": scenario,
                              "identify": bool(spec.get("identify"))})

@@ -208,3 +208,21 @@ def test_tuned_controller_never_diverges_on_the_generic_plant_map(tmp_path):
     assert done.returncode == 0, done.stderr
     tuned = [r for r in csv.DictReader(open(tmp_path / "map" / "criteria.csv")) if r["controller"] == "tuned"]
     assert len(tuned) == 9 and all(r["status"] == "complete" and float(r["J2_measured"]) < 6.3 for r in tuned), tuned
+
+
+def driven(fmu, model, var):
+    return (f"fmus: {{{fmu}: {{model: {model}}}}}\nexcitations: {{e: {{type: chirp, f1: 1, f2: 2, T: 1}}}}\n"
+            f"connections: [{{from: e, to: {fmu}.{var}}}]\n")
+
+
+@pytest.mark.parametrize("scenario, args, message", [
+    (driven("osc", "van_der_pol_plant", "u"), [], "the scenario has no FMU named 'plant'"),
+    (driven("plant", "van_der_pol_plant", "u"), [], "the plant has no 'y_gc'"),
+    (driven("plant", "generic_plant", "y_gc"), ["--write-scenario", "t.yaml"], "is not a benchmark scenario"),
+])
+def test_identify_refuses_a_scenario_it_cannot_identify_in_one_line(tmp_path, scenario, args, message):
+    (tmp_path / "s.yaml").write_text(scenario)
+    done = rths("identify", tmp_path / "s.yaml", "--out", tmp_path / "id", *args, cwd=tmp_path)
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1 and message in lines[0], done.stderr
+    assert not (tmp_path / "id").exists() and not (tmp_path / "t.yaml").exists()
