@@ -225,12 +225,8 @@ def parser() -> argparse.ArgumentParser:
     sw.add_argument("--address", help="with --executor dask: the scheduler, e.g. tcp://host:8786 (default: a "
                                       "LocalCluster of --jobs workers)")
     sw.set_defaults(func=cmd_sweep)
-    mp = sub.add_parser("map", help="robustness maps: a grid of two plant properties per controller (J2, J4)")
-    mp.add_argument("map", help="map YAML file (orchestrator/robustness.py describes it)")
-    mp.add_argument("--out", help="map folder (default: runs/<map name>); finished cells are not run again")
-    mp.add_argument("--jobs", type=int, help="worker processes (default: the number of cores)")
-    mp.add_argument("--quiet", action="store_true", help="no progress bar")
-    mp.set_defaults(func=cmd_map)
+    from .robustness import add_parser as add_map
+    add_map(sub, cmd_map)
     cp = sub.add_parser("compare", help="compare a criteria table with a baseline; exit 3 outside tolerance")
     cp.add_argument("results", help="criteria.csv or a sweep folder")
     cp.add_argument("baseline", help="baseline criteria CSV, e.g. scenarios/baselines/published_elcentro.csv")

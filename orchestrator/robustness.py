@@ -127,3 +127,12 @@ def run_map(path: Path, out: Path, jobs: int | None = None, progress=None) -> tu
     from .robustness_plot import draw_maps
     draw_maps(out, names, complete, x, y, list(controllers))
     return complete, sum(r["status"] != "complete" for r in complete)
+
+
+def add_parser(sub, func) -> None:
+    mp = sub.add_parser("map", help="robustness maps: a grid of two plant properties per controller (J2, J4)")
+    mp.add_argument("map", help="map YAML file (orchestrator/robustness.py describes it)")
+    mp.add_argument("--out", help="map folder (default: runs/<map name>); finished cells are not run again")
+    mp.add_argument("--jobs", type=int, help="worker processes (default: the number of cores)")
+    mp.add_argument("--quiet", action="store_true", help="no progress bar")
+    mp.set_defaults(func=func)

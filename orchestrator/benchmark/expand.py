@@ -79,18 +79,20 @@ def excitation_entry(name_or_spec) -> dict:
                          f"{list(RECORDS) + list(CHIRPS)} or a mapping such as {{type: record, file: ...}}")
 
 
-def _tuned(spec: dict, controller: str, base_dir: Path | None) -> tuple[dict, dict]:
-    """The command filter and the controller parameters: the benchmark's, or tuned from benchmark.tune (a path
-    relative to base_dir, the scenario file's folder)."""
+def _tune(spec: dict, controller: str, controller_entry: dict, base_dir: Path | None) -> tuple[dict, dict]:
+    """(command filter, provenance entry): the benchmark's, or tuned from benchmark.tune (a path relative to
+    base_dir, the scenario file's folder), which also sets the controller's parameters in controller_entry."""
     if "tune" not in spec:
         return COMMAND_FILTER, {}
     from . import tune
     if not isinstance(spec["tune"], str):
         raise BenchmarkError(f"benchmark.tune: expected the path of an identification.json, got {spec['tune']!r}")
     try:
-        return tune.tuning(tune.read((base_dir or Path.cwd()) / spec["tune"]), controller)
+        command_filter, parameters = tune.tuning(tune.read((base_dir or Path.cwd()) / spec["tune"]), controller)
     except tune.TuneError as e:
         raise BenchmarkError(str(e)) from None
+    controller_entry.setdefault("parameters", {}).update(parameters)
+    return command_filter, {"tuning": dict(command_filter, **parameters)}
 
 
 def expand(spec: dict, base_dir: Path | None = None) -> dict:  # base_dir: the scenario's folder (for tune)
@@ -132,8 +134,7 @@ def expand(spec: dict, base_dir: Path | None = None) -> dict:  # base_dir: the s
         controller_entry["use"] = ["command_filter"]
     else:
         plant_parameters["command_gain"] = 1.0261  # the sample controller's plant (vrths-benchmark.md §3.2, §7.5)
-    command_filter, tuned = _tuned(spec, controller, base_dir)
-    controller_entry.setdefault("parameters", {}).update(tuned)
+    command_filter, tuning = _tune(spec, controller, controller_entry, base_dir)
     fmus = {
         "numerical_substructure": {"model": "numerical_substructure", "use": ["building", "specimen"]},
         "plant": {"model": "plant", "use": ["command_filter", "damper", "damage", "specimen"],
@@ -181,6 +182,5 @@ def expand(spec: dict, base_dir: Path | None = None) -> dict:  # base_dir: the s
                              "true": "plant.x"},
         },
         "provenance": {"benchmark": dict(spec), "perturbation": drawn if seed is not None else "nominal",
-                       "reference": dict(structure, structure=spec.get("structure", "damaged_with_damper")),
-                       **({"tuning": dict(command_filter, **tuned)} if tuned else {})},
+                       "reference": dict(structure, structure=spec.get("structure", "damaged_with_damper")), **tuning},
     }
