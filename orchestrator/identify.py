@@ -15,11 +15,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy import signal
 
-from . import identify_fit
-from .master import Connection, System, run
-from .scenario import Scenario, ScenarioError
+from .scenario import ScenarioError
 
 SIGNALS = ("random", "multisine", "chirp")
 SEGMENT_S = 4.0    # Welch segment: 0.25 Hz resolution
@@ -64,6 +61,7 @@ def test_signal(s: Settings, tau: float) -> np.ndarray:
     """The command on the step grid: lead-in zeros, then the test signal (RMS = amplitude, faded in and out)."""
     n_lead, n = int(round(LEAD_IN_S / tau)), int(round(s.duration / tau))
     t = np.arange(n) * tau
+    from scipy import signal
     f1, f2 = s.band
     if s.signal == "random":
         sos = signal.butter(4, [f1, f2], btype="bandpass", fs=1 / tau, output="sos")
@@ -81,7 +79,7 @@ def test_signal(s: Settings, tau: float) -> np.ndarray:
     return np.concatenate([np.zeros(n_lead), u])
 
 
-def plant_of(scenario: Scenario, overrides: dict) -> tuple[Path, dict, dict]:
+def plant_of(scenario, overrides: dict) -> tuple[Path, dict, dict]:
     """(FMU path, parameters, names) of the scenario's plant; names maps y_gc, x_m, F_m to its variables."""
     if "plant" not in scenario.system.fmus:
         raise ScenarioError([f"{scenario.path or '<scenario>'}: the scenario has no FMU named 'plant'"])
@@ -99,8 +97,10 @@ def plant_of(scenario: Scenario, overrides: dict) -> tuple[Path, dict, dict]:
     return path, dict(parameters, **{k: v for k, v in overrides.items() if k in present}), names
 
 
-def identification_system(scenario: Scenario, settings: Settings, overrides: dict) -> tuple[System, dict]:
-    """The plant alone, its command input fed by the test signal, with the scenario's plant interlocks."""
+def identification_system(scenario, settings: Settings, overrides: dict):
+    """(System, names): the plant alone, its command input fed by the test signal, the scenario's plant
+    interlocks active."""
+    from .master import Connection, System
     tau = scenario.system.tau
     path, parameters, names = plant_of(scenario, overrides)
     u = test_signal(settings, tau)
@@ -116,6 +116,7 @@ def identification_system(scenario: Scenario, settings: Settings, overrides: dic
 
 def frequency_response(u: np.ndarray, y: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """H1 = S_uy / S_uu (Welch, Hann, 50 % overlap) and the coherence, at every frequency of the grid."""
+    from scipy import signal
     nperseg = int(round(SEGMENT_S / tau))
     f, s_uy = signal.csd(u, y, fs=1 / tau, nperseg=nperseg)
     _, s_uu = signal.welch(u, fs=1 / tau, nperseg=nperseg)
@@ -124,9 +125,10 @@ def frequency_response(u: np.ndarray, y: np.ndarray, tau: float) -> tuple[np.nda
         return f, s_uy / s_uu, coherence
 
 
-def identify(scenario: Scenario, settings: Settings, out: Path, overrides: dict | None = None,
-             driver: str = "numba") -> dict:
+def identify(scenario, settings: Settings, out: Path, overrides: dict | None = None, driver: str = "numba") -> dict:
     """Run the test, estimate, fit, write; returns the identification record (identification.json)."""
+    from . import identify_fit
+    from .master import run  # scipy.optimize: imported when an identification runs, not with the command line
     tau = scenario.system.tau
     problems = check_settings(settings, tau)
     if problems:
@@ -152,6 +154,7 @@ def identify(scenario: Scenario, settings: Settings, out: Path, overrides: dict 
 
 
 def _record(scenario, settings, system, fitted, f, H, coh, model, quiet, result) -> dict:
+    from . import identify_fit
     parameters = {}
     for name in ("alpha1", "alpha2", "d1", "d2", "d3") + (("delay",) if settings.delay else ()):
         entry = {"value": fitted.values[name], "unit": identify_fit.UNITS[name]}
@@ -187,6 +190,7 @@ def _record(scenario, settings, system, fitted, f, H, coh, model, quiet, result)
 
 
 def _write_response(path: Path, f, H, coh, fitted) -> None:
+    from . import identify_fit
     g = identify_fit.reformed_plant(f, **fitted.values)
     rows = np.column_stack([f, np.abs(H), np.degrees(np.angle(H)), coh, np.abs(g), np.degrees(np.angle(g))])[1:]
     np.savetxt(path, rows, delimiter=",", fmt="%.9g", comments="",

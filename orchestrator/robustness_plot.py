@@ -10,10 +10,15 @@ import numpy as np
 CRITERIA = (("J2_measured", "J2 on x_m (%)"), ("J4_measured", "J4 on x_m (%)"))
 
 
+UNSTABLE_J2 = 100.0  # %: a tracking error as large as the motion itself is no tracking
+
+
 def cell_mark(row: dict) -> str | None:
-    """None for a complete run, else what stopped it: 'tripped' (an abort interlock), 'diverged' or the status."""
+    """None for a run that tracked; else 'tripped' (an abort interlock), 'diverged' (a value became infinite),
+    'unstable' (complete, but J2 on x_m >= 100 %: the loop grew without overflowing) or the status."""
     if row["status"] == "complete":
-        return None
+        j2 = row.get("J2_measured")
+        return "unstable" if j2 not in ("", None) and float(j2) >= UNSTABLE_J2 else None
     reason = row.get("reason", "")
     if reason.startswith("interlock tripped"):
         return "tripped"
@@ -55,8 +60,8 @@ def draw_maps(out: Path, names: list[str], rows: list[dict], x: dict, y: dict, c
                     else:
                         ax.text(j, i, f"{grid[i, j]:.3g}", ha="center", va="center", fontsize=8,
                                 color="white" if grid[i, j] < 10 else "black")
-            ax.set_xticks(range(len(x["values"])), [str(v) for v in x["values"]])
-            ax.set_yticks(range(len(y["values"])), [str(v) for v in y["values"]])
+            ax.set_xticks(range(len(x["values"])), [f"{v:g}" if isinstance(v, float) else str(v) for v in x["values"]])
+            ax.set_yticks(range(len(y["values"])), [f"{v:g}" if isinstance(v, float) else str(v) for v in y["values"]])
             ax.set_xlabel(x["label"])
             ax.set_ylabel(y["label"])
             ax.set_title(title, fontsize=10)
