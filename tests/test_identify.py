@@ -41,9 +41,11 @@ def test_identified_benchmark_plant_matches_the_analytic_gp(benchmark_identifica
     print("identified:", values, "|G/Gp| - 1:", magnitude, "phase (deg):", phase, "DC:", record["dc_gain"])
     assert magnitude.max() < 0.02 and phase.max() < 2.0
     assert record["dc_gain"] == pytest.approx(DC_GAIN, rel=0.005)
+    seed = {"alpha1": 54290.0, "alpha2": 221.64, "d1": 53354.0, "d3": 2.1072e-2}  # the seed's reformed plant
     for name in ("alpha1", "alpha2", "d1", "d3"):
         lo, hi = record["parameters"][name]["ci95"]
         assert lo < values[name] < hi and hi / lo < 1.2, (name, lo, hi)
+        assert lo < seed[name] < hi, (name, seed[name], lo, hi)  # docs/own-plant.md: inside every interval
     assert record["parameters"]["d2"]["identified"] is False
     assert record["noise"]["sigma_x_m"] == pytest.approx(1.6e-5, rel=0.1)  # the benchmark's LVDT noise
 
@@ -226,3 +228,18 @@ def test_identify_refuses_a_scenario_it_cannot_identify_in_one_line(tmp_path, sc
     lines = done.stderr.strip().splitlines()
     assert done.returncode == 2 and len(lines) == 1 and message in lines[0], done.stderr
     assert not (tmp_path / "id").exists() and not (tmp_path / "t.yaml").exists()
+
+
+@pytest.mark.slow
+def test_tuned_controller_on_the_delay_and_stiffness_map(tmp_path):
+    """scenarios/maps/generic_delay_stiffness.yaml (docs/own-plant.md): tuned, every cell with a delay up to 2 ms
+    tracks with J2 on x_m below 2x the reference run's 3.15 %; 5 ms with the x4 specimen is unstable."""
+    import csv
+    done = rths("map", REPO / "scenarios" / "maps" / "generic_delay_stiffness.yaml", "--out", tmp_path / "map",
+                "--quiet")
+    assert done.returncode == 0, done.stderr
+    tuned = {(float(r["delay"]), float(r["k_e"])): r for r in csv.DictReader(open(tmp_path / "map" / "criteria.csv"))
+             if r["controller"] == "tuned"}
+    assert all(r["status"] == "complete" and float(r["J2_measured"]) < 6.3 for (delay, _), r in tuned.items()
+               if delay <= 2e-3), tuned
+    assert float(tuned[5e-3, 4.76e6]["J2_measured"]) >= 100.0
