@@ -38,9 +38,6 @@ def cmd_run(args) -> int:
     if args.no_plots:
         scenario.output["plots"] = False
     realtime = {"max_misses": args.max_misses} if args.realtime else None
-    note = ((scenario.data.get("provenance") or {}).get("reference") or {}).get("mismatch")
-    if note:
-        print(f"rths: note: {note}", file=sys.stderr)
     record, criteria = run_scenario(scenario, Path(args.out) if args.out else None, args.driver,
                                     progress=None if args.quiet else _progress_bar(Path(args.scenario).stem),
                                     realtime=realtime, isolate=not args.in_process)
@@ -51,6 +48,9 @@ def cmd_run(args) -> int:
               f"lateness p99/max {rt['lateness_us']['p99']:.1f}/{rt['lateness_us']['max']:.1f} µs")
     if criteria and "measured" in criteria:
         print(j_criteria.table(criteria))
+        note = ((scenario.data.get("provenance") or {}).get("reference") or {}).get("mismatch")
+        if note:  # a drop-in plant: which reference J4-J9 used
+            print(f"note: {note}")
     if criteria and "tracking" in criteria:
         print(tracking.table(criteria["tracking"]))
     for il in record.get("interlocks", []):

@@ -135,8 +135,8 @@ def test_a_drop_in_plant_run_says_which_reference_j4_j9_use(tmp_path):
     scenario = generic_scenario(tmp_path, 20.0, 0.7)
     done = rths("run", scenario, "--set", "stop_time=0.05", "--out", tmp_path / "run", "--no-plots", "--quiet")
     assert done.returncode == 0, done.stderr
-    assert "rths: note: J4-J9 compare against the benchmark's reference structure 'intact_without_damper' (without " \
-           "the MR damper, intact)" in done.stderr and "this run's plant is generic_plant" in done.stderr
+    assert "note: J4-J9 compare against the benchmark's reference structure 'intact_without_damper' (without " \
+           "the MR damper, intact)" in done.stdout and "this run's plant is generic_plant" in done.stdout
     reference = json.loads((tmp_path / "run" / "run.json").read_text())["scenario"]["provenance"]["reference"]
     assert reference["structure"] == "intact_without_damper" and "generic_plant" in reference["mismatch"]
 
