@@ -45,6 +45,9 @@ def cmd_run(args) -> int:
               f"lateness p99/max {rt['lateness_us']['p99']:.1f}/{rt['lateness_us']['max']:.1f} µs")
     if criteria and "measured" in criteria:
         print(j_criteria.table(criteria))
+        note = ((scenario.data.get("provenance") or {}).get("reference") or {}).get("mismatch")
+        if note:  # a drop-in plant: which reference J4-J9 used
+            print(f"note: {note}")
     if criteria and "tracking" in criteria:
         print(tracking.table(criteria["tracking"]))
     for il in record.get("interlocks", []):
@@ -101,6 +104,11 @@ def _monitor_arguments(p: argparse.ArgumentParser) -> None:
                         "0.0.0.0 exposes it to the network)")
 
 
+def cmd_identify(args) -> int:
+    from .identify_cli import identify_command
+    return identify_command(args)
+
+
 def cmd_export_ssp(args) -> int:
     from .runner import load_scenario
     from .ssp import export_ssp
@@ -120,6 +128,16 @@ def cmd_sweep(args) -> int:
     print(f"{len(rows) - failed} of {len(rows)} runs complete" + (f", {invalid} of them invalid (listed apart)"
                                                                    if invalid else "") + f"; table: {out / 'criteria.csv'}")
     return EXIT_FAILED if failed else EXIT_OK
+
+
+def cmd_map(args) -> int:
+    from .robustness import run_map
+    out = Path(args.out) if args.out else Path("runs") / Path(args.map).stem
+    rows, failed = run_map(Path(args.map), out, args.jobs,
+                           progress=None if args.quiet else _progress_bar(Path(args.map).stem, unit="run", delay=0))
+    print(f"{len(rows) - failed} of {len(rows)} cells complete (the others are marked on the maps); "
+          f"table: {out / 'criteria.csv'}, maps: {out / 'maps.md'}")
+    return EXIT_OK
 
 
 def cmd_compare(args) -> int:
@@ -283,6 +301,8 @@ def parser() -> argparse.ArgumentParser:
     mo.add_argument("run_dir", help="a results folder of rths run")
     _monitor_arguments(mo)
     mo.set_defaults(func=cmd_monitor)
+    from .identify_cli import add_parser as add_identify
+    add_identify(sub, cmd_identify)
     ex = sub.add_parser("export-ssp", help="write a scenario's system as an SSP 1.0 package (excitations as FMUs)")
     ex.add_argument("scenario", type=file_or_builtin, help="scenario YAML file, or a built-in scenario's name")
     ex.add_argument("--out", required=True, help="the .ssp file to write")
@@ -298,6 +318,8 @@ def parser() -> argparse.ArgumentParser:
     sw.add_argument("--address", help="with --executor dask: the scheduler, e.g. tcp://host:8786 (default: a "
                                       "LocalCluster of --jobs workers)")
     sw.set_defaults(func=cmd_sweep)
+    from .robustness import add_parser as add_map
+    add_map(sub, cmd_map)
     cp = sub.add_parser("compare", help="compare a criteria table with a baseline; exit 3 outside tolerance")
     cp.add_argument("results", help="criteria.csv or a sweep folder")
     cp.add_argument("baseline", type=file_or_builtin,

@@ -12,6 +12,7 @@
                                        # y_gc_held: the actuator command y_gc, held over each step (a D/A)
       inner_rate: 1                    # controller and plant exchange N times per step of tau (multi-rate)
       damper_voltage: 1.0              # the MR damper's voltage (V), in the plant and the reference alike
+      tune: identification.json        # the controller tuned from rths identify (benchmark/tune.py)
 
 The result is an ordinary explicit scenario (the master does not know it came from here). The coupling
 defaults are the ones that reproduce the benchmark's continuous-time semantics (Silva et al. (2020), Benchmark
@@ -64,7 +65,7 @@ CONFIGURATIONS = {
 }
 SCALE = 0.4
 KEYS = {"structure", "case", "excitation", "plant", "controller", "configuration", "noise_seeds", "command_coupling",
-        "inner_rate", "damper_voltage"}
+        "inner_rate", "damper_voltage", "tune"}
 # the values the reference structure shares with the plant: the criteria compare like with like only if equal
 SHARED_GROUPS = ("damper", "damage", "specimen")
 
@@ -110,7 +111,23 @@ def excitation_entry(name_or_spec) -> dict:
                          f"{record_names() + list(CHIRPS)} or a mapping such as {{type: record, file: ...}}")
 
 
-def expand(spec: dict) -> dict:
+def _tune(spec: dict, controller: str, controller_entry: dict, base_dir: Path | None) -> tuple[dict, dict]:
+    """(command filter, provenance entry): the benchmark's, or tuned from benchmark.tune (a path relative to
+    base_dir, the scenario file's folder), which also sets the controller's parameters in controller_entry."""
+    if "tune" not in spec:
+        return COMMAND_FILTER, {}
+    from . import tune
+    if not isinstance(spec["tune"], str):
+        raise BenchmarkError(f"benchmark.tune: expected the path of an identification.json, got {spec['tune']!r}")
+    try:
+        command_filter, parameters = tune.tuning(tune.read((base_dir or Path.cwd()) / spec["tune"]), controller)
+    except tune.TuneError as e:
+        raise BenchmarkError(str(e)) from None
+    controller_entry.setdefault("parameters", {}).update(parameters)
+    return command_filter, {"tuning": dict(command_filter, **parameters)}
+
+
+def expand(spec: dict, base_dir: Path | None = None) -> dict:  # base_dir: the scenario's folder (for tune)
     unknown = set(spec) - KEYS
     if unknown:
         raise BenchmarkError(f"benchmark: unknown keys {sorted(unknown)} (known: {sorted(KEYS)})")
@@ -152,6 +169,7 @@ def expand(spec: dict) -> dict:
         controller_entry["use"] = ["command_filter"]
     else:
         plant_parameters["command_gain"] = 1.0261  # the benchmark's plant model for its sample controller
+    command_filter, tuning = _tune(spec, controller, controller_entry, base_dir)
     fmus = {
         "numerical_substructure": {"model": "numerical_substructure", "use": ["building", "specimen"]},
         "plant": {"model": "plant", "use": ["command_filter", "damper", "damage", "specimen"],
@@ -183,7 +201,7 @@ def expand(spec: dict) -> dict:
     optional = ["plant.x", "plant.f_a", "plant.F_MR", "plant.y_gc_applied"]
     optional += [f"controller.{name}" for name in CONTROLLER_LOG[controller]]
     return {
-        "values": {"building": building, "command_filter": COMMAND_FILTER, "damper": damper, "damage": damage,
+        "values": {"building": building, "command_filter": command_filter, "damper": damper, "damage": damage,
                    "specimen": specimen},
         "fmus": fmus,
         "excitations": {"ground": excitation_entry(spec.get("excitation", "chirp_0.1_40"))},
@@ -198,7 +216,8 @@ def expand(spec: dict) -> dict:
             "experimental": {"estimated": None if controller == "pi_p" else "controller.x_hat", "measured": "plant.x_m",
                              "true": "plant.x"},
         },
-        "provenance": {"benchmark": dict(spec), "perturbation": drawn if seed is not None else "nominal"},
+        "provenance": {"benchmark": dict(spec), "perturbation": drawn if seed is not None else "nominal",
+                       "reference": dict(structure, structure=spec.get("structure", "damaged_with_damper")), **tuning},
     }
 
 
