@@ -134,7 +134,7 @@ def cmd_map(args) -> int:
     from .robustness import run_map
     out = Path(args.out) if args.out else Path("runs") / Path(args.map).stem
     rows, failed = run_map(Path(args.map), out, args.jobs,
-                           progress=None if args.quiet else _progress_bar(Path(args.map).stem, unit="run", delay=0))
+                           progress=None if args.quiet else progress_display(Path(args.map).stem, unit="run", delay=0))
     print(f"{len(rows) - failed} of {len(rows)} cells complete (the others are marked on the maps); "
           f"table: {out / 'criteria.csv'}, maps: {out / 'maps.md'}")
     return EXIT_OK

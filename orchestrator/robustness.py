@@ -25,6 +25,7 @@ import os
 from pathlib import Path
 
 from . import sweep
+from .sweep_folders import finished_criteria
 from .scenario import ScenarioError, _merge, _suggest, apply_set, read_yaml
 
 MAP_KEYS = {"description", "scenario", "x", "y", "controllers"}
@@ -107,7 +108,7 @@ def run_map(path: Path, out: Path, jobs: int | None = None, progress=None) -> tu
     pending = []
     for i, r in enumerate(runs):
         reason = _tune(r, out) if r["identify"] else None
-        done = sweep._finished(out / sweep.run_id(r["coords"]))
+        done = finished_criteria(out / sweep.run_id(r["coords"]))
         if reason:
             rows[i] = sweep._row(r["coords"], "identification failed", None, reason)
         elif done is not None:

@@ -13,7 +13,7 @@ from conftest import REPO
 from orchestrator import identify_fit
 from test_models import plant_tf
 
-DC_GAIN = 0.9818872074  # of the analytic G_p (vrths-benchmark Appendix A.3, checked in test_models)
+DC_GAIN = 0.9818872074  # of the analytic G_p (the benchmark paper's plant model, checked in test_models)
 
 
 def rths(*args, cwd=REPO):
