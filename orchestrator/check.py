@@ -12,7 +12,7 @@ import zipfile
 from functools import lru_cache
 from pathlib import Path
 
-from .scenario import _suggest as suggest
+from .errors import suggest
 
 PLATFORM_DIRS = {"linux64": "so", "darwin64": "dylib", "win64": "dll"}
 

@@ -31,7 +31,9 @@ def _progress_bar(total_label: str, unit: str = "step", delay: float = 2.0):
 
 def cmd_run(args) -> int:
     from .benchmark import criteria as j_criteria, tracking
+    from .cliargs import output_folder
     from .runner import load_scenario, run_scenario
+    output_folder(args.out)
     scenario = load_scenario(Path(args.scenario), args.set)
     if args.csv:
         scenario.output["format"] = "csv"
@@ -62,16 +64,20 @@ def cmd_run(args) -> int:
 
 
 def cmd_export_ssp(args) -> int:
+    from .cliargs import output_file
     from .runner import load_scenario
     from .ssp import export_ssp
+    output_file(args.out, "--out")
     out = export_ssp(load_scenario(Path(args.scenario), args.set), Path(args.out))
     print(f"wrote {out}")
     return EXIT_OK
 
 
 def cmd_sweep(args) -> int:
+    from .cliargs import output_folder
     from .sweep import run_sweep
     out = Path(args.out) if args.out else Path("runs") / Path(args.sweep).stem
+    output_folder(out)
     rows, failed = run_sweep(Path(args.sweep), out, args.jobs,
                              progress=None if args.quiet else _progress_bar(Path(args.sweep).stem, unit="run", delay=0),
                              executor=args.executor, address=args.address)
@@ -81,7 +87,9 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_compare(args) -> int:
+    from .cliargs import output_file
     from .compare import compare, markdown, parse_tolerances, plot, read_table
+    output_file(args.plot, "--plot")
     select = dict(item.partition("=")[::2] for item in args.select)
     checks, problems = compare(read_table(Path(args.results)), read_table(Path(args.baseline)),
                                parse_tolerances(args.tol), args.on, select, where=args.baseline)
@@ -114,6 +122,12 @@ def cmd_rig_emulator(args) -> int:
         print(f"rig emulator: stopped after {emulator.runs} runs", file=sys.stderr)
     finally:
         emulator.close()
+    return EXIT_OK
+
+
+def cmd_schema(args) -> int:
+    from .schema import json_text, reference_markdown
+    print(reference_markdown() if args.markdown else json_text(), end="")
     return EXIT_OK
 
 
@@ -167,6 +181,7 @@ def cmd_fmus_info(args) -> int:
 
 
 def parser() -> argparse.ArgumentParser:
+    from .cliargs import positive_int
     p = argparse.ArgumentParser(prog="rths", description="Real-time hybrid simulation from FMI 2.0 co-simulation "
                                 "FMUs. Exit codes: 0 ok, 1 run failed or stopped early, 2 bad input, "
                                 "3 comparison outside tolerance, 130 interrupted.")
@@ -187,7 +202,7 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--isolate", action="store_true", help=argparse.SUPPRESS)  # the default; kept for scripts
     r.add_argument("--realtime", action="store_true",
                    help="pace the steps to the wall clock (absolute deadlines); timing statistics in run.json")
-    r.add_argument("--max-misses", type=int, default=10, metavar="N",
+    r.add_argument("--max-misses", type=positive_int, default=10, metavar="N",
                    help="with --realtime: stop after N consecutive missed deadlines (default 10)")
     r.set_defaults(func=cmd_run)
     ex = sub.add_parser("export-ssp", help="write a scenario's system as an SSP 1.0 package (excitations as FMUs)")
@@ -198,7 +213,7 @@ def parser() -> argparse.ArgumentParser:
     sw = sub.add_parser("sweep", help="run a matrix of benchmark runs and tabulate J1-J9")
     sw.add_argument("sweep", help="sweep YAML file")
     sw.add_argument("--out", help="sweep folder (default: runs/<sweep name>); finished runs are not run again")
-    sw.add_argument("--jobs", type=int, help="worker processes (default: the number of cores)")
+    sw.add_argument("--jobs", type=positive_int, help="worker processes (default: the number of cores)")
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
     sw.add_argument("--executor", choices=("local", "dask"), default="local",
                     help="local process pool (default) or a dask.distributed cluster")
@@ -215,6 +230,10 @@ def parser() -> argparse.ArgumentParser:
                     help="compare only rows (of both tables) with this coordinate value (repeatable)")
     cp.add_argument("--plot", metavar="PNG", help="also plot value against baseline for every criterion")
     cp.set_defaults(func=cmd_compare)
+    sc = sub.add_parser("schema", help="print the JSON Schema of scenario files (for editors: the YAML language "
+                        "server checks and completes a scenario as you type)")
+    sc.add_argument("--markdown", action="store_true", help="print the scenario reference as Markdown instead")
+    sc.set_defaults(func=cmd_schema)
     rig = sub.add_parser("rig-emulator", help="serve a virtual plant behind the rig_bridge UDP protocol")
     rig.add_argument("--port", type=int, default=47000, help="UDP port (default 47000; 0 picks a free one)")
     rig.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
@@ -245,7 +264,7 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     from .excitation import ExcitationError
-    from .scenario import ScenarioError
+    from .errors import ScenarioError
     from fmus.build import BuildError
     from fmus.model import ModelError
     args = parser().parse_args(argv)

@@ -9,11 +9,12 @@ for a group: the results' perturbed rows with the same other coordinates are com
 from __future__ import annotations
 
 import csv
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
 from .benchmark.criteria import NAMES
-from .scenario import ScenarioError
+from .errors import ScenarioError
 
 NON_COORDINATES = {"status", "reason"}
 
@@ -40,6 +41,8 @@ def read_table(path: Path) -> list[dict]:
         raise ScenarioError([f"{path}: cannot read the criteria table ({e})"]) from None
     if not rows:
         raise ScenarioError([f"{path}: the criteria table has no rows"])
+    if not any(c.partition("_")[0] in NAMES for c in rows[0]):
+        raise ScenarioError([f"{path}: not a criteria table (no J1..J9 columns; has {', '.join(rows[0])})"])
     return rows
 
 
@@ -53,8 +56,11 @@ def parse_tolerances(text: str | None) -> dict[str, float]:
             if not eq or (key not in NAMES and key != "all"):
                 raise ValueError
             out[key] = float(value)
+            if not math.isfinite(out[key]) or out[key] < 0:
+                raise ValueError
         except ValueError:
-            raise ScenarioError([f"--tol {item!r}: expected J1..J9 or all = a number, e.g. J2=0.03"]) from None
+            raise ScenarioError([f"--tol {item!r}: expected J1..J9 or all = a non-negative number, "
+                                 f"e.g. J2=0.03"]) from None
     return out
 
 

@@ -2,8 +2,8 @@
 
 Every excitation is multiplied by one ``scale`` (0.4 in the benchmark). The slope at t_k is what the master
 passes as the input derivative: the segment's slope for a piecewise-linear record (reproduced exactly inside
-a step), the analytic derivative for a chirp or a spline. ``KINDS`` lists every kind with its parameters;
-the scenario loader validates against it. Random excitations draw from ``numpy.random.default_rng(seed)``.
+a step), the analytic derivative for a chirp or a spline. ``KINDS`` lists every kind with its parameters'
+types and ranges; the scenario loader and the JSON Schema read them from there. Random excitations draw from ``numpy.random.default_rng(seed)``.
 """
 
 from __future__ import annotations
@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from .schema_types import Choice, Mapping, Number, Text
 
 
 class ExcitationError(ValueError):
@@ -185,22 +187,65 @@ def _piecewise_linear(t_samples: np.ndarray, samples: np.ndarray, t_grid: np.nda
     return values, slopes
 
 
-# kind -> (function, required numeric parameters, optional numeric parameters, integer parameters)
-KINDS = {
-    "record": (record, set(), {"scale"}, set()),
-    "chirp": (chirp, {"f1", "f2", "T"}, {"scale"}, set()),
-    "white_noise": (white_noise, {"power", "seed"}, {"sample_time", "cutoff", "scale", "duration"}, {"seed"}),
-    "kanai_tajimi": (kanai_tajimi, {"omega_g", "zeta_g", "peak", "duration", "seed"}, {"rise", "plateau", "scale"},
-                     {"seed"}),
-    "trajectory": (tracking_trajectory, {"power", "seed", "duration"}, {"sample_rate", "f_pass", "f_stop", "scale"},
-                   {"seed"}),
+@dataclass
+class Kind:
+    """An excitation kind: its function, the keys a scenario gives it (their types and ranges: the loader and
+    the JSON Schema read them from here), its channels, and how many samples it computes internally (the
+    loader refuses sizes that cannot run before computing any)."""
+    function: object
+    description: str
+    parameters: dict
+    required: tuple
+    channels: tuple = ("",)  # several: referenced as name.channel
+    samples: object = None   # (params, stop_time, tau) -> internal samples beyond the step grid
+
+    def schema(self, name: str) -> Mapping:
+        return Mapping(description=self.description, noun=f"a{'n' if name[0] in 'aeiou' else ''} {name}",
+                       fields={"type": Choice(options=(name,)), **self.parameters}, required=self.required)
+
+
+def _positive(description: str, **more) -> Number:
+    return Number(description=description, exclusive_minimum=0, **more)
+
+
+SCALE = Number(description="factor applied to every value (the benchmark scales its records by 0.4)", default=1.0)
+SEED = Number(description="seed of numpy.random.default_rng", integer=True, minimum=0)
+KINDS = {  # adding a kind: its function above and one entry here (see docs/extending.md)
+    "record": Kind(record, "a recorded ground acceleration (m/s^2), linear between samples", {
+        "file": Text(description="CSV (header line, then time,value), PEER NGA .AT2 (in g) or a 2xN .mat; "
+                                 "relative to the scenario file", meaning="a path to a record file"),
+        "scale": SCALE}, ("file",)),
+    "chirp": Kind(chirp, "sin(2 pi (f1 t + (f2 - f1) t^2 / (2 T))), the Simulink Chirp Signal block", {
+        "f1": Number(description="initial frequency (Hz)", minimum=0), "f2": Number(description="frequency at T (Hz)",
+                                                                                  minimum=0),
+        "T": _positive("time at which the frequency reaches f2 (s); the natural duration"), "scale": SCALE},
+        ("f1", "f2", "T")),
+    "white_noise": Kind(white_noise, "band-limited white noise as Simulink makes it", {
+        "power": _positive("noise power (PSD height)"), "seed": SEED,
+        "sample_time": _positive("sample time (s), default tau"),
+        "cutoff": _positive("optional Butterworth low-pass cut-off (Hz); the samples are then joined linearly"),
+        "scale": SCALE, "duration": _positive("natural duration (s)")}, ("power", "seed"),
+        samples=lambda p, stop, tau: stop / p.get("sample_time", tau)),
+    "kanai_tajimi": Kind(kanai_tajimi, "synthetic ground acceleration: white noise through the Kanai-Tajimi filter", {
+        "omega_g": _positive("ground frequency (rad/s)"), "zeta_g": _positive("ground damping ratio"),
+        "peak": _positive("peak |acceleration| (m/s^2)"), "duration": _positive("duration (s)"), "seed": SEED,
+        "rise": _positive("envelope rise time (s), default 0.1 duration"),
+        "plateau": Number(description="envelope plateau (s), default 0.4 duration", minimum=0), "scale": SCALE},
+        ("omega_g", "zeta_g", "peak", "duration", "seed")),
+    "trajectory": Kind(tracking_trajectory, "a designated motion x_d, v_d, a_d: filtered white noise and a cubic "
+                       "spline (channels name.x_d, name.v_d, name.a_d)", {
+        "power": _positive("noise power (m^2 s)"), "seed": SEED, "duration": _positive("duration (s)"),
+        "sample_rate": _positive("noise sample rate (Hz)", default=1024.0),
+        "f_pass": _positive("pass-band edge (Hz)", default=3.0), "f_stop": _positive("stop-band edge (Hz)", default=6.0),
+        "scale": SCALE}, ("power", "seed", "duration"), channels=("x_d", "v_d", "a_d"),
+        samples=lambda p, stop, tau: max(p["duration"], stop) * p.get("sample_rate", 1024.0)),
 }
-CHANNELS = {"trajectory": ("x_d", "v_d", "a_d")}  # kinds with several signals: referenced as name.channel
+CHANNELS = {name: kind.channels for name, kind in KINDS.items() if kind.channels != ("",)}
 
 
 def generate(kind: str, t_grid: np.ndarray, params: dict) -> dict[str, Signal]:
     """channel -> signal ("" for a single-signal excitation)."""
-    out = KINDS[kind][0](t_grid, **params)
+    out = KINDS[kind].function(t_grid, **params)
     return out.channels if isinstance(out, Trajectory) else {"": out}
 
 

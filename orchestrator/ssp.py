@@ -126,57 +126,100 @@ def _ssd(scenario, components, connections, renamed) -> str:
     return "\n".join(lines)
 
 
-def _annotation(element) -> dict:
+def _annotation(element, path: Path) -> dict:
+    from .errors import ScenarioError
     node = element.find(f"./ssd:Annotations/ssc:Annotation[@type='{RTHS}']", NS) if element is not None else None
-    return json.loads(node.text) if node is not None and node.text else {}
+    try:
+        data = json.loads(node.text) if node is not None and node.text else {}
+    except ValueError:
+        data = None
+    if not isinstance(data, dict):
+        raise ScenarioError([f"{path}: SystemStructure.ssd: an {RTHS} annotation is not a JSON object"])
+    return data
+
+
+def _parameter(p, path: Path):
+    """An ssv:Parameter's value, or one line naming it."""
+    from .errors import ScenarioError
+    value = next(iter(p), None)
+    kind, text = (value.tag.split("}")[-1], value.get("value")) if value is not None else (None, None)
+    try:
+        if kind == "Boolean" and text in ("true", "false"):
+            return text == "true"
+        if kind in ("Integer", "Real"):
+            return int(text) if kind == "Integer" else float(text)
+    except (TypeError, ValueError):
+        pass
+    raise ScenarioError([f"{path}: parameter {p.get('name')!r}: expected an ssv:Real, ssv:Integer or ssv:Boolean "
+                         f"with a value, got {kind} {text!r}"])
 
 
 def import_ssp(path: Path) -> dict:
-    """A scenario (mapping) from an .ssp: its FMUs extracted beside it in <name>.ssp.d/."""
-    from .scenario import ScenarioError
+    """A scenario (mapping) from an .ssp. The package is read and checked in memory first; only then are its
+    FMUs extracted, into <name>.ssp.d/ beside it (nothing is written for a package with a problem)."""
+    from .errors import ScenarioError
     path = Path(path)
     folder = path.with_name(path.name + ".d")
     try:
         with zipfile.ZipFile(path) as z:
-            shutil.rmtree(folder, ignore_errors=True)
-            z.extractall(folder)
-        root = ET.parse(folder / "SystemStructure.ssd").getroot()
-    except (OSError, zipfile.BadZipFile, ET.ParseError) as e:
+            names = set(z.namelist())
+            root = ET.fromstring(z.read("SystemStructure.ssd"))
+    except (OSError, KeyError, zipfile.BadZipFile, ET.ParseError) as e:
         raise ScenarioError([f"{path}: not a readable SSP ({e})"]) from None
     system = root.find("ssd:System", NS)
     if system is None:
         raise ScenarioError([f"{path}: SystemStructure.ssd has no System"])
-    settings = _annotation(root.find("ssd:DefaultExperiment", NS))
+    experiment = root.find("ssd:DefaultExperiment", NS)
+    settings = _annotation(experiment, path)
     fmus = {}
     for comp in system.iterfind("./ssd:Elements/ssd:Component", NS):
-        parameters = {}
-        for p in comp.iterfind(".//ssv:Parameter", NS):
-            value = next(iter(p))
-            kind, text = value.tag.split("}")[-1], value.get("value")
-            parameters[p.get("name")] = text == "true" if kind == "Boolean" else int(text) if kind == "Integer" \
-                else float(text)
-        entry = {"fmu": str(folder / comp.get("source")), "parameters": parameters}
-        rate = _annotation(comp).get("rate")
+        source, name = comp.get("source"), comp.get("name")
+        if not name or source not in names:
+            raise ScenarioError([f"{path}: component {name!r}: its source {source!r} is not in the package"])
+        entry = {"fmu": str(folder / source),
+                 "parameters": {p.get("name"): _parameter(p, path) for p in comp.iterfind(".//ssv:Parameter", NS)}}
+        rate = _annotation(comp, path).get("rate")
         if rate:
             entry["rate"] = rate
-        fmus[comp.get("name")] = entry
+        fmus[name] = entry
     connections = []
     for c in system.iterfind("./ssd:Connections/ssd:Connection", NS):
         conn = {"from": f"{c.get('startElement')}.{c.get('startConnector')}",
                 "to": f"{c.get('endElement')}.{c.get('endConnector')}"}
-        coupling = _annotation(c).get("coupling")
+        coupling = _annotation(c, path).get("coupling")
         if coupling:
             conn["coupling"] = coupling
         connections.append(conn)
-    experiment = root.find("ssd:DefaultExperiment", NS)
+    try:
+        stop = float(experiment.get("stopTime")) if experiment is not None and experiment.get("stopTime") else None
+    except ValueError:
+        raise ScenarioError([f"{path}: DefaultExperiment stopTime {experiment.get('stopTime')!r} is not a number"]) \
+            from None
     scenario = {"description": root.get("name", ""), "fmus": fmus, "connections": connections,
-                "stop_time": settings.get("stop_time", float(experiment.get("stopTime")) if experiment is not None
-                                          and experiment.get("stopTime") else None),
-                "provenance": {"ssp": str(path)}}
+                "stop_time": settings.get("stop_time", stop), "provenance": {"ssp": str(path)}}
     for key in ("tau", "log", "evaluation", "interlocks", "output"):
         if settings.get(key) is not None:
             scenario[key] = settings[key]
     if not scenario.get("log"):  # a package from another tool: log every connected output
         scenario["log"] = {"signals": sorted({c["from"] for c in connections})}
+    if not isinstance(scenario.get("interlocks", []), list) or \
+            not all(isinstance(i, dict) for i in scenario.get("interlocks", [])):
+        raise ScenarioError([f"{path}: the {RTHS} annotation's interlocks: expected a list of mappings"])
     scenario["interlocks"] = [{k: v for k, v in i.items() if v is not None} for i in scenario.get("interlocks", [])]
+    _extract(path, folder)
     return scenario
+
+
+def _extract(path: Path, folder: Path) -> None:
+    """The package's files into ``folder``, replacing an earlier extraction whole (a .part folder renamed)."""
+    from .errors import ScenarioError
+    part = folder.with_name(folder.name + ".part")
+    try:
+        shutil.rmtree(part, ignore_errors=True)
+        with zipfile.ZipFile(path) as z:
+            z.extractall(part)
+        shutil.rmtree(folder, ignore_errors=True)
+        part.rename(folder)
+    except OSError as e:
+        shutil.rmtree(part, ignore_errors=True)
+        raise ScenarioError([f"{path}: cannot extract the package into {folder} ({e.strerror})"]) from None

@@ -17,6 +17,7 @@ are rewritten as runs finish, so an interrupted sweep keeps everything it finish
 
 from __future__ import annotations
 
+import copy
 import csv
 import itertools
 import json
@@ -26,10 +27,9 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 
 from .benchmark.criteria import NAMES
-from .benchmark.expand import KEYS as BENCHMARK_KEYS
-from .scenario import ScenarioError, _suggest, read_yaml
+from .errors import ScenarioError
+from .yamlio import read_yaml
 
-SWEEP_KEYS = {"description", "benchmark", "scenario", "matrix", "perturbations"}
 CHOICES = ("estimated", "measured", "true")
 DEFAULT_LOG_EVERY = 16  # sweeps store decimated histories; criteria are computed at full rate
 
@@ -39,57 +39,59 @@ def criteria_columns() -> list[str]:
 
 
 def load_sweep(path: Path) -> tuple[list[str], list[dict]]:
-    """(coordinate names, runs); each run is {"coords": {...}, "scenario": {...}}. Problems: one line each."""
+    """(coordinate names, runs); each run is {"coords": {...}, "scenario": {...}}. Every run of the matrix is
+    checked (types, ranges, combinations the benchmark refuses) before any starts. Problems: one line each."""
+    from .schema import SWEEP
     data = read_yaml(path)
-    problems = [f"{path}: {k}: unknown key{_suggest(k, SWEEP_KEYS)}" for k in data if k not in SWEEP_KEYS]
-    blocks = data.get("matrix")
-    blocks = [blocks] if isinstance(blocks, dict) else blocks
-    if not isinstance(blocks, list) or not blocks or not all(isinstance(b, dict) and b for b in blocks):
-        raise ScenarioError(problems + [f"{path}: matrix: expected a mapping coordinate: [values] (or a list of them)"])
+    problems: list[str] = []
+    SWEEP.check(data, "", problems)
+    if problems:
+        raise ScenarioError([f"{path}: {p}" for p in problems])
+    blocks = data["matrix"] if isinstance(data["matrix"], list) else [data["matrix"]]
     fixed = data.get("benchmark") or {}
     shared = data.get("scenario") or {}
-    drawn = _perturbation_seeds(data.get("perturbations"), path, problems)
+    drawn = _perturbation_seeds(data.get("perturbations"))
     if drawn is not None:  # Monte Carlo: every block's plants are the nominal one (if listed) and the drawn ones
         blocks = [dict(b, plant=[p for p in b.get("plant", []) if p == "nominal"] + drawn) for b in blocks]
-    names: list[str] = []
+    names: list[str] = list(dict.fromkeys(k for block in blocks for k in block))
     runs: list[dict] = []
-    for b, block in enumerate(blocks):
-        for key, values in block.items():
-            if key not in BENCHMARK_KEYS:
-                problems.append(f"{path}: matrix[{b}].{key}: not a benchmark key{_suggest(key, BENCHMARK_KEYS)}")
-            if not isinstance(values, list) or not values:
-                problems.append(f"{path}: matrix[{b}].{key}: expected a non-empty list of values")
-            if key not in names:
-                names.append(key)
-        if problems:
-            continue
+    for block in blocks:
         for combo in itertools.product(*block.values()):
             coords = {**dict(zip(block, combo)), **{k: v for k, v in fixed.items() if k not in block
                                                      and isinstance(v, (str, int, float))}}
             bench = {**fixed, **{k: _benchmark_value(k, v) for k, v in coords.items()}}
-            scenario = {**shared, "benchmark": bench}
+            scenario = {**copy.deepcopy(shared), "benchmark": bench}
             scenario.setdefault("log", {}).setdefault("every", DEFAULT_LOG_EVERY)
             runs.append({"coords": coords, "scenario": scenario})
     names += [k for k, v in fixed.items() if k not in names and isinstance(v, (str, int, float))]
-    if problems:
-        raise ScenarioError(problems)
-    if not runs:
-        raise ScenarioError([f"{path}: matrix: the matrix is empty"])
     ids = [run_id(r["coords"]) for r in runs]
     if len(set(ids)) != len(ids):
         dup = sorted({i for i in ids if ids.count(i) > 1})[0]
         raise ScenarioError([f"{path}: matrix: run {dup} appears twice (blocks overlap)"])
+    _check_runs(path, runs)
     return names, runs
 
 
-def _perturbation_seeds(spec, path, problems: list[str]) -> list[int] | None:
+def _check_runs(path: Path, runs: list[dict]) -> None:
+    """Each run's scenario, expanded and checked against the schema (not its FMUs: that is each run's own
+    load); the first problem of each distinct kind is reported with the run that has it."""
+    from .scenario import SCENARIO, resolve
+    problems: dict[str, str] = {}
+    for r in runs:
+        lines: list[str] = []
+        try:
+            SCENARIO.check(resolve(r["scenario"], (), path), "", lines)
+        except ScenarioError as e:
+            lines = [p.split(": ", 1)[1] if p.startswith(f"{path}: ") else p for p in e.problems]
+        for line in lines:
+            problems.setdefault(line, f"{path}: run {run_id(r['coords'])}: {line}")
+    if problems:
+        raise ScenarioError(list(problems.values()))
+
+
+def _perturbation_seeds(spec) -> list[int] | None:
     """perturbations: {count: N, seed: S} -> N perturbation seeds drawn from numpy's SeedSequence(S)."""
     if spec is None:
-        return None
-    if not (isinstance(spec, dict) and set(spec) == {"count", "seed"} and all(
-            isinstance(spec[k], int) and not isinstance(spec[k], bool) and spec[k] >= (1 if k == "count" else 0)
-            for k in spec)):
-        problems.append(f"{path}: perturbations: expected {{count: N >= 1, seed: S >= 0}}, got {spec!r}")
         return None
     import numpy as np
     return [int(x) for x in np.random.SeedSequence(spec["seed"]).generate_state(spec["count"], dtype=np.uint32)]

@@ -80,7 +80,7 @@ CASES = [  # id, scenario text builder, extra CLI arguments, the phrase the one 
     ("zero_tau", set_key("tau", 0), [], "tau: expected a positive number"),
     ("tau_not_a_number", set_key("tau", "fast"), [], "tau: expected a positive number"),
     ("stop_below_one_step", set_key("stop_time", 1e-6), [], "stop_time: expected at least one step"),
-    ("stop_negative", set_key("stop_time", -5), [], "stop_time: expected at least one step"),
+    ("stop_negative", set_key("stop_time", -5), [], "stop_time: expected a positive number"),
     ("record_missing", set_key("excitations.ground", {"type": "record", "file": "nowhere.csv"}), [],
      "record file not found"),
     ("record_unreadable", with_record("binary.csv", b"\xff\xfe\x00\x01" * 50), [], "cannot read the record"),
@@ -114,7 +114,7 @@ CASES = [  # id, scenario text builder, extra CLI arguments, the phrase the one 
      "algebraic loop"),
     ("unit_mismatch", connect(**{"controller.v": {"from": "plant.x", "to": "controller.v"}}), [], "unit m into unit m/s"),
     ("coupling_unknown", connect(**{"plant.u": {"from": "controller.u", "to": "plant.u", "coupling": "exactly"}}),
-     [], "is not one of"),
+     [], "expected one of hold, extrapolate, exact, got 'exactly' (did you mean 'exact'?)"),
     ("coupling_exact_without_derivatives", connect(**{"plant.u": {"from": "controller.u", "to": "plant.u",
                                                                   "coupling": "exact"}}), [],
      "provides no output derivatives"),
@@ -123,17 +123,17 @@ CASES = [  # id, scenario text builder, extra CLI arguments, the phrase the one 
     ("boolean_parameter", set_key("fmus.controller.parameters.online_bounds", 3), [], "is Boolean; got 3"),
     ("unknown_parameter", set_key("fmus.controller.parameters.lamda", 100), [], "did you mean 'lambda'"),
     ("parameter_list_of_text", set_key("fmus.controller.parameters.alpha_hat0", ["a", "b"]), [],
-     "expected a number or a (nested) list of numbers"),
+     "expected a number, true or false, a text or a (nested) list of numbers"),
     ("log_unknown", set_key("log.signals", ["plant.xx"]), [], "has no variable 'xx'"),
     ("log_every", set_key("log.every", 0), [], "log.every: expected a positive integer"),
     ("rate", set_key("fmus.plant.rate", 1.5), [], "rate: expected a positive integer"),
     ("interlock_action", set_key("interlocks", [{"signal": "plant.x", "limit": 1, "action": "stop"}]), [],
      "expected abort or warn"),
     ("tracking", set_key("evaluation.tracking.displacement", ["plant.x"]), [], "evaluation.tracking"),
-    ("output_format", set_key("output.format", "xlsx"), [], "expected parquet or csv"),
+    ("output_format", set_key("output.format", "xlsx"), [], "expected one of parquet, csv, mat"),
     ("extends_missing", lambda tmp: "extends: nowhere.yaml\n", [], "extends: file not found"),
-    ("benchmark_key", lambda tmp: "benchmark: {cas: 4}\n", [], "unknown keys"),
-    ("benchmark_case", lambda tmp: "benchmark: {case: 9}\n", [], "is not one of"),
+    ("benchmark_key", lambda tmp: "benchmark: {cas: 4}\n", [], "benchmark.cas: unknown key (did you mean 'case'?)"),
+    ("benchmark_case", lambda tmp: "benchmark: {case: 9}\n", [], "expected one of 1, 2, 3, 4, got 9"),
     ("set_malformed", edit(lambda d, t: None), ["--set", "stop_time"], "expected dotted.path=value"),
     ("set_bad_index", edit(lambda d, t: None), ["--set", "connections.99.coupling=hold"], "is not an index"),
 ]
@@ -179,7 +179,7 @@ def test_a_valid_run_in_a_path_with_spaces_and_non_ascii(tmp_path):
 
 
 @pytest.mark.parametrize("sweep, phrase", [
-    ("matrix: {}\n", "expected a mapping coordinate"),
+    ("matrix: {}\n", "matrix: expected a mapping"),
     ("matrix: {case: []}\n", "non-empty list"),
     ("matrx: {case: [4]}\n", "did you mean 'matrix'"),
 ])

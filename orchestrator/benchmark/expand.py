@@ -23,6 +23,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from ..timebase import TAU
 from .building_cases import BUILDING_CASES
 from .perturbation import draw
 
@@ -78,7 +79,7 @@ def excitation_entry(name_or_spec) -> dict:
                          f"{list(RECORDS) + list(CHIRPS)} or a mapping such as {{type: record, file: ...}}")
 
 
-def expand(spec: dict) -> dict:
+def expand(spec: dict, tau: float = TAU) -> dict:
     unknown = set(spec) - KEYS
     if unknown:
         raise BenchmarkError(f"benchmark: unknown keys {sorted(unknown)} (known: {sorted(KEYS)})")
@@ -127,8 +128,8 @@ def expand(spec: dict) -> dict:
     if inner_rate > 1:
         for name in ("plant", "controller"):
             fmus[name]["rate"] = inner_rate
-        if controller == "pi_p":  # a discrete controller: its sample time is its exchange step
-            controller_entry["parameters"] = {"sample_time": 1.0 / 4096 / inner_rate}
+    if controller == "pi_p" and (inner_rate > 1 or tau != TAU):  # a discrete controller: its sample time is
+        controller_entry["parameters"] = {"sample_time": tau / inner_rate}  # its exchange step (default: TAU)
     designated = [("numerical_substructure.x_d", "controller.x_d")]
     if controller != "pi_p":
         designated += [("numerical_substructure.v_d", "controller.v_d"), ("numerical_substructure.a_d", "controller.a_d")]

@@ -1,0 +1,47 @@
+"""The benchmark's compact block and the sweep matrices over it: their keys, types and ranges. The generic
+loader checks a ``benchmark:`` block against ``BENCHMARK`` before ``expand`` turns it into an explicit
+scenario, and every block of a sweep's ``matrix`` against ``MATRIX_BLOCK`` before the first run starts."""
+
+from __future__ import annotations
+
+from ..excitation import KINDS
+from ..schema_types import Choice, ListOf, Mapping, Number, OneOf, Tagged, Text
+from .building_cases import BUILDING_CASES
+from .expand import CHIRPS, COMMAND_COUPLINGS, CONFIGURATIONS, CONTROLLERS, RECORDS, STRUCTURES
+
+SEED = Number(description="perturbation seed: the plant's parameters drawn from the benchmark's distributions",
+              integer=True, minimum=0)
+FIELDS = {
+    "structure": Choice(description="the reference structure", options=tuple(STRUCTURES),
+                        default="damaged_with_damper"),
+    "case": Choice(description="partitioning (building) case", options=tuple(BUILDING_CASES), default=4),
+    "excitation": OneOf(description="ground motion: a built-in record or chirp, or an excitation entry",
+                        alternatives=(Choice(options=tuple(RECORDS) + tuple(CHIRPS)),
+                                      Tagged(variants={k: v.schema(k) for k, v in KINDS.items()})),
+                        default="chirp_0.1_40"),
+    "plant": OneOf(description="the nominal plant or a perturbed one", default="nominal", alternatives=(
+        Choice(options=("nominal",)), SEED, Mapping(fields={"perturbation_seed": SEED}, required=("perturbation_seed",),
+                                                   mergeable=False))),
+    "controller": Choice(description="adaptive_smc (the seed method), smc (V-SMC) or pi_p (the benchmark's sample "
+                         "controller)", options=CONTROLLERS, default="adaptive_smc"),
+    "configuration": Choice(description="controller and damper settings: paper, or paper_calibrated (calibrated to "
+                            "the published tables)", options=tuple(CONFIGURATIONS), default="paper"),
+    "noise_seeds": Mapping(description="seeds of the plant's measurement noise", mergeable=False,
+                           fields={"x": Number(integer=True, minimum=0, description="displacement noise seed"),
+                                   "F": Number(integer=True, minimum=0, description="force noise seed")},
+                           required=("x", "F"), default={"x": 1, "F": 2}),
+    "command_coupling": Choice(description="u: the plant filters the adjusted command; u_held: u held over each "
+                               "step; y_gc_held: the actuator command, held (a D/A; pi_p's only choice)",
+                               options=COMMAND_COUPLINGS, default="u"),
+    "inner_rate": Number(description="controller and plant exchange N times per step of tau (multi-rate)",
+                         integer=True, minimum=1, default=1),
+    "damper_voltage": Number(description="MR damper voltage (V) of the plant and the reference structure alike",
+                             minimum=0, default=1.0),
+    "tune": Text(description="an identification result (rths identify) whose parameters the controller uses; "
+                             "relative to the scenario file", meaning="a path to an identification .json"),
+}
+BENCHMARK = Mapping(description="the compact benchmark block: expanded into FMUs, values, excitation and wiring "
+                    "(explicit sections of the file are merged over the expansion)", fields=FIELDS)
+MATRIX_BLOCK = Mapping(description="coordinate: [values]; the runs are the product of the values",
+                       fields={k: ListOf(item=t, min_items=1, description=t.description) for k, t in FIELDS.items()},
+                       min_items=1, mergeable=False)

@@ -1,0 +1,18 @@
+"""Bad input and "did you mean": a leaf module every other one may import."""
+
+from __future__ import annotations
+
+import difflib
+
+class ScenarioError(ValueError):
+    """Bad input; ``problems`` holds one line per problem."""
+
+    def __init__(self, problems: list[str]):
+        self.problems = problems
+        super().__init__("\n".join(problems))
+
+
+def suggest(key, known) -> str:
+    """" (did you mean 'x'?)" for the closest known name, or ""."""
+    close = difflib.get_close_matches(str(key), sorted(map(str, known)), n=1)
+    return f" (did you mean '{close[0]}'?)" if close else ""

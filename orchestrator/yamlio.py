@@ -1,0 +1,162 @@
+"""Reading scenario YAML safely: numbers as engineers write them, no duplicate keys, bounded size (no alias
+"billion laughs", no document that would take the machine's memory), ``extends`` and ``--set``."""
+
+from __future__ import annotations
+
+import copy
+import re
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .errors import ScenarioError
+
+MAX_FILE_BYTES = 16 << 20    # a scenario file is a few kB; a record belongs in its own file
+MAX_VALUES = 1_000_000       # values after aliases are expanded
+
+
+class _Loader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):
+    """YAML 1.1 reads 1e-9 (no dot) as a string; engineers write it everywhere: read it as the number."""
+
+
+def _mapping_without_duplicates(loader, node, deep=False):
+    keys = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in keys:
+            mark = key_node.start_mark
+            raise yaml.constructor.ConstructorError(None, None, f"duplicate key '{key}' (line {mark.line + 1})", mark)
+        keys.add(key)
+    return loader.construct_mapping(node, deep=deep)
+
+
+_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _mapping_without_duplicates)
+_Loader.add_implicit_resolver("tag:yaml.org,2002:float", re.compile(
+    r"^[-+]?(?:[0-9][0-9_]*\.[0-9_]*(?:[eE][-+]?[0-9]+)?|[0-9][0-9_]*[eE][-+]?[0-9]+|\.[0-9_]+(?:[eE][-+]?[0-9]+)?)$"),
+    list("-+0123456789."))
+
+
+def expanded_size(value: Any) -> int:
+    """How many values ``value`` holds once every alias is expanded (computed without expanding: shared
+    nodes are counted once and multiplied). Raises ValueError for a document that contains itself."""
+    sizes: dict[int, int | None] = {}
+    stack: list[tuple[Any, bool]] = [(value, False)]  # iterative: a deeply nested document is no problem
+    while stack:
+        node, children_done = stack.pop()
+        if not isinstance(node, (dict, list)):
+            continue
+        items = list(node.values()) if isinstance(node, dict) else node
+        if children_done:
+            sizes[id(node)] = 1 + sum(sizes.get(id(c), 1) if isinstance(c, (dict, list)) else 1 for c in items)
+            if sizes[id(node)] > MAX_VALUES:
+                return sizes[id(node)]
+            continue
+        if id(node) in sizes:
+            if sizes[id(node)] is None:
+                raise ValueError("the document contains itself (a recursive alias)")
+            continue
+        sizes[id(node)] = None
+        stack.append((node, True))
+        stack += [(c, False) for c in items if isinstance(c, (dict, list))]
+    return sizes.get(id(value), 1)
+
+
+def parse(text: str, where: str) -> Any:
+    """YAML text -> data, or one line naming ``where`` and the problem."""
+    try:
+        data = yaml.load(text, Loader=_Loader)
+        size = expanded_size(data)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        at = f" line {mark.line + 1}, column {mark.column + 1}:" if mark else ""
+        raise ScenarioError([f"{where}:{at} malformed YAML: {getattr(e, 'problem', None) or e}"]) from None
+    except (ValueError, RecursionError) as e:
+        raise ScenarioError([f"{where}: refused: {e if isinstance(e, ValueError) else 'nested too deeply'}"]) from None
+    if size > MAX_VALUES:
+        raise ScenarioError([f"{where}: refused: the document expands to more than {MAX_VALUES:,} values "
+                             f"(aliases repeating aliases?)"])
+    return data
+
+
+def apply_set(data: dict, assignment: str) -> None:
+    """``a.b.c=value``: set a value at a dotted path (list items by index), creating mappings as needed."""
+    path, eq, value = assignment.partition("=")
+    if not eq or not path:
+        raise ScenarioError([f"--set {assignment!r}: expected dotted.path=value"])
+    keys = path.split(".")
+    if not all(keys):
+        raise ScenarioError([f"--set {path}: an empty key in the dotted path"])
+    node: Any = data
+    for depth, key in enumerate(keys[:-1]):
+        if isinstance(node, list):
+            try:
+                node = node[int(key)]
+            except (ValueError, IndexError):
+                raise ScenarioError([f"--set {path}: '{key}' is not an index of the list at "
+                                     f"{'.'.join(keys[:depth]) or 'top'}"]) from None
+        else:
+            node = node.setdefault(key, {})
+        if not isinstance(node, (dict, list)):
+            raise ScenarioError([f"--set {path}: {'.'.join(keys[:depth + 1])} is a scalar"])
+    last = keys[-1]
+    parsed = parse(value, f"--set {path}") if value.strip() else ""
+    if isinstance(node, list):
+        try:
+            node[int(last)] = parsed
+        except (ValueError, IndexError):
+            raise ScenarioError([f"--set {path}: '{last}' is not an index of the list"]) from None
+    else:
+        node[last] = parsed
+
+
+def merge(base: dict, override: dict) -> dict:
+    """``override`` deep-merged over ``base`` (mappings merge, anything else replaces)."""
+    out = copy.deepcopy(base)
+    for key, value in override.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def read_file(path: Path) -> dict:
+    """One YAML file as a mapping (no ``extends`` resolved)."""
+    try:
+        if path.stat().st_size > MAX_FILE_BYTES:
+            raise ScenarioError([f"{path}: refused: {path.stat().st_size:,} bytes, more than a scenario's "
+                                 f"{MAX_FILE_BYTES:,}"])
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise ScenarioError([f"{path}: cannot read the scenario ({e.strerror if isinstance(e, OSError) else e})"]) \
+            from None
+    data = parse(text, str(path))
+    if not isinstance(data, dict):
+        raise ScenarioError([f"{path}: a scenario is a mapping of keys (tau, fmus, connections, ...)"])
+    return data
+
+
+def read_yaml(path: Path, _chain: tuple = ()) -> dict:
+    """A scenario file; ``extends: other.yaml`` starts from that file (deep-merged, this file wins), so
+    scenarios that differ in a few keys share the rest. Paths in a file are relative to that file."""
+    from .schema import upgrade
+    path = Path(path)
+    data = upgrade(read_file(path), str(path))
+    if "extends" not in data:
+        return data
+    extends = data.pop("extends")
+    if not isinstance(extends, str):
+        raise ScenarioError([f"{path}: extends: expected the path of a scenario file, got {extends!r}"])
+    base_path = (path.parent / extends).resolve()
+    if base_path in _chain:
+        raise ScenarioError([f"{path}: extends: {base_path} extends itself (through {', '.join(map(str, _chain))})"])
+    if not base_path.is_file():
+        raise ScenarioError([f"{path}: extends: file not found: {base_path}"])
+    base = read_yaml(base_path, _chain + (path.resolve(),))
+    for section, key in (("fmus", "fmu"), ("excitations", "file")):
+        entries = base.get(section)
+        for entry in (entries.values() if isinstance(entries, dict) else ()):
+            if isinstance(entry, dict) and isinstance(entry.get(key), str):
+                entry[key] = str((base_path.parent / entry[key]).resolve())
+    return merge(base, data)

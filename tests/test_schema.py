@@ -1,0 +1,138 @@
+"""The scenario schema: the JSON Schema generated from the loader's definitions, checked with the independent
+``jsonschema`` package against every shipped scenario, the documentation's examples and a set of bad
+documents (which the loader must refuse too); the committed schema and reference equal the generated ones."""
+
+import copy
+import json
+import re
+
+import jsonschema
+import pytest
+import yaml
+
+from conftest import REPO
+from orchestrator import schema
+from orchestrator.cli import main
+from orchestrator.runner import load_scenario as load
+from orchestrator.scenario import ScenarioError
+from orchestrator.yamlio import read_yaml
+
+VALIDATOR = jsonschema.Draft202012Validator(schema.json_schema())
+SCENARIOS = sorted((REPO / "scenarios").glob("*.yaml"))
+VDP = read_yaml(REPO / "scenarios" / "van_der_pol.yaml")
+
+
+def test_the_schema_is_a_valid_draft_2020_12_schema():
+    jsonschema.Draft202012Validator.check_schema(schema.json_schema())
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=[p.name for p in SCENARIOS])
+def test_every_shipped_scenario_validates_as_written(path):
+    errors = [e.message for e in VALIDATOR.iter_errors(yaml.safe_load(path.read_text()))]
+    assert errors == []
+
+
+def _yaml_blocks(text: str):
+    return re.findall(r"```yaml\n(.*?)```", text, re.S)
+
+
+def test_the_documentation_examples_validate():
+    """Every YAML example in docs/ is a valid scenario document; the README's examples that are YAML too."""
+    checked = 0
+    for md in [REPO / "README.md", *sorted((REPO / "docs").rglob("*.md"))]:
+        for block in _yaml_blocks(md.read_text()):
+            try:
+                document = yaml.safe_load(block)
+            except yaml.YAMLError:
+                assert md.name == "README.md", f"{md}: an example is not YAML"
+                continue
+            if isinstance(document, dict) and "matrix" not in document:
+                assert [e.message for e in VALIDATOR.iter_errors(document)] == [], (md, block)
+                checked += 1
+    assert checked >= 3
+
+
+BAD = [  # a document, and the key the problem is at
+    ({"tau": -1}, "tau"),
+    ({"tau": "fast"}, "tau"),
+    ({"stop_time": [1]}, "stop_time"),
+    ({"fmuss": {}}, "fmuss"),
+    ({"fmus": {"plant": {"model": "van_der_pol_plant", "rate": 0}}}, "fmus.plant.rate"),
+    ({"fmus": {"plant": {"model": "van_der_pol_plant", "rate": 1.5}}}, "fmus.plant.rate"),
+    ({"fmus": {"plant": {"model": 3}}}, "fmus.plant.model"),
+    ({"fmus": {"plant": {"model": "x", "paramters": {}}}}, "fmus.plant.paramters"),
+    ({"fmus": {"plant": {"model": "x", "parameters": {"M": [["a"]]}}}}, "fmus.plant.parameters.M"),
+    ({"fmus": {"plant": {"model": "x", "step": 0}}}, "fmus.plant.step"),
+    ({"fmus": {"plant": {"model": "x", "tolerance": -1e-6}}}, "fmus.plant.tolerance"),
+    ({"excitations": {"g": {"type": "chirp", "f1": 1, "f2": 2, "T": "long"}}}, "excitations.g.T"),
+    ({"excitations": {"g": {"type": "chirp", "f1": 1, "f2": 2, "T": 1, "phase": 0}}}, "excitations.g.phase"),
+    ({"excitations": {"g": {"type": "white_noise", "power": 1, "seed": -1}}}, "excitations.g.seed"),
+    ({"excitations": {"g": {"type": "kanai_tajimi", "omega_g": 0, "zeta_g": 0.3, "peak": 1, "duration": 5,
+                            "seed": 1}}}, "excitations.g.omega_g"),
+    ({"connections": [{"from": "a.y"}]}, "connections[0].to"),
+    ({"connections": [{"from": "a.y", "to": "b.u", "coupling": "exactly"}]}, "connections[0].coupling"),
+    ({"connections": [{"from": "a.y", "to": "b.u", "delay": "yes"}]}, "connections[0].delay"),
+    ({"connections": [{"from": "a.y", "to": "b.u", "units": "SI"}]}, "connections[0].units"),
+    ({"coupling_scheme": "newton"}, "coupling_scheme"),
+    ({"algebraic_loops": {"iterations": 0, "tolerance": 1e-9}}, "algebraic_loops.iterations"),
+    ({"log": {"every": 0}}, "log.every"),
+    ({"log": {"signals": "plant.x"}}, "log.signals"),
+    ({"evaluation": {"tracking": {"x": ["plant.x"]}}}, "evaluation.tracking.x"),
+    ({"interlocks": [{"signal": "plant.x", "limit": 0}]}, "interlocks[0].limit"),
+    ({"interlocks": [{"signal": "plant.x", "limit": 1, "action": "stop"}]}, "interlocks[0].action"),
+    ({"output": {"format": "xlsx"}}, "output.format"),
+    ({"output": {"precision": "float16"}}, "output.precision"),
+    ({"benchmark": {"case": 9}}, "benchmark.case"),
+    ({"benchmark": {"plant": [1]}}, "benchmark.plant"),
+    ({"benchmark": {"plant": {"perturbation_seed": -3}}}, "benchmark.plant.perturbation_seed"),
+    ({"benchmark": {"inner_rate": "2"}}, "benchmark.inner_rate"),
+    ({"benchmark": {"noise_seeds": 4}}, "benchmark.noise_seeds"),
+    ({"benchmark": {"damper_voltage": -1}}, "benchmark.damper_voltage"),
+    ({"version": 3}, "version"),
+]
+
+
+@pytest.mark.parametrize("document, key", BAD, ids=[k for _, k in BAD])
+def test_bad_documents_are_refused_by_the_json_schema_and_by_the_loader(document, key):
+    assert list(VALIDATOR.iter_errors(document)), "the JSON Schema accepts it"
+    with pytest.raises(ScenarioError, match=re.escape(f"{key}:")):
+        load(dict(copy.deepcopy(VDP), **document))
+
+
+def test_the_committed_schema_and_reference_are_the_generated_ones():
+    for path in (REPO / "docs" / "reference" / "scenario.schema.json", REPO / "orchestrator" / "scenario.schema.json"):
+        assert json.loads(path.read_text()) == schema.json_schema(), f"regenerate {path}: rths schema > {path}"
+    assert (REPO / "docs" / "reference" / "scenario.md").read_text() == schema.reference_markdown(), \
+        "regenerate: python -m orchestrator.schema --markdown > docs/reference/scenario.md"
+
+
+def test_the_reference_names_every_key_of_every_section():
+    text = schema.reference_markdown()
+    for key, kind in schema.SECTIONS.items():
+        assert f"| `{key}` |" in text
+        for sub in kind.children():
+            assert f"| `{key}.{sub}" in text
+
+
+def test_rths_schema_prints_it(capsys):
+    assert main(["schema"]) == 0
+    assert json.loads(capsys.readouterr().out) == schema.json_schema()
+    assert main(["schema", "--markdown"]) == 0
+    assert capsys.readouterr().out == schema.reference_markdown()
+
+
+def test_versions(tmp_path):
+    assert load(dict(copy.deepcopy(VDP), version=2)).data == load(copy.deepcopy(VDP)).data  # 1 and 2 read alike
+    with pytest.raises(ScenarioError, match="version: 7 is newer than this rths reads"):
+        load(dict(copy.deepcopy(VDP), version=7))
+    with pytest.raises(ScenarioError, match="version: expected a positive integer"):
+        load(dict(copy.deepcopy(VDP), version="two"))
+
+
+def test_a_renamed_key_says_what_to_write(monkeypatch):
+    """The renaming rule, on a rename of the current version (version 2 renames nothing of version 1)."""
+    monkeypatch.setitem(schema.RENAMED, schema.VERSION, {"stop": "stop_time"})
+    old = dict(copy.deepcopy(VDP), stop=1.0)
+    assert load(old).data["stop_time"] == 1.0  # a version-1 file is read in the new names
+    with pytest.raises(ScenarioError, match="stop: renamed to 'stop_time' in version 2: write stop_time"):
+        load(dict(old, version=schema.VERSION))
