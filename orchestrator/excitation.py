@@ -8,6 +8,7 @@ types and ranges; the scenario loader and the JSON Schema read them from there. 
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -38,12 +39,17 @@ def read_record(path: Path | str) -> tuple[np.ndarray, np.ndarray]:
             t, a = _read_at2(path)
         elif suffix == ".mat":
             from scipy.io import loadmat
-            data = [v for k, v in loadmat(path).items() if not k.startswith("__")]
+            try:
+                data = [v for k, v in loadmat(path).items() if not k.startswith("__")]
+            except Exception as exc:  # scipy raises several kinds for a file that is not a MATLAB file
+                raise ExcitationError(f"{path}: cannot read the record ({exc})") from None
             if not data or np.asarray(data[0]).shape[0] != 2:
                 raise ExcitationError(f"{path}: expected one 2xN matrix (time; acceleration)")
             t, a = np.asarray(data[0], dtype=float)
         else:
-            raw = np.genfromtxt(path, delimiter=",", skip_header=1, dtype=float)
+            with warnings.catch_warnings():  # an empty file: numpy warns, the check below says it in one line
+                warnings.simplefilter("ignore")
+                raw = np.genfromtxt(path, delimiter=",", skip_header=1, dtype=float)
             if raw.ndim == 1 and raw.size == 2:  # a single row
                 raw = raw[None, :]
             if raw.ndim != 2 or raw.shape[1] < 2:

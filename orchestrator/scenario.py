@@ -19,8 +19,9 @@ import numpy as np
 from . import excitation as exc, sections
 from .benchmark.expand import BenchmarkError, expand
 from .benchmark.schema import BENCHMARK
+from .check import check_system, variables_of
 from .errors import ScenarioError, suggest
-from .master import System
+from .master import System, Wiring, WiringError, load_fmus
 from .schema import SCENARIO, upgrade
 from .timebase import TAU
 from .yamlio import apply_set, merge, parse, read_yaml
@@ -175,7 +176,6 @@ def load(source: Path | str | dict, sets=(), builtin_fmu=None) -> Scenario:
     every = ctx.section("log", {}).get("every", 1)
     if problems:
         refuse(problems)
-    from .check import check_system, variables_of
     sections.array_shapes(ctx, fmu_files, variables_of)
     too_big = _sizes(exc_params, n_points, len(signals) + len(optional), tau, every)
     if problems or too_big:
@@ -201,7 +201,6 @@ def load(source: Path | str | dict, sets=(), builtin_fmu=None) -> Scenario:
     fmu_problems = check_system(system)  # every FMU against what the scenario asks of it, before anything runs
     if fmu_problems:
         refuse(fmu_problems)
-    from .master import Wiring, WiringError, load_fmus
     try:  # loops, doubly driven inputs, couplings the ends cannot do: before anything runs or is written
         wiring = Wiring(system, load_fmus(system))
     except WiringError as e:

@@ -80,7 +80,8 @@ SECTIONS = {
     "extends": Text(description="start from this scenario file (deep-merged, this file wins); relative to this "
                     "file", meaning="a path to a scenario file"),
     "description": Text(description="one line: what the scenario is"),
-    "tau": Number(description="communication step (s)", default=TAU, **POSITIVE),
+    "tau": Number(description="communication step (s); the default is 1/4096 s, the benchmark's", default=TAU,
+                  **POSITIVE),
     "stop_time": Number(description="end time (s), a multiple of tau; default: the longest excitation's natural "
                         "duration, rounded down to the step grid", **POSITIVE),
     "benchmark": BENCHMARK,
@@ -94,7 +95,7 @@ SECTIONS = {
     "connections": ListOf(description="every input of every FMU is connected or given a value", item=CONNECTION),
     "coupling_scheme": Choice(description="gauss_seidel: ordered by direct feedthrough; jacobi: every connection "
                               "delayed one step", options=("gauss_seidel", "jacobi"), default="gauss_seidel"),
-    "algebraic_loops": Mapping(description="fixed-point iteration of algebraic loops at each step", noun="it",
+    "algebraic_loops": Mapping(description="fixed-point iteration of algebraic loops at each step",
                                required=("iterations", "tolerance"), fields={
                                    "iterations": Number(description="at most this many per step", integer=True,
                                                         minimum=1),
@@ -129,7 +130,8 @@ SWEEP = Mapping(description="an rths sweep file", required=("matrix",), fields={
     "scenario": Mapping(description="scenario keys every run shares (merged over the expansion)", fields={
         k: t for k, t in SECTIONS.items() if k not in ("benchmark", "extends", "version")}),
     "matrix": OneOf(description="coordinate: [values] (a mapping), or a list of them (their union)",
-                    alternatives=(MATRIX_BLOCK, ListOf(item=MATRIX_BLOCK, min_items=1))),
+                    alternatives=(MATRIX_BLOCK, ListOf(item=MATRIX_BLOCK, min_items=1)),
+                    meaning="a mapping coordinate: [values], or a non-empty list of them"),
     "perturbations": Mapping(description="Monte Carlo: count plants drawn with seeds from SeedSequence(seed)",
                              mergeable=False, required=("count", "seed"), fields={
                                  "count": Number(integer=True, minimum=1, description="number of plants"),
@@ -140,7 +142,7 @@ SWEEP = Mapping(description="an rths sweep file", required=("matrix",), fields={
 def upgrade(data: dict, where: str) -> dict:
     """A file's data in the current version's names; a version this rths does not know, or a renamed key in a
     file of a newer version, is refused with what to change."""
-    version = data.get("version", 1)
+    version = 1 if data.get("version") is None else data["version"]
     if isinstance(version, bool) or not isinstance(version, int) or version < 1:
         raise ScenarioError([f"{where}: version: expected a positive integer (the current is {VERSION}), "
                              f"got {version!r}"])

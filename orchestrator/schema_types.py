@@ -214,10 +214,13 @@ class OneOf(Type):
             if not trial:
                 return
         # a mapping or a list was meant: its own detailed problems say more than "expected this or that"
-        shaped = [a for a in self.alternatives if isinstance(a, (Mapping, ListOf)) and
-                  isinstance(value, dict if isinstance(a, Mapping) else list)]
+        shaped = [a for a in self.alternatives if isinstance(a, (Mapping, Tagged, ListOf)) and
+                  isinstance(value, list if isinstance(a, ListOf) else dict)]
+        trial = []
         if len(shaped) == 1:
-            shaped[0].check(value, where, problems)
+            shaped[0].check(value, where, trial)
+        if trial and not all(line.startswith(f"{where}: ") for line in trial):
+            problems += trial  # a problem inside the mapping or list: said where it is
         else:
             problems.append(f"{where}: expected {self.expected()}, got {_show(value)}")
 
@@ -234,7 +237,7 @@ class Mapping(Type):
     required: tuple = ()
     values: Type | None = None
     min_items: int = 0
-    noun: str = "it"      # "a chirp needs T"
+    noun: str = ""        # "a chirp" needs T
     mergeable: bool = True
     key_meaning: str = "a name"
 
@@ -248,7 +251,7 @@ class Mapping(Type):
             return
         for key in self.required:
             if value.get(key) is None:
-                problems.append(f"{_join(where, key)}: {self.noun} needs {key}")
+                problems.append(f"{_join(where, key)}: " + (f"{self.noun} needs {key}" if self.noun else "missing: this key is required"))
         for key, item in value.items():
             kind = self.fields.get(key, self.values)
             if item is None and key in self.fields:
@@ -265,8 +268,8 @@ class Mapping(Type):
 
     def _json(self):
         out: dict = {"type": "object"}
-        if self.fields:
-            out["properties"] = {k: t.json() for k, t in self.fields.items()}
+        if self.fields:  # an empty key (null) is a key not given
+            out["properties"] = {k: _nullable(t.json()) for k, t in self.fields.items()}
         out["additionalProperties"] = self.values.json() if self.values is not None else False
         if self.required and not self.mergeable:
             out["required"] = list(self.required)
@@ -301,6 +304,14 @@ class Tagged(Type):
         return {"type": "object", "properties": {self.tag: {"enum": list(self.variants)}},
                 "allOf": [{"if": {"properties": {self.tag: {"const": k}}, "required": [self.tag]}, "then": v.json()}
                           for k, v in self.variants.items()]}
+
+
+def _nullable(schema: dict) -> dict:
+    if isinstance(schema.get("type"), str):
+        return dict(schema, type=[schema["type"], "null"])
+    if "enum" in schema:
+        return dict(schema, enum=schema["enum"] + [None])
+    return {"anyOf": [schema, {"type": "null"}]}
 
 
 def _join(where: str, key) -> str:

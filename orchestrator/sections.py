@@ -191,7 +191,8 @@ def sources_of(exc_params: dict) -> set[str]:
 
 def connections(ctx: Context) -> list[Connection]:
     fmu_names, exc_names = ctx.names("fmus"), ctx.names("excitations")
-    check_refs = not ({"fmus", "excitations"} & ctx.bad)  # whole sections with problems: names unknown
+    # whole sections with problems, or no FMU at all: the names are unknown (that is the one problem)
+    check_refs = not ({"fmus", "excitations"} & ctx.bad) and bool(fmu_names)
     # an excitation's signals follow from its type, even where its other keys have problems
     typed = {name: (e["type"], {}) for name, e in (ctx.data.get("excitations") or {}).items()
              if isinstance(e, dict) and e.get("type") in exc.KINDS and name not in fmu_names} if check_refs else {}
@@ -242,7 +243,7 @@ def interlocks(ctx: Context) -> list[tuple[Interlock, bool]]:
     for m, il in ctx.entries("interlocks"):
         refs = {key: ctx.rename(il.get(key)) for key in ("signal", "minus")}
         unknown = [key for key, ref in refs.items() if ref is not None and ref.partition(".")[0] not in fmu_names]
-        for key in unknown if "fmus" not in ctx.bad else ():
+        for key in unknown if "fmus" not in ctx.bad and fmu_names else ():
             ctx.problem(f"interlocks[{m}].{key}", f"expected fmu.variable of a known FMU, got {il[key]!r}")
         if not unknown:
             out.append((Interlock(refs["signal"], float(il["limit"]), il.get("action", "abort"), refs["minus"]),

@@ -28,6 +28,8 @@ from pathlib import Path
 
 from .benchmark.criteria import NAMES
 from .errors import ScenarioError
+from .scenario import resolve
+from .schema import SCENARIO, SWEEP
 from .yamlio import read_yaml
 
 CHOICES = ("estimated", "measured", "true")
@@ -41,7 +43,6 @@ def criteria_columns() -> list[str]:
 def load_sweep(path: Path) -> tuple[list[str], list[dict]]:
     """(coordinate names, runs); each run is {"coords": {...}, "scenario": {...}}. Every run of the matrix is
     checked (types, ranges, combinations the benchmark refuses) before any starts. Problems: one line each."""
-    from .schema import SWEEP
     data = read_yaml(path)
     problems: list[str] = []
     SWEEP.check(data, "", problems)
@@ -75,7 +76,6 @@ def load_sweep(path: Path) -> tuple[list[str], list[dict]]:
 def _check_runs(path: Path, runs: list[dict]) -> None:
     """Each run's scenario, expanded and checked against the schema (not its FMUs: that is each run's own
     load); the first problem of each distinct kind is reported with the run that has it."""
-    from .scenario import SCENARIO, resolve
     problems: dict[str, str] = {}
     for r in runs:
         lines: list[str] = []

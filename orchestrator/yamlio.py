@@ -11,6 +11,7 @@ from typing import Any
 import yaml
 
 from .errors import ScenarioError
+from .schema import upgrade
 
 MAX_FILE_BYTES = 16 << 20    # a scenario file is a few kB; a record belongs in its own file
 MAX_VALUES = 1_000_000       # values after aliases are expanded
@@ -140,7 +141,6 @@ def read_file(path: Path) -> dict:
 def read_yaml(path: Path, _chain: tuple = ()) -> dict:
     """A scenario file; ``extends: other.yaml`` starts from that file (deep-merged, this file wins), so
     scenarios that differ in a few keys share the rest. Paths in a file are relative to that file."""
-    from .schema import upgrade
     path = Path(path)
     data = upgrade(read_file(path), str(path))
     if "extends" not in data:

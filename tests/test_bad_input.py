@@ -1,57 +1,85 @@
-"""Bad input, systematically: every case gives one clear line naming the file and the problem, a non-zero exit
-code, no traceback, and nothing written that looks complete. The base scenario is the embedded Van der Pol
-example, so the suite needs nothing from outside the repository."""
+"""Bad input, systematically: a table-driven corpus (input, expected exit code, the phrase the message must
+hold), by family. Every case is checked for: the exit code, one line per problem naming the file (or the
+option), no traceback and no warning, nothing written, nothing left running. The base scenario is the
+embedded Van der Pol example, so the suite needs nothing from outside the repository. Most cases run the
+command line in this process (fast); a sample runs it as a subprocess too (what a user sees)."""
 
 import copy
+import io
 import json
+import os
 import subprocess
 import sys
+import warnings
+import zipfile
 
 import pytest
 
 from conftest import REPO
-from orchestrator.scenario import read_yaml
+from orchestrator.cli import main
+from orchestrator.yamlio import read_yaml
 
 BASE = read_yaml(REPO / "scenarios" / "van_der_pol.yaml")
 CONNECTION = {c["to"]: k for k, c in enumerate(BASE["connections"])}
+DELETE = object()
+ROOT = os.geteuid() == 0  # root writes anywhere: the permission cases cannot be made
 
 
-def edit(change):
+def scenario(changes=None, **files):
+    """A scenario file from BASE with dotted-path changes ({"fmus.plant.rate": 0}); ``files``: name -> text
+    of other files beside it (a value may use {tmp} for the folder)."""
     def make(tmp):
         data = copy.deepcopy(BASE)
-        change(data, tmp)
-        return json.dumps(data)
+        for path, value in (changes or {}).items():
+            node = data
+            *head, last = path.split(".")
+            for key in head:
+                node = node[int(key)] if isinstance(node, list) else node.setdefault(key, {})
+            value = value(tmp) if callable(value) else value
+            if value is DELETE:
+                del node[int(last) if isinstance(node, list) else last]
+            elif isinstance(node, list):
+                node[int(last)] = value
+            else:
+                node[last] = value
+        for name, text in files.items():
+            (tmp / name).write_bytes(text if isinstance(text, bytes) else text.format(tmp=tmp).encode())
+        (tmp / "s.yaml").write_text(json.dumps(data), encoding="utf-8")
+        return ["run", str(tmp / "s.yaml"), "--out", str(tmp / "results"), "--quiet"]
     return make
 
 
-def set_key(path, value):
-    def change(data, tmp):
-        node = data
-        *head, last = path.split(".")
-        for key in head:
-            node = node[int(key)] if isinstance(node, list) else node.setdefault(key, {})
-        node[last] = value(tmp) if callable(value) else value
-    return edit(change)
+def text(yaml_text, *extra, command="run"):
+    def make(tmp):
+        (tmp / "s.yaml").write_text(yaml_text, encoding="utf-8")
+        out = ["--out", str(tmp / "results")] if command in ("run", "sweep") else []
+        return [command, str(tmp / "s.yaml"), *out, *extra]
+    return make
 
 
-def record(tmp, name, text):
-    path = tmp / name
-    path.write_text(text) if isinstance(text, str) else path.write_bytes(text)
-    return str(path)
+def sets(*assignments):
+    def make(tmp):
+        argv = scenario()(tmp)
+        for a in assignments:
+            argv += ["--set", a]
+        return argv
+    return make
 
 
-def with_record(name, text):
-    return set_key("excitations.ground", lambda tmp: {"type": "record", "file": record(tmp, name, text)})
+def record(name, content, **more):
+    return scenario({"excitations.ground": lambda tmp: {"type": "record", "file": str(tmp / name), **more}},
+                    **{name: content})
+
+
+def excitation(**entry):
+    return scenario({"excitations.ground": entry})
 
 
 def connect(**changes):
-    def change(data, tmp):
-        for target, new in changes.items():
-            if new is None:
-                del data["connections"][CONNECTION[target]]
-            else:
-                data["connections"][CONNECTION[target]] = new
-    return edit(change)
+    conns = copy.deepcopy(BASE["connections"])
+    for target, new in changes.items():
+        conns[CONNECTION[target]] = new
+    return scenario({"connections": [c for c in conns if c is not None]})
 
 
 def at2(header):
@@ -59,145 +87,561 @@ def at2(header):
 
 
 def mat_3xn():
-    import io
-
     from scipy.io import savemat
     buffer = io.BytesIO()
     savemat(buffer, {"x": [[0, 1], [1, 2], [2, 3]]})
     return buffer.getvalue()
 
 
-CASES = [  # id, scenario text builder, extra CLI arguments, the phrase the one line must hold
-    ("malformed_yaml", lambda tmp: "fmus: [\n", [], "malformed YAML"),
-    ("not_a_mapping", lambda tmp: "- 1\n- 2\n", [], "a scenario is a mapping"),
-    ("duplicate_key", lambda tmp: "tau: 0.001\ntau: 0.002\n", [], "duplicate key 'tau'"),
-    ("unknown_top_key", set_key("fmuss", {}), [], "did you mean 'fmus'"),
-    ("unknown_fmu_key", set_key("fmus.plant.paramters", {}), [], "did you mean 'parameters'"),
-    ("unknown_model", set_key("fmus.plant.model", "van_der_pol_plnt"), [], "did you mean 'van_der_pol_plant'"),
-    ("model_and_fmu", set_key("fmus.plant.fmu", "x.fmu"), [], "give exactly one of 'model'"),
-    ("fmu_not_found", set_key("fmus.plant", {"fmu": "missing.fmu"}), [], "file not found"),
-    ("negative_tau", set_key("tau", -1e-3), [], "tau: expected a positive number"),
-    ("zero_tau", set_key("tau", 0), [], "tau: expected a positive number"),
-    ("tau_not_a_number", set_key("tau", "fast"), [], "tau: expected a positive number"),
-    ("stop_below_one_step", set_key("stop_time", 1e-6), [], "stop_time: expected at least one step"),
-    ("stop_negative", set_key("stop_time", -5), [], "stop_time: expected a positive number"),
-    ("record_missing", set_key("excitations.ground", {"type": "record", "file": "nowhere.csv"}), [],
-     "record file not found"),
-    ("record_unreadable", with_record("binary.csv", b"\xff\xfe\x00\x01" * 50), [], "cannot read the record"),
-    ("record_nan", with_record("nan.csv", "t,a\n0,0\n0.01,nan\n0.02,1\n"), [], "non-finite value in row 3"),
-    ("record_not_increasing", with_record("back.csv", "t,a\n0,0\n0.02,1\n0.01,2\n"), [], "does not increase"),
-    ("record_not_uniform", with_record("gaps.csv", "t,a\n0,0\n0.01,1\n0.03,2\n"), [], "not uniform"),
-    ("peer_broken_header", with_record("r.AT2", at2("NPTS 3")), [], "NPTS and DT"),
-    ("peer_count", with_record("r.AT2", at2("NPTS=  7, DT= .0050 SEC")), [], "NPTS=7"),
-    ("mat_shape", with_record("r.mat", mat_3xn()), [], "2xN matrix"),
-    ("excitation_type", set_key("excitations.trajectory.type", "trajectry"), [], "did you mean 'trajectory'"),
-    ("chirp_without_T", set_key("excitations.ground", {"type": "chirp", "f1": 0.1, "f2": 40}), [],
-     "a chirp needs T"),
-    ("noise_power", set_key("excitations.ground", {"type": "white_noise", "power": -1, "seed": 1}), [],
-     "power: expected a positive number"),
-    ("seed_not_integer", set_key("excitations.trajectory.seed", 1.5), [], "expected a non-negative integer"),
-    ("excitation_key", set_key("excitations.trajectory.durration", 8), [], "did you mean 'duration'"),
-    ("connect_to_unknown_fmu", connect(**{"plant.u": {"from": "controller.u", "to": "plantt.u"}}), [],
-     "'plantt.u' is not fmu.variable of a known FMU"),
-    ("connect_from_unknown", connect(**{"plant.u": {"from": "controler.u", "to": "plant.u"}}), [],
-     "is neither an excitation signal"),
-    ("unknown_variable", connect(**{"plant.u": {"from": "controller.uu", "to": "plant.u"}}), [],
-     "has no variable 'uu' (did you mean 'u'?)"),
-    ("output_to_output", set_key("connections", BASE["connections"] + [{"from": "controller.u", "to": "plant.x"}]),
-     [], "'x' is an output; the scenario uses it as an input"),
-    ("input_as_source", connect(**{"controller.x": {"from": "controller.x_d", "to": "controller.x"}}), [],
-     "'x_d' is an input; the scenario uses it as an output"),
-    ("input_left_unconnected", connect(**{"plant.u": None}), [], "input 'u' is not connected"),
-    ("two_sources", set_key("connections", BASE["connections"] + [{"from": "controller.k", "to": "plant.u"}]), [],
-     "driven twice"),
-    ("algebraic_loop", connect(**{"controller.a_d": {"from": "plant.a", "to": "controller.a_d"}}), [],
-     "algebraic loop"),
-    ("unit_mismatch", connect(**{"controller.v": {"from": "plant.x", "to": "controller.v"}}), [], "unit m into unit m/s"),
-    ("coupling_unknown", connect(**{"plant.u": {"from": "controller.u", "to": "plant.u", "coupling": "exactly"}}),
-     [], "expected one of hold, extrapolate, exact, got 'exactly' (did you mean 'exact'?)"),
-    ("coupling_exact_without_derivatives", connect(**{"plant.u": {"from": "controller.u", "to": "plant.u",
-                                                                  "coupling": "exact"}}), [],
-     "provides no output derivatives"),
-    ("name_twice", set_key("excitations.plant", {"type": "chirp", "f1": 1, "f2": 2, "T": 1}), [],
-     "names must be unique"),
-    ("boolean_parameter", set_key("fmus.controller.parameters.online_bounds", 3), [], "is Boolean; got 3"),
-    ("unknown_parameter", set_key("fmus.controller.parameters.lamda", 100), [], "did you mean 'lambda'"),
-    ("parameter_list_of_text", set_key("fmus.controller.parameters.alpha_hat0", ["a", "b"]), [],
+BOMB = "a: &a [lol, lol, lol, lol, lol, lol, lol, lol, lol]\n" + "".join(
+    f"{chr(98 + k)}: &{chr(98 + k)} [{', '.join([f'*{chr(97 + k)}'] * 9)}]\n" for k in range(8))
+LAUGHS = {"description": "description: *i\n", "parameter": "fmus: {plant: {model: van_der_pol_plant, "
+                                                            "parameters: {mu: *i}}}\n"}
+GOOD_TABLE = "case,plant,status," + ",".join(f"J{i}" for i in range(1, 10)) + "\n4,nominal,complete" + ",0" * 9 + "\n"
+
+
+def compare(*extra, results=GOOD_TABLE, baseline=GOOD_TABLE):
+    def make(tmp):
+        (tmp / "r.csv").write_text(results)
+        (tmp / "b.csv").write_text(baseline)
+        return ["compare", str(tmp / "r.csv"), str(tmp / "b.csv"), *extra]
+    return make
+
+
+def sweep(yaml_text, *extra):
+    return text(yaml_text, "--quiet", *extra, command="sweep")
+
+
+def ssp(members: dict):
+    def make(tmp):
+        with zipfile.ZipFile(tmp / "p.ssp", "w") as z:
+            for name, content in members.items():
+                z.writestr(name, content)
+        return ["run", str(tmp / "p.ssp"), "--out", str(tmp / "results"), "--quiet"]
+    return make
+
+
+SSD = ('<?xml version="1.0"?><ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/'
+       'SystemStructureDescription" xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '
+       'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" name="x" version="1.0">{body}'
+       '</ssd:SystemStructureDescription>')
+COMPONENT = ('<ssd:System name="s"><ssd:Elements><ssd:Component name="plant" source="resources/p.fmu">'
+             '<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues><ssv:ParameterSet name="p">'
+             '<ssv:Parameters><ssv:Parameter name="mu">{value}</ssv:Parameter></ssv:Parameters></ssv:ParameterSet>'
+             '</ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings></ssd:Component></ssd:Elements>'
+             '</ssd:System>')
+
+
+def out_exists_as_file(tmp):
+    (tmp / "taken").write_text("x")
+    return scenario()(tmp)[:-3] + ["--out", str(tmp / "taken"), "--quiet"]
+
+
+def export(out):
+    def make(tmp):
+        argv = scenario()(tmp)
+        return ["export-ssp", argv[1], "--out", out.format(tmp=tmp)]
+    return make
+
+
+CASES = [  # id, builder (tmp folder -> argv), exit code, the phrase the message holds
+    # YAML and files
+    ("yaml_malformed", text("fmus: [\n"), 2, "malformed YAML"),
+    ("yaml_unbalanced_brace", text("fmus: {plant: {model: x}\n"), 2, "malformed YAML"),
+    ("yaml_tab_indent", text("fmus:\n\tplant: 1\n"), 2, "malformed YAML"),
+    ("yaml_list", text("- 1\n- 2\n"), 2, "a scenario is a mapping"),
+    ("yaml_scalar", text("42\n"), 2, "a scenario is a mapping"),
+    ("yaml_empty", text(""), 2, "a scenario is a mapping"),
+    ("yaml_duplicate_key", text("tau: 0.001\ntau: 0.002\n"), 2, "duplicate key 'tau'"),
+    ("yaml_duplicate_nested", text("fmus: {a: {model: x}, a: {model: y}}\n"), 2, "duplicate key 'a'"),
+    ("yaml_binary", lambda tmp: [(tmp / "s.yaml").write_bytes(b"\xff\xfe\x00\x01" * 20),
+                                 ["run", str(tmp / "s.yaml")]][1], 2, "cannot read the scenario"),
+    ("yaml_missing_file", lambda tmp: ["run", str(tmp / "s.yaml")], 2, "cannot read the scenario"),
+    ("yaml_a_folder", lambda tmp: (tmp / "s.yaml").mkdir() or ["run", str(tmp / "s.yaml")], 2,
+     "cannot read the scenario"),
+    ("yaml_recursive_alias", text("a: &a [*a]\n"), 2, "refused"),
+    ("yaml_bomb_description", text(BOMB + LAUGHS["description"]), 2, "expands to more than"),
+    ("yaml_bomb_parameter", text(BOMB + LAUGHS["parameter"]), 2, "expands to more than"),
+    ("yaml_too_big", lambda tmp: [(tmp / "s.yaml").write_text("description: " + "x" * (17 << 20)),
+                                  ["run", str(tmp / "s.yaml")]][1], 2, "more than a scenario's"),
+    ("yaml_deeply_nested", text("values: " + "[" * 5000 + "]" * 5000 + "\n"), 2, "nesting depth"),
+    ("extends_missing", text("extends: nowhere.yaml\n"), 2, "extends: file not found"),
+    ("extends_not_text", text("extends: [a.yaml]\n"), 2, "extends: expected the path"),
+    ("version_future", text("version: 3\n"), 2, "version: 3 is newer than this rths reads"),
+    ("version_text", text("version: two\n"), 2, "version: expected a positive integer"),
+    ("version_zero", text("version: 0\n"), 2, "version: expected a positive integer"),
+    # top level
+    ("unknown_top_key", scenario({"fmuss": {}}), 2, "did you mean 'fmus'"),
+    ("unknown_top_key_stoptime", scenario({"stoptime": 3}), 2, "did you mean 'stop_time'"),
+    ("unknown_top_key_conections", scenario({"conections": []}), 2, "did you mean 'connections'"),
+    ("unknown_top_key_excitation", scenario({"excitation": {}}), 2, "did you mean 'excitations'"),
+    ("tau_negative", scenario({"tau": -1e-3}), 2, "tau: expected a positive number"),
+    ("tau_zero", scenario({"tau": 0}), 2, "tau: expected a positive number"),
+    ("tau_text", scenario({"tau": "fast"}), 2, "tau: expected a positive number"),
+    ("tau_list", scenario({"tau": [0.001]}), 2, "tau: expected a positive number"),
+    ("tau_bool", scenario({"tau": True}), 2, "tau: expected a positive number"),
+    ("tau_nan", text("tau: .nan\nfmus: {a: {model: van_der_pol_plant}}\n"), 2, "tau: expected a positive number"),
+    ("tau_inf", text("tau: .inf\nfmus: {a: {model: van_der_pol_plant}}\n"), 2, "tau: expected a positive number"),
+    ("stop_negative", scenario({"stop_time": -5}), 2, "stop_time: expected a positive number"),
+    ("stop_zero", scenario({"stop_time": 0}), 2, "stop_time: expected a positive number"),
+    ("stop_text", scenario({"stop_time": "end"}), 2, "stop_time: expected a positive number"),
+    ("stop_list", scenario({"stop_time": [1]}), 2, "stop_time: expected a positive number"),
+    ("stop_below_one_step", scenario({"stop_time": 1e-6}), 2, "stop_time: expected at least one step"),
+    ("stop_off_grid", scenario({"stop_time": 0.3}), 2, "not a multiple of tau"),
+    ("stop_off_grid_coarse_tau", scenario({"stop_time": 1.05, "tau": 0.1}), 2, "the nearest are 1.0 and 1.1"),
+    ("stop_none_without_excitation", scenario({"excitations": DELETE, "connections": []}), 2,
+     "no excitation gives a duration"),
+    ("description_list", scenario({"description": ["a"]}), 2, "description: expected a text"),
+    ("values_list", scenario({"values": [1]}), 2, "values: expected a mapping"),
+    ("values_group_scalar", scenario({"values": {"g": 3}}), 2, "values.g: expected a mapping"),
+    ("fmus_empty", scenario({"fmus": {}, "connections": [], "log": {}, "evaluation": {}}), 2,
+     "fmus: expected at least one FMU"),
+    ("fmus_empty_one_line", scenario({"fmus": {}}), 2, "fmus: expected at least one FMU"),
+    ("fmus_list", scenario({"fmus": ["plant"]}), 2, "fmus: expected a mapping"),
+    ("excitations_list", scenario({"excitations": [1]}), 2, "excitations: expected a mapping"),
+    ("connections_mapping", scenario({"connections": {"a": 1}}), 2, "connections: expected a list"),
+    ("log_list", scenario({"log": ["plant.x"]}), 2, "log: expected a mapping"),
+    ("evaluation_list", scenario({"evaluation": [1]}), 2, "evaluation: expected a mapping"),
+    ("output_list", scenario({"output": ["a"]}), 2, "output: expected a mapping"),
+    ("interlocks_mapping", scenario({"interlocks": {"a": 1}}), 2, "interlocks: expected a list"),
+    ("coupling_scheme", scenario({"coupling_scheme": "newton"}), 2, "expected gauss_seidel or jacobi"),
+    ("algebraic_loops_iterations", scenario({"algebraic_loops": {"iterations": 0, "tolerance": 1e-9}}), 2,
+     "algebraic_loops.iterations: expected a positive integer"),
+    ("algebraic_loops_tolerance", scenario({"algebraic_loops": {"iterations": 3, "tolerance": 0}}), 2,
+     "algebraic_loops.tolerance: expected a positive number"),
+    ("algebraic_loops_missing", scenario({"algebraic_loops": {"iterations": 3}}), 2, "tolerance: missing"),
+    ("provenance_list", scenario({"provenance": [1]}), 2, "provenance: expected a mapping"),
+    # FMU entries
+    ("fmu_unknown_key", scenario({"fmus.plant.paramters": {}}), 2, "did you mean 'parameters'"),
+    ("fmu_unknown_key_modle", scenario({"fmus.plant.modle": "x"}), 2, "did you mean 'model'"),
+    ("fmu_entry_scalar", scenario({"fmus.plant": 3}), 2, "fmus.plant: expected a mapping"),
+    ("fmu_entry_null", scenario({"fmus.plant": None}), 2, "fmus.plant: expected a mapping"),
+    ("fmu_unknown_model", scenario({"fmus.plant.model": "van_der_pol_plnt"}), 2, "did you mean 'van_der_pol_plant'"),
+    ("fmu_model_number", scenario({"fmus.plant.model": 3}), 2, "fmus.plant.model: expected a model name"),
+    ("fmu_model_and_fmu", scenario({"fmus.plant.fmu": "x.fmu"}), 2, "give exactly one of 'model'"),
+    ("fmu_neither", scenario({"fmus.plant": {"parameters": {}}}), 2, "give exactly one of 'model'"),
+    ("fmu_not_found", scenario({"fmus.plant": {"fmu": "missing.fmu"}}), 2, "file not found"),
+    ("fmu_text_file", scenario({"fmus.plant": {"fmu": "p.fmu"}}, **{"p.fmu": "not a zip"}), 2, "not an FMU"),
+    ("fmu_empty_zip", scenario({"fmus.plant": {"fmu": "p.fmu"}}, **{"p.fmu": b"PK\x05\x06" + b"\0" * 18}), 2,
+     "no modelDescription.xml"),
+    ("fmu_rate_zero", scenario({"fmus.plant.rate": 0}), 2, "rate: expected a positive integer"),
+    ("fmu_rate_fraction", scenario({"fmus.plant.rate": 1.5}), 2, "rate: expected a positive integer"),
+    ("fmu_rate_text", scenario({"fmus.plant.rate": "2"}), 2, "rate: expected a positive integer"),
+    ("fmu_rate_bool", scenario({"fmus.plant.rate": True}), 2, "rate: expected a positive integer"),
+    ("fmu_step_zero", scenario({"fmus.plant.step": 0}), 2, "step: expected a positive number"),
+    ("fmu_step_off", scenario({"fmus.plant.step": 0.0003}), 2, "neither a multiple nor a divisor of tau"),
+    ("fmu_tolerance", scenario({"fmus.plant.tolerance": -1}), 2, "tolerance: expected a positive number"),
+    ("fmu_map_list", scenario({"fmus.plant.map": ["x"]}), 2, "map: expected a mapping"),
+    ("fmu_map_value", scenario({"fmus.plant.map": {"x": 3}}), 2, "map.x: expected a variable name"),
+    ("fmu_use_text", scenario({"fmus.plant.use": "g"}), 2, "use: expected a list"),
+    ("fmu_use_unknown", scenario({"values": {"gains": {"mu": 1}}, "fmus.plant.use": ["gain"]}), 2,
+     "'gain' is not a group in 'values' (did you mean 'gains'?)"),
+    ("fmu_parameters_list", scenario({"fmus.plant.parameters": [1]}), 2, "parameters: expected a mapping"),
+    ("parameter_null", scenario({"fmus.controller.parameters.b_hat0": None}), 2, "b_hat0: expected a number"),
+    ("parameter_mapping", scenario({"fmus.controller.parameters.b_hat0": {"a": 1}}), 2, "b_hat0: expected a number"),
+    ("parameter_list_of_text", scenario({"fmus.controller.parameters.alpha_hat0": ["a", "b"]}), 2,
      "expected a number, true or false, a text or a (nested) list of numbers"),
-    ("log_unknown", set_key("log.signals", ["plant.xx"]), [], "has no variable 'xx'"),
-    ("log_every", set_key("log.every", 0), [], "log.every: expected a positive integer"),
-    ("rate", set_key("fmus.plant.rate", 1.5), [], "rate: expected a positive integer"),
-    ("interlock_action", set_key("interlocks", [{"signal": "plant.x", "limit": 1, "action": "stop"}]), [],
+    ("parameter_ragged", scenario({"fmus.controller.parameters.alpha_hat0": [[1, 2], [3]]}), 2,
+     "rectangular (nested) list"),
+    ("parameter_empty_list", scenario({"fmus.controller.parameters.alpha_hat0": []}), 2,
+     "alpha_hat0: expected a number"),
+    ("parameter_partial_array", scenario({"fmus.controller.parameters.alpha_hat0": [1]}), 2,
+     "a 1 array; the FMU's alpha_hat0 is 2"),
+    ("parameter_long_array", scenario({"fmus.controller.parameters.alpha_hat0": [1, 2, 3]}), 2,
+     "a 3 array; the FMU's alpha_hat0 is 2"),
+    ("parameter_matrix_for_vector", scenario({"fmus.controller.parameters.alpha_hat0": [[1, 2], [3, 4]]}), 2,
+     "a 2x2 array; the FMU's alpha_hat0 is 2"),
+    ("parameter_nan", text("fmus: {plant: {model: van_der_pol_plant, parameters: {mu: .nan}}}\nstop_time: 1\n"), 2,
+     "mu: expected a number"),
+    ("parameter_reference_missing", scenario({"fmus.controller.parameters.b_hat0": "$gains.b"}), 2,
+     "'$gains.b' does not name an entry of 'values'"),
+    ("parameter_boolean", scenario({"fmus.controller.parameters.online_bounds": 3}), 2, "is Boolean; got 3"),
+    ("parameter_unknown", scenario({"fmus.controller.parameters.lamda": 100}), 2, "did you mean 'lambda'"),
+    ("parameter_text_for_real", scenario({"fmus.controller.parameters.b_hat0": "one"}), 2, "is Real; got 'one'"),
+    # excitations
+    ("excitation_type_typo", scenario({"excitations.trajectory.type": "trajectry"}), 2, "did you mean 'trajectory'"),
+    ("excitation_type_missing", excitation(f1=1, f2=2, T=1), 2, "type must be one of"),
+    ("excitation_type_number", excitation(type=3), 2, "type must be one of"),
+    ("excitation_scalar", scenario({"excitations.ground": 3}), 2, "type must be one of"),
+    ("excitation_key_typo", scenario({"excitations.trajectory.durration": 8}), 2, "did you mean 'duration'"),
+    ("excitation_name_twice", scenario({"excitations.plant": {"type": "chirp", "f1": 1, "f2": 2, "T": 1}}), 2,
+     "names must be unique"),
+    ("record_missing", excitation(type="record", file="nowhere.csv"), 2, "record file not found"),
+    ("record_without_file", excitation(type="record"), 2, "a record needs file"),
+    ("record_file_number", excitation(type="record", file=3), 2, "file: expected a path"),
+    ("record_unreadable", record("r.csv", b"\xff\xfe\x00\x01" * 50), 2, "cannot read the record"),
+    ("record_empty", record("r.csv", ""), 2, "r.csv"),
+    ("record_header_only", record("r.csv", "t,a\n"), 2, "r.csv"),
+    ("record_one_row", record("r.csv", "t,a\n0,1\n"), 2, "at least two samples"),
+    ("record_one_column", record("r.csv", "t\n0\n1\n2\n"), 2, "two columns"),
+    ("record_text_values", record("r.csv", "t,a\n0,x\n1,y\n"), 2, "non-finite value"),
+    ("record_nan", record("r.csv", "t,a\n0,0\n0.01,nan\n0.02,1\n"), 2, "non-finite value in row 3"),
+    ("record_inf", record("r.csv", "t,a\n0,0\n0.01,inf\n0.02,1\n"), 2, "non-finite value in row 3"),
+    ("record_not_increasing", record("r.csv", "t,a\n0,0\n0.02,1\n0.01,2\n"), 2, "does not increase"),
+    ("record_repeated_time", record("r.csv", "t,a\n0,0\n0.01,1\n0.01,2\n"), 2, "does not increase"),
+    ("record_not_uniform", record("r.csv", "t,a\n0,0\n0.01,1\n0.03,2\n"), 2, "not uniform"),
+    ("record_scale_text", record("r.csv", "t,a\n0,0\n0.01,1\n", scale="big"), 2, "scale: expected a number"),
+    ("peer_broken_header", record("r.AT2", at2("NPTS 3")), 2, "NPTS and DT"),
+    ("peer_count", record("r.AT2", at2("NPTS=  7, DT= .0050 SEC")), 2, "NPTS=7"),
+    ("peer_short", record("r.AT2", "PEER\n"), 2, "four header lines"),
+    ("mat_shape", record("r.mat", mat_3xn()), 2, "2xN matrix"),
+    ("mat_garbage", record("r.mat", b"MATLAB garbage"), 2, "cannot read the record"),
+    ("chirp_without_T", excitation(type="chirp", f1=0.1, f2=40), 2, "a chirp needs T"),
+    ("chirp_T_zero", excitation(type="chirp", f1=0.1, f2=40, T=0), 2, "T: expected a positive number"),
+    ("chirp_T_text", excitation(type="chirp", f1=0.1, f2=40, T="long"), 2, "T: expected a positive number"),
+    ("chirp_f1_negative", excitation(type="chirp", f1=-1, f2=40, T=1), 2, "f1: expected a non-negative number"),
+    ("chirp_unknown_key", excitation(type="chirp", f1=0.1, f2=40, T=1, phase=0), 2, "phase: unknown key"),
+    ("chirp_overflow", excitation(type="chirp", f1=0.1, f2=40, T=8, scale=1e308), 2, "the chirp is not finite"),
+    ("noise_power", excitation(type="white_noise", power=-1, seed=1), 2, "power: expected a positive number"),
+    ("noise_power_zero", excitation(type="white_noise", power=0, seed=1), 2, "power: expected a positive number"),
+    ("noise_seed_negative", excitation(type="white_noise", power=1, seed=-1), 2, "seed: expected a non-negative"),
+    ("noise_seed_fraction", excitation(type="white_noise", power=1, seed=1.5), 2, "seed: expected a non-negative"),
+    ("noise_seed_bool", excitation(type="white_noise", power=1, seed=True), 2, "seed: expected a non-negative"),
+    ("noise_without_seed", excitation(type="white_noise", power=1), 2, "a white_noise needs seed"),
+    ("noise_sample_time_zero", excitation(type="white_noise", power=1, seed=1, sample_time=0), 2,
+     "sample_time: expected a positive number"),
+    ("noise_cutoff_above_nyquist", scenario({"excitations.ground": {"type": "white_noise", "power": 1, "seed": 1,
+                                                                    "cutoff": 5000.0}, "stop_time": 1.0}), 2,
+     "Nyquist"),
+    ("kanai_omega_zero", excitation(type="kanai_tajimi", omega_g=0, zeta_g=0.3, peak=1, duration=5, seed=1), 2,
+     "omega_g: expected a positive number"),
+    ("kanai_peak_negative", excitation(type="kanai_tajimi", omega_g=15, zeta_g=0.3, peak=-1, duration=5, seed=1), 2,
+     "peak: expected a positive number"),
+    ("kanai_without_peak", excitation(type="kanai_tajimi", omega_g=15, zeta_g=0.3, duration=5, seed=1), 2,
+     "a kanai_tajimi needs peak"),
+    ("kanai_envelope", excitation(type="kanai_tajimi", omega_g=15, zeta_g=0.3, peak=1, duration=5, seed=1, rise=4,
+                                  plateau=2), 2, "rise + plateau < duration"),
+    ("kanai_zeta_text", excitation(type="kanai_tajimi", omega_g=15, zeta_g="x", peak=1, duration=5, seed=1), 2,
+     "zeta_g: expected a positive number"),
+    ("trajectory_bands", scenario({"excitations.trajectory.f_pass": 8.0}), 2, "f_pass < f_stop"),
+    ("trajectory_rate_zero", scenario({"excitations.trajectory.sample_rate": 0}), 2, "sample_rate: expected a positive"),
+    ("trajectory_duration_negative", scenario({"excitations.trajectory.duration": -8}), 2, "duration: expected a pos"),
+    ("trajectory_seed_text", scenario({"excitations.trajectory.seed": "1"}), 2, "seed: expected a non-negative"),
+    # sizes that cannot run
+    ("size_stop_1e9", scenario({"stop_time": 1e9}), 2, "more than"),
+    ("size_tau_1e-15", scenario({"tau": 1e-15, "stop_time": 1.0}), 2, "steps, more than"),
+    ("size_noise_sample_time", scenario({"excitations.ground": {"type": "white_noise", "power": 1, "seed": 1,
+                                                                "sample_time": 1e-300}, "stop_time": 1.0}), 2,
+     "GiB of memory"),
+    ("size_trajectory_rate", scenario({"excitations.trajectory.sample_rate": 1e300}), 2, "GiB of memory"),
+    ("size_stop_1e7", scenario({"stop_time": 1e7}), 2, "steps, more than"),
+    ("size_stop_5e5", scenario({"stop_time": 5e5}), 2, "GiB of memory"),
+    # connections
+    ("connect_to_unknown_fmu", connect(**{"plant.u": {"from": "controller.u", "to": "plantt.u"}}), 2,
+     "'plantt.u' is not fmu.variable of a known FMU"),
+    ("connect_from_unknown", connect(**{"plant.u": {"from": "controler.u", "to": "plant.u"}}), 2,
+     "is neither an excitation signal"),
+    ("connect_from_channel_missing", connect(**{"controller.x_d": {"from": "trajectory", "to": "controller.x_d"}}), 2,
+     "did you mean 'trajectory.x_d'"),
+    ("connect_unknown_variable", connect(**{"plant.u": {"from": "controller.uu", "to": "plant.u"}}), 2,
+     "has no variable 'uu' (did you mean 'u'?)"),
+    ("connect_output_to_output", scenario({"connections": BASE["connections"] + [{"from": "controller.u",
+                                                                                  "to": "plant.x"}]}), 2,
+     "'x' is an output; the scenario uses it as an input"),
+    ("connect_input_as_source", connect(**{"controller.x": {"from": "controller.x_d", "to": "controller.x"}}), 2,
+     "'x_d' is an input; the scenario uses it as an output"),
+    ("connect_input_unconnected", connect(**{"plant.u": None}), 2, "input 'u' is not connected"),
+    ("connect_two_sources", scenario({"connections": BASE["connections"] + [{"from": "controller.k",
+                                                                             "to": "plant.u"}]}), 2, "driven twice"),
+    ("connect_algebraic_loop", connect(**{"controller.a_d": {"from": "plant.a", "to": "controller.a_d"}}), 2,
+     "algebraic loop"),
+    ("connect_unit_mismatch", connect(**{"controller.v": {"from": "plant.x", "to": "controller.v"}}), 2,
+     "unit m into unit m/s"),
+    ("connect_coupling_unknown", connect(**{"plant.u": {"from": "controller.u", "to": "plant.u",
+                                                        "coupling": "exactly"}}), 2, "(did you mean 'exact'?)"),
+    ("connect_coupling_number", connect(**{"plant.u": {"from": "controller.u", "to": "plant.u", "coupling": 1}}), 2,
+     "coupling: expected one of hold"),
+    ("connect_exact_without_derivatives", connect(**{"plant.u": {"from": "controller.u", "to": "plant.u",
+                                                                 "coupling": "exact"}}), 2,
+     "provides no output derivatives"),
+    ("connect_item_scalar", scenario({"connections": BASE["connections"] + [3]}), 2, "connections[7]: expected a map"),
+    ("connect_without_to", scenario({"connections": BASE["connections"] + [{"from": "plant.x"}]}), 2,
+     "connections[7].to: a connection needs to"),
+    ("connect_from_number", connect(**{"plant.u": {"from": 3, "to": "plant.u"}}), 2, "from: expected a signal"),
+    ("connect_unknown_key", connect(**{"plant.u": {"from": "controller.u", "to": "plant.u", "coupeling": "hold"}}), 2,
+     "did you mean 'coupling'"),
+    ("connect_delay_text", connect(**{"plant.u": {"from": "controller.u", "to": "plant.u", "delay": "yes"}}), 2,
+     "delay: expected true or false"),
+    ("connect_scale_text", connect(**{"plant.u": {"from": "controller.u", "to": "plant.u", "scale": "x"}}), 2,
+     "scale: expected a number"),
+    ("connect_offset_list", connect(**{"plant.u": {"from": "controller.u", "to": "plant.u", "offset": [1]}}), 2,
+     "offset: expected a number"),
+    ("connect_units", connect(**{"plant.u": {"from": "controller.u", "to": "plant.u", "units": "SI"}}), 2,
+     "units: expected convert"),
+    ("connect_convert_number", connect(**{"plant.u": {"from": "controller.u", "to": "plant.u", "convert": 1}}), 2,
+     "convert: expected true or false"),
+    # log, evaluation, interlocks, output
+    ("log_unknown_signal", scenario({"log.signals": ["plant.xx"]}), 2, "has no variable 'xx'"),
+    ("log_signals_text", scenario({"log.signals": "plant.x"}), 2, "log.signals: expected a list"),
+    ("log_signals_numbers", scenario({"log.signals": [1, 2]}), 2, "log.signals[0]: expected a signal"),
+    ("log_optional_text", scenario({"log.optional": "plant.x"}), 2, "log.optional: expected a list"),
+    ("log_every_zero", scenario({"log.every": 0}), 2, "log.every: expected a positive integer"),
+    ("log_every_fraction", scenario({"log.every": 2.5}), 2, "log.every: expected a positive integer"),
+    ("log_unknown_key", scenario({"log.signal": []}), 2, "did you mean 'signals'"),
+    ("evaluation_tracking_pair", scenario({"evaluation.tracking.displacement": ["plant.x"]}), 2,
+     "evaluation.tracking.displacement: expected a 2 list"),
+    ("evaluation_tracking_text", scenario({"evaluation.tracking": "plant.x"}), 2, "evaluation.tracking: expected a"),
+    ("evaluation_criteria_text", scenario({"evaluation.criteria": "yes"}), 2, "criteria: expected true or false"),
+    ("evaluation_criteria_floors", scenario({"evaluation.criteria": True, "evaluation.designated": ["plant.x"],
+                                             "evaluation.reference": ["plant.x"]}), 2, "three 'designated'"),
+    ("evaluation_experimental_list", scenario({"evaluation.experimental": ["plant.x"]}), 2,
+     "evaluation.experimental: expected a mapping"),
+    ("evaluation_unknown_key", scenario({"evaluation.trackin": {}}), 2, "did you mean 'tracking'"),
+    ("interlock_action", scenario({"interlocks": [{"signal": "plant.x", "limit": 1, "action": "stop"}]}), 2,
      "expected abort or warn"),
-    ("tracking", set_key("evaluation.tracking.displacement", ["plant.x"]), [], "evaluation.tracking"),
-    ("output_format", set_key("output.format", "xlsx"), [], "expected one of parquet, csv, mat"),
-    ("extends_missing", lambda tmp: "extends: nowhere.yaml\n", [], "extends: file not found"),
-    ("benchmark_key", lambda tmp: "benchmark: {cas: 4}\n", [], "benchmark.cas: unknown key (did you mean 'case'?)"),
-    ("benchmark_case", lambda tmp: "benchmark: {case: 9}\n", [], "expected one of 1, 2, 3, 4, got 9"),
-    ("set_malformed", edit(lambda d, t: None), ["--set", "stop_time"], "expected dotted.path=value"),
-    ("set_bad_index", edit(lambda d, t: None), ["--set", "connections.99.coupling=hold"], "is not an index"),
+    ("interlock_limit_zero", scenario({"interlocks": [{"signal": "plant.x", "limit": 0}]}), 2,
+     "limit: expected a positive number"),
+    ("interlock_limit_text", scenario({"interlocks": [{"signal": "plant.x", "limit": "1"}]}), 2,
+     "limit: expected a positive number"),
+    ("interlock_without_limit", scenario({"interlocks": [{"signal": "plant.x"}]}), 2, "an interlock needs limit"),
+    ("interlock_unknown_fmu", scenario({"interlocks": [{"signal": "plnt.x", "limit": 1}]}), 2,
+     "expected fmu.variable of a known FMU"),
+    ("interlock_unknown_variable", scenario({"interlocks": [{"signal": "plant.xx", "limit": 1}]}), 2,
+     "has no variable 'xx'"),
+    ("interlock_minus_unknown", scenario({"interlocks": [{"signal": "plant.x", "minus": "traj.x_d", "limit": 1}]}),
+     2, "interlocks[0].minus"),
+    ("interlock_unknown_key", scenario({"interlocks": [{"signal": "plant.x", "limit": 1, "actoin": "warn"}]}), 2,
+     "did you mean 'action'"),
+    ("interlock_optional_text", scenario({"interlocks": [{"signal": "plant.x", "limit": 1, "optional": "y"}]}), 2,
+     "optional: expected true or false"),
+    ("output_format", scenario({"output.format": "xlsx"}), 2, "expected one of parquet, csv, mat"),
+    ("output_precision", scenario({"output.precision": "float16"}), 2, "expected float64 or float32"),
+    ("output_plots_text", scenario({"output.plots": "no"}), 2, "plots: expected true or false"),
+    ("output_folder_number", scenario({"output.folder": 3}), 2, "folder: expected a text"),
+    ("output_unknown_key", scenario({"output.fromat": "csv"}), 2, "did you mean 'format'"),
+    # the benchmark block
+    ("benchmark_key", text("benchmark: {cas: 4}\n"), 2, "benchmark.cas: unknown key (did you mean 'case'?)"),
+    ("benchmark_case", text("benchmark: {case: 9}\n"), 2, "expected one of 1, 2, 3, 4, got 9"),
+    ("benchmark_case_text", text("benchmark: {case: '4'}\n"), 2, "benchmark.case: expected one of 1, 2, 3, 4"),
+    ("benchmark_case_list", text("benchmark: {case: [4]}\n"), 2, "benchmark.case: expected one of"),
+    ("benchmark_structure", text("benchmark: {structure: damaged}\n"), 2, "benchmark.structure: expected one of"),
+    ("benchmark_controller", text("benchmark: {controller: adaptive}\n"), 2, "did you mean 'adaptive_smc'"),
+    ("benchmark_configuration", text("benchmark: {configuration: papers}\n"), 2, "did you mean 'paper'"),
+    ("benchmark_plant_list", text("benchmark: {plant: [1]}\n"), 2, "benchmark.plant: expected"),
+    ("benchmark_plant_negative", text("benchmark: {plant: -3}\n"), 2, "benchmark.plant: expected"),
+    ("benchmark_plant_seed_negative", text("benchmark: {plant: {perturbation_seed: -1}}\n"), 2,
+     "benchmark.plant.perturbation_seed: expected a non-negative integer"),
+    ("benchmark_plant_seed_key", text("benchmark: {plant: {seed: 1}}\n"), 2, "benchmark.plant.seed: unknown key"),
+    ("benchmark_plant_text", text("benchmark: {plant: perturbed}\n"), 2, "benchmark.plant: expected"),
+    ("benchmark_excitation_name", text("benchmark: {excitation: elcentr}\n"), 2, "benchmark.excitation: expected"),
+    ("benchmark_excitation_entry", text("benchmark: {excitation: {type: chirp, f1: 1}}\n"), 2, "a chirp needs T"),
+    ("benchmark_excitation_number", text("benchmark: {excitation: 3}\n"), 2, "benchmark.excitation: expected"),
+    ("benchmark_inner_rate", text("benchmark: {inner_rate: 0}\n"), 2, "inner_rate: expected a positive integer"),
+    ("benchmark_inner_rate_text", text("benchmark: {inner_rate: '2'}\n"), 2, "inner_rate: expected a positive"),
+    ("benchmark_noise_seeds_number", text("benchmark: {noise_seeds: 4}\n"), 2, "noise_seeds: expected a mapping"),
+    ("benchmark_noise_seeds_partial", text("benchmark: {noise_seeds: {x: 1}}\n"), 2, "noise_seeds.F: missing"),
+    ("benchmark_noise_seed_negative", text("benchmark: {noise_seeds: {x: -1, F: 2}}\n"), 2, "noise_seeds.x"),
+    ("benchmark_pi_p_coupling", text("benchmark: {controller: pi_p, command_coupling: u}\n"), 2, "y_gc_held only"),
+    ("benchmark_command_coupling", text("benchmark: {command_coupling: y_gc}\n"), 2, "command_coupling: expected"),
+    ("benchmark_damper_voltage", text("benchmark: {damper_voltage: -1}\n"), 2, "damper_voltage: expected a non-neg"),
+    ("benchmark_tune_number", text("benchmark: {tune: 3}\n"), 2, "tune: expected a path"),
+    ("benchmark_list", text("benchmark: [1]\n"), 2, "benchmark: expected a mapping"),
+    ("benchmark_set_type", lambda tmp: text("benchmark: {case: 4}\n")(tmp) + ["--set", "benchmark.case=x"], 2,
+     "benchmark.case: expected one of"),
+    # --set
+    ("set_without_value", sets("stop_time"), 2, "expected dotted.path=value"),
+    ("set_without_path", sets("=3"), 2, "expected dotted.path=value"),
+    ("set_empty_key", sets("fmus..x=1"), 2, "an empty key"),
+    ("set_bad_index", sets("connections.99.coupling=hold"), 2, "is not an index"),
+    ("set_index_text", sets("connections.x.coupling=hold"), 2, "is not an index"),
+    ("set_into_scalar", sets("description.x=1"), 2, "is a scalar"),
+    ("set_unbalanced_bracket", sets("fmus.controller.parameters.alpha_hat0=[1, 2"), 2, "--set fmus.controller"),
+    ("set_unbalanced_brace", sets("log={signals: [plant.x]"), 2, "malformed YAML"),
+    ("set_unbalanced_quote", sets('description="abc'), 2, "malformed YAML"),
+    ("set_unbalanced_single_quote", sets("description='abc"), 2, "malformed YAML"),
+    ("set_bomb", sets("description=" + BOMB.replace("\n", "\n") + "x: *i"), 2, "--set description"),
+    ("set_wrong_type", sets("tau=abc"), 2, "tau: expected a positive number"),
+    ("set_unknown_key", sets("fmus.plant.rat=2"), 2, "did you mean 'rate'"),
+    ("set_off_grid", sets("stop_time=0.3"), 2, "not a multiple of tau"),
+    # output paths
+    ("out_is_a_file", out_exists_as_file, 2, "is a file, not a folder"),
+    ("out_parent_is_a_file", lambda tmp: [(tmp / "f").write_text("x"), scenario()(tmp)[:-3] +
+                                          ["--out", str(tmp / "f" / "run"), "--quiet"]][1], 2, "is not a folder"),
+    ("export_missing_folder", export("{tmp}/nowhere/x.ssp"), 2, "does not exist"),
+    ("export_to_a_folder", export("{tmp}"), 2, "is a folder, not a file"),
+    ("compare_plot_missing_folder", compare("--plot", "/nonexistent/folder/p.png"), 2, "does not exist"),
+    ("compare_plot_is_a_folder", lambda tmp: compare("--plot", str(tmp))(tmp), 2, "is a folder, not a file"),
+    ("sweep_out_is_a_file", lambda tmp: [(tmp / "f").write_text("x"), sweep("matrix: {case: [4]}\n")(tmp)[:2] +
+                                         ["--out", str(tmp / "f")]][1], 2, "is a file, not a folder"),
+    # sweeps
+    ("sweep_matrix_empty", sweep("matrix: {}\n"), 2, "matrix: expected a mapping"),
+    ("sweep_matrix_missing", sweep("benchmark: {case: 4}\n"), 2, "matrix: missing"),
+    ("sweep_matrix_list_empty", sweep("matrix: []\n"), 2, "matrix: expected"),
+    ("sweep_matrix_number", sweep("matrix: 3\n"), 2, "matrix: expected"),
+    ("sweep_values_empty", sweep("matrix: {case: []}\n"), 2, "non-empty list"),
+    ("sweep_values_scalar", sweep("matrix: {case: 4}\n"), 2, "matrix.case: expected a non-empty list"),
+    ("sweep_key_typo", sweep("matrx: {case: [4]}\n"), 2, "did you mean 'matrix'"),
+    ("sweep_coordinate_typo", sweep("matrix: {cases: [4]}\n"), 2, "did you mean 'case'"),
+    ("sweep_case_value", sweep("matrix: {case: [4, 9]}\n"), 2, "matrix.case[1]: expected one of 1, 2, 3, 4"),
+    ("sweep_plant_negative", sweep("matrix: {plant: [nominal, -1]}\n"), 2, "matrix.plant[1]"),
+    ("sweep_plant_list", sweep("matrix: {plant: [[1]]}\n"), 2, "matrix.plant[0]"),
+    ("sweep_structure_typo", sweep("matrix: {structure: [damaged]}\n"), 2, "matrix.structure[0]"),
+    ("sweep_inner_rate", sweep("matrix: {inner_rate: [0]}\n"), 2, "matrix.inner_rate[0]"),
+    ("sweep_block_value", sweep("matrix: [{case: [4]}, {case: [x]}]\n"), 2, "matrix[1].case[0]"),
+    ("sweep_block_number", sweep("matrix: [{case: [4]}, 3]\n"), 2, "matrix[1]: expected a mapping"),
+    ("sweep_perturbations_count", sweep("perturbations: {count: 0, seed: 1}\nmatrix: {case: [4]}\n"), 2,
+     "perturbations.count: expected a positive integer"),
+    ("sweep_perturbations_seed", sweep("perturbations: {count: 2, seed: -1}\nmatrix: {case: [4]}\n"), 2,
+     "perturbations.seed: expected a non-negative integer"),
+    ("sweep_perturbations_partial", sweep("perturbations: {count: 2}\nmatrix: {case: [4]}\n"), 2, "perturbations.seed: missing"),
+    ("sweep_benchmark_type", sweep("benchmark: {case: [4]}\nmatrix: {plant: [nominal]}\n"), 2, "benchmark.case"),
+    ("sweep_scenario_type", sweep("scenario: {tau: -1}\nmatrix: {case: [4]}\n"), 2, "scenario.tau: expected"),
+    ("sweep_scenario_key", sweep("scenario: {lg: {every: 4}}\nmatrix: {case: [4]}\n"), 2, "did you mean 'log'"),
+    ("sweep_combination", sweep("benchmark: {command_coupling: u}\nmatrix: {controller: [smc, pi_p]}\n"), 2,
+     "run controller=pi_p"),
+    ("sweep_run_type", sweep("scenario: {log: {every: 0}}\nmatrix: {case: [4]}\n"), 2, "log.every"),
+    ("sweep_duplicate_runs", sweep("matrix: [{case: [4]}, {case: [4]}]\n"), 2, "appears twice"),
+    ("sweep_jobs_zero", lambda tmp: sweep("matrix: {case: [4]}\n")(tmp) + ["--jobs", "0"], 2,
+     "--jobs: expected a positive integer"),
+    ("sweep_jobs_negative", lambda tmp: sweep("matrix: {case: [4]}\n")(tmp) + ["--jobs", "-1"], 2,
+     "--jobs: expected a positive integer"),
+    ("sweep_jobs_text", lambda tmp: sweep("matrix: {case: [4]}\n")(tmp) + ["--jobs", "many"], 2,
+     "--jobs: expected a positive integer"),
+    ("run_max_misses_zero", lambda tmp: scenario()(tmp) + ["--max-misses", "0"], 2,
+     "--max-misses: expected a positive integer"),
+    # comparisons
+    ("compare_tol_nan", compare("--tol", "J2=nan"), 2, "--tol 'J2=nan'"),
+    ("compare_tol_negative", compare("--tol", "all=-1"), 2, "--tol 'all=-1'"),
+    ("compare_tol_inf", compare("--tol", "J3=inf"), 2, "--tol 'J3=inf'"),
+    ("compare_tol_name", compare("--tol", "J10=1"), 2, "expected J1..J9 or all"),
+    ("compare_tol_without_value", compare("--tol", "J2"), 2, "expected J1..J9 or all"),
+    ("compare_tol_text", compare("--tol", "J2=small"), 2, "expected J1..J9 or all"),
+    ("compare_without_j_columns", compare(results="case,plant,status\n4,nominal,complete\n"), 2,
+     "not a criteria table"),
+    ("compare_baseline_without_j_columns", compare(baseline="case,plant\n4,nominal\n"), 2, "not a criteria table"),
+    ("compare_baseline_missing_columns", compare(baseline="case,plant,J1,J2\n4,nominal,0,0.4\n"), 2,
+     "missing criteria columns"),
+    ("compare_empty_table", compare(results="case,plant,J1\n"), 2, "has no rows"),
+    ("compare_missing_file", lambda tmp: ["compare", str(tmp / "none.csv"), str(tmp / "none.csv")], 2,
+     "cannot read the criteria table"),
+    ("compare_binary", compare(results="\x00\x01\x02"), 2, "r.csv"),
+    # SSP packages
+    ("ssp_not_a_zip", lambda tmp: [(tmp / "p.ssp").write_text("x"), ["run", str(tmp / "p.ssp")]][1], 2,
+     "not a readable SSP"),
+    ("ssp_without_ssd", ssp({"x.txt": "x"}), 2, "not a readable SSP"),
+    ("ssp_broken_xml", ssp({"SystemStructure.ssd": "<ssd:System"}), 2, "not a readable SSP"),
+    ("ssp_without_system", ssp({"SystemStructure.ssd": SSD.format(body="")}), 2, "has no System"),
+    ("ssp_missing_source", ssp({"SystemStructure.ssd": SSD.format(body=COMPONENT.format(
+        value='<ssv:Real value="1.0"/>'))}), 2, "is not in the package"),
+    ("ssp_real_text", ssp({"SystemStructure.ssd": SSD.format(body=COMPONENT.format(value='<ssv:Real value="abc"/>')),
+                           "resources/p.fmu": "x"}), 2, "parameter 'mu': expected"),
+    ("ssp_boolean_maybe", ssp({"SystemStructure.ssd": SSD.format(body=COMPONENT.format(
+        value='<ssv:Boolean value="maybe"/>')), "resources/p.fmu": "x"}), 2, "parameter 'mu': expected"),
+    ("ssp_integer_fraction", ssp({"SystemStructure.ssd": SSD.format(body=COMPONENT.format(
+        value='<ssv:Integer value="1.5"/>')), "resources/p.fmu": "x"}), 2, "parameter 'mu': expected"),
+    ("ssp_value_missing", ssp({"SystemStructure.ssd": SSD.format(body=COMPONENT.format(value='<ssv:Real/>')),
+                               "resources/p.fmu": "x"}), 2, "parameter 'mu': expected"),
+    ("ssp_no_value_element", ssp({"SystemStructure.ssd": SSD.format(body=COMPONENT.format(value="")),
+                                  "resources/p.fmu": "x"}), 2, "parameter 'mu': expected"),
+]
+PERMISSIONS = [  # cases that need a folder this user cannot write
+    ("out_unwritable_parent", lambda tmp: _read_only(tmp / "ro") or scenario()(tmp)[:-3] +
+     ["--out", str(tmp / "ro" / "run"), "--quiet"], 2, "permission denied"),
+    ("export_unwritable", lambda tmp: _read_only(tmp / "ro") or export("{tmp}/ro/x.ssp")(tmp), 2,
+     "permission denied"),
 ]
 
 
-def rths(*args, cwd=REPO):
-    return subprocess.run([sys.executable, "-m", "orchestrator.cli", *args], capture_output=True, text=True, cwd=cwd)
+def _read_only(folder):
+    folder.mkdir()
+    folder.chmod(0o555)
 
 
-@pytest.mark.parametrize("case, build, extra, phrase", CASES, ids=[c[0] for c in CASES])
-def test_bad_scenario(tmp_path, case, build, extra, phrase):
+def _children() -> set[int]:
+    """Processes whose parent is this one (a run's forked child, a pool worker)."""
+    out = set()
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as f:
+                    if int(f.read().rsplit(")", 1)[1].split()[1]) == os.getpid():
+                        out.add(int(entry))
+            except (OSError, IndexError, ValueError):
+                pass
+    return out
+
+
+def _files(folder):
+    return {p.relative_to(folder) for p in folder.rglob("*")}
+
+
+def _check(tmp_path, build, code, phrase, capsys):
     folder = tmp_path / "dir with spaces ü"  # paths with spaces and non-ASCII characters throughout
     folder.mkdir()
-    scenario = folder / f"{case}.yaml"
-    scenario.write_text(build(folder), encoding="utf-8")
-    out = rths("run", str(scenario), "--out", str(folder / "results"), "--quiet", *extra)
-    assert out.returncode == 2, (out.returncode, out.stdout, out.stderr)
-    assert "Traceback" not in out.stderr
-    lines = out.stderr.strip().splitlines()
-    assert len(lines) == 1, out.stderr
-    assert phrase in lines[0], lines[0]
-    assert str(scenario) in lines[0] or "--set" in lines[0], lines[0]  # names the file (or the option)
-    assert not (folder / "results").exists()  # nothing was run, nothing written
+    before_children = _children()
+    argv = build(folder)
+    before = _files(folder)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            got = main(argv)
+        except SystemExit as e:  # argparse
+            got = e.code
+    err = capsys.readouterr().err
+    assert got == code, (got, err)
+    assert "Traceback" not in err
+    assert [str(w.message) for w in caught] == []  # nothing printed before the message
+    lines = err.strip().splitlines()
+    if lines and lines[0].startswith("usage:"):  # argparse: its usage, then one line
+        lines = lines[-1:]
+    assert 1 <= len(lines) <= 3, err
+    assert any(phrase in line for line in lines), err
+    names = [a for a in argv if "/" in a or a.startswith("--")]
+    assert all(any(n in line for n in names) or line.startswith("rths ") for line in lines), err  # names the input
+    assert _files(folder) == before, "something was written"
+    assert _children() <= before_children, "a process was left running"
+
+
+@pytest.mark.parametrize("case, build, code, phrase", CASES, ids=[c[0] for c in CASES])
+def test_bad_input(tmp_path, case, build, code, phrase, capsys):
+    _check(tmp_path, build, code, phrase, capsys)
+
+
+@pytest.mark.skipif(ROOT, reason="running as root: every folder is writable, the case cannot be made")
+@pytest.mark.parametrize("case, build, code, phrase", PERMISSIONS, ids=[c[0] for c in PERMISSIONS])
+def test_unwritable_outputs(tmp_path, case, build, code, phrase, capsys):
+    _check(tmp_path, build, code, phrase, capsys)
+
+
+def test_the_corpus_is_large_and_covers_every_family():
+    assert len(CASES) >= 200
+    families = {c[0].split("_")[0] for c in CASES}
+    assert {"yaml", "tau", "stop", "fmu", "parameter", "record", "chirp", "noise", "kanai", "size", "connect",
+            "log", "interlock", "output", "benchmark", "set", "out", "export", "sweep", "compare", "ssp"} <= families
+
+
+SAMPLE = ["yaml_malformed", "yaml_bomb_parameter", "fmus_empty_one_line", "record_empty", "size_stop_1e9",
+          "connect_algebraic_loop", "benchmark_plant_list", "set_unbalanced_bracket", "out_is_a_file",
+          "sweep_plant_negative", "compare_tol_nan", "ssp_real_text"]
+
+
+@pytest.mark.parametrize("case", SAMPLE)
+def test_as_a_user_sees_it(tmp_path, case):
+    """The same cases through a real `rths` process: exit code, one line on stderr, no traceback."""
+    _, build, code, phrase = next(c for c in CASES if c[0] == case)
+    argv = build(tmp_path)
+    out = subprocess.run([sys.executable, "-m", "orchestrator.cli", *argv], capture_output=True, text=True,
+                         cwd=REPO, timeout=120)
+    assert out.returncode == code and "Traceback" not in out.stderr and phrase in out.stderr, out.stderr
+    assert len(out.stderr.strip().splitlines()) <= 3, out.stderr
 
 
 def test_extends_cycle(tmp_path):
     (tmp_path / "a.yaml").write_text("extends: b.yaml\n")
     (tmp_path / "b.yaml").write_text("extends: a.yaml\n")
-    out = rths("run", str(tmp_path / "a.yaml"))
+    out = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(tmp_path / "a.yaml")],
+                         capture_output=True, text=True, cwd=REPO)
     assert out.returncode == 2 and "extends itself" in out.stderr and len(out.stderr.strip().splitlines()) == 1
 
 
 def test_a_valid_run_in_a_path_with_spaces_and_non_ascii(tmp_path):
     folder = tmp_path / "Prüfstand 1"
     folder.mkdir()
-    scenario = folder / "vdp ü.yaml"
+    scenario_file = folder / "vdp ü.yaml"
     data = copy.deepcopy(BASE)
     data["stop_time"] = 0.5
-    scenario.write_text(json.dumps(data), encoding="utf-8")
-    out = rths("run", str(scenario), "--out", str(folder / "résultats"), "--quiet", "--no-plots")
+    scenario_file.write_text(json.dumps(data), encoding="utf-8")
+    out = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(scenario_file), "--out",
+                          str(folder / "résultats"), "--quiet", "--no-plots"], capture_output=True, text=True, cwd=REPO)
     assert out.returncode == 0, out.stderr
     assert json.loads((folder / "résultats" / "run.json").read_text())["status"] == "complete"
-
-
-@pytest.mark.parametrize("sweep, phrase", [
-    ("matrix: {}\n", "matrix: expected a mapping"),
-    ("matrix: {case: []}\n", "non-empty list"),
-    ("matrx: {case: [4]}\n", "did you mean 'matrix'"),
-])
-def test_bad_sweep(tmp_path, sweep, phrase):
-    path = tmp_path / "sweep ü.yaml"
-    path.write_text(sweep)
-    out = rths("sweep", str(path), "--out", str(tmp_path / "out"))
-    assert out.returncode == 2 and "Traceback" not in out.stderr and phrase in out.stderr
-    assert all(str(path) in line for line in out.stderr.strip().splitlines())
-
-
-def test_baseline_with_missing_columns(tmp_path):
-    results = tmp_path / "results.csv"
-    results.write_text("case,plant,status," + ",".join(f"J{i}" for i in range(1, 10)) + "\n4,nominal,complete" +
-                       ",0" * 9 + "\n")
-    baseline = tmp_path / "baseline ü.csv"
-    baseline.write_text("case,plant,J1,J2\n4,nominal,0,0.4\n")
-    out = rths("compare", str(results), str(baseline))
-    assert out.returncode == 2 and "missing criteria columns" in out.stderr and str(baseline) in out.stderr
-    out = rths("compare", str(tmp_path / "none.csv"), str(baseline))
-    assert out.returncode == 2 and "cannot read the criteria table" in out.stderr

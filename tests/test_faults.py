@@ -82,7 +82,7 @@ def test_a_full_disk_is_reported_and_leaves_run_json_incomplete(tmp_path, faulty
     def full(*args, **kwargs):
         raise OSError(errno.ENOSPC, "No space left on device")
     monkeypatch.setattr(results, "write_timeseries", full)
-    scenario = load_scenario({"stop_time": 0.1, "fmus": {"f": {"fmu": str(faulty)}}, "log": {"signals": ["f.y"]}})
+    scenario = load_scenario({"stop_time": 0.125, "fmus": {"f": {"fmu": str(faulty)}}, "log": {"signals": ["f.y"]}})
     with pytest.raises(ResultsError, match="No space left on device") as e:
         run_scenario(scenario, tmp_path / "run")
     assert str(tmp_path / "run") in str(e.value)

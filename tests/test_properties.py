@@ -1,14 +1,25 @@
-"""Property-based tests (hypothesis) of the scenario loader and the criteria functions."""
+"""Property-based tests (hypothesis) of the scenario loader and the criteria functions: random documents, random
+mutations of a valid scenario (against the JSON Schema as an oracle), alias bombs, --set values and sweep
+matrices."""
 
+import copy
+import json
 import os
 
+import jsonschema
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from orchestrator.benchmark.criteria import MAX_LAG, matlab_round, tracking_lag, unrounded
+from conftest import REPO
+from orchestrator.benchmark.schema import BENCHMARK
+from orchestrator.runner import load_scenario
 from orchestrator.scenario import ScenarioError, apply_set, load
+from orchestrator.schema import json_schema
+from orchestrator.sweep import load_sweep
+from orchestrator.yamlio import MAX_VALUES, parse, read_yaml
 
 FINITE = st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False)
 KEYS = st.sampled_from(["tau", "stop_time", "fmus", "excitations", "connections", "log", "evaluation", "output",
@@ -28,6 +39,98 @@ def test_any_document_is_a_scenario_or_a_list_of_problems(document):
         load(document)
     except ScenarioError as e:
         assert e.problems and all(isinstance(p, str) and p for p in e.problems)
+
+
+def _paths(node, prefix=()):
+    """Every path into a document: the places a mutation can hit."""
+    yield prefix
+    items = node.items() if isinstance(node, dict) else enumerate(node) if isinstance(node, list) else ()
+    for key, child in items:
+        yield from _paths(child, prefix + (key,))
+
+
+VDP = read_yaml(REPO / "scenarios" / "van_der_pol.yaml")
+VDP_PATHS = [p for p in _paths(VDP) if p]
+WRONG = st.one_of(st.none(), st.booleans(), st.integers(-3, 3), st.floats(allow_nan=True, allow_infinity=True),
+                  st.text(max_size=6), st.lists(st.integers(), max_size=3), st.dictionaries(st.text(max_size=4),
+                                                                                        st.integers(), max_size=2))
+VALIDATOR = jsonschema.Draft202012Validator(json_schema())
+
+
+@settings(max_examples=int(os.environ.get("RTHS_FUZZ", 120)), deadline=None, derandomize="RTHS_FUZZ" not in os.environ,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.tuples(st.sampled_from(VDP_PATHS), WRONG), min_size=1, max_size=3))
+def test_a_mutated_scenario_is_refused_whenever_the_json_schema_refuses_it(mutations):
+    """Any value anywhere in a valid scenario replaced by any other: the loader gives a scenario or one line
+    per problem naming a key, and it refuses every document the (independent) jsonschema package refuses."""
+    document = copy.deepcopy(VDP)
+    for path, value in mutations:
+        node = document
+        try:
+            for key in path[:-1]:
+                node = node[key]
+            node[path[-1]] = value
+        except (KeyError, IndexError, TypeError):
+            continue  # an earlier mutation removed this path
+    rejected = any(True for _ in VALIDATOR.iter_errors(json.loads(json.dumps(document, default=str))))
+    try:
+        load_scenario(document)
+    except ScenarioError as e:
+        assert e.problems and all(p.startswith("<scenario>: ") and len(p.splitlines()) == 1 for p in e.problems)
+        return
+    assert not rejected, "the loader accepted a document the JSON Schema refuses"
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(st.integers(1, 12), st.integers(1, 9), st.sampled_from(["description", "parameter"]))
+def test_alias_expansion_is_bounded(width, depth, where):
+    """A document of aliases of aliases: refused in one line exactly when it expands past the limit."""
+    lines = ["a0: &a0 [" + ", ".join(["lol"] * width) + "]"]
+    lines += [f"a{k}: &a{k} [" + ", ".join([f"*a{k - 1}"] * width) + "]" for k in range(1, depth)]
+    target = f"*a{depth - 1}"
+    lines.append(f"description: {target}" if where == "description" else
+                 f"fmus: {{plant: {{model: x, parameters: {{mu: {target}}}}}}}")
+    size = sum(width ** k for k in range(1, depth + 1))  # values the last anchor expands to, and its parents
+    try:
+        parse("\n".join(lines), "doc")
+    except ScenarioError as e:
+        assert len(e.problems) == 1 and "expands to more than" in e.problems[0]
+        assert size > MAX_VALUES // 2
+        return
+    assert size <= 2 * MAX_VALUES
+
+
+@settings(max_examples=150, deadline=None, derandomize=True)
+@given(st.text(alphabet="[]{}\"',: ab1.-", max_size=12))
+def test_any_set_value_is_set_or_one_line(value):
+    """Unbalanced brackets and quotes in --set: the value is set, or one line naming --set."""
+    data: dict = {}
+    try:
+        apply_set(data, "description=" + value)
+    except ScenarioError as e:
+        assert len(e.problems) == 1 and e.problems[0].startswith("--set description") and "\n" not in e.problems[0]
+
+
+COORDINATE_VALUES = st.one_of(st.integers(-2, 6), st.sampled_from(["nominal", "paper", "smc", "pi_p", "elcentro",
+                                                                   "damaged_with_damper", "x"]),
+                              st.lists(st.integers(0, 4), max_size=2), st.none(), st.floats(-1, 5))
+
+
+@settings(max_examples=60, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(st.dictionaries(st.sampled_from(["case", "plant", "controller", "configuration", "structure", "excitation",
+                                        "inner_rate", "cas"]), st.lists(COORDINATE_VALUES, max_size=3), max_size=3))
+def test_any_sweep_matrix_gives_runs_or_problems_before_any_run(tmp_path_factory, matrix):
+    path = tmp_path_factory.mktemp("sweep") / "s.yaml"
+    path.write_text(json.dumps({"matrix": matrix}))
+    try:
+        _, runs = load_sweep(path)
+    except ScenarioError as e:
+        assert e.problems and all(p.startswith(str(path)) for p in e.problems)
+        return
+    for run in runs:  # every run the loader accepted is a benchmark block the schema accepts
+        problems: list[str] = []
+        BENCHMARK.check(run["scenario"]["benchmark"], "benchmark", problems)
+        assert problems == []
 
 
 @settings(derandomize=True)

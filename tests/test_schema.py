@@ -136,3 +136,27 @@ def test_a_renamed_key_says_what_to_write(monkeypatch):
     assert load(old).data["stop_time"] == 1.0  # a version-1 file is read in the new names
     with pytest.raises(ScenarioError, match="stop: renamed to 'stop_time' in version 2: write stop_time"):
         load(dict(old, version=schema.VERSION))
+
+
+def test_a_tau_override_reaches_the_sample_controllers_sample_time():
+    """pi_p is discrete: its sample time is its exchange step, tau / inner_rate, whatever tau is."""
+    default = REPO / "scenarios" / "default.yaml"
+    for tau, rate in ((1 / 2048, 1), (1 / 2048, 2), (1 / 4096, 4)):
+        scenario = load(default, ["benchmark.controller=pi_p", f"benchmark.inner_rate={rate}", f"tau={tau!r}",
+                                  "stop_time=0.5"])
+        assert scenario.system.fmus["controller"][1]["sample_time"] == tau / rate
+        assert scenario.system.tau == tau
+
+
+def test_the_agreed_keys_reach_the_system_and_the_connections():
+    data = copy.deepcopy(VDP)
+    data["connections"][6].update(delay=True, scale=2.0, offset=0.5)
+    data.update(coupling_scheme="jacobi", algebraic_loops={"iterations": 3, "tolerance": 1e-9})
+    data["fmus"]["plant"].update(tolerance=1e-6)
+    scenario = load(data)
+    c = scenario.system.connections[6]
+    assert (c.delay, c.scale, c.offset) == (True, 2.0, 0.5)
+    assert scenario.system.coupling_scheme == "jacobi"
+    assert scenario.system.loop_solver == {"iterations": 3, "tolerance": 1e-9}
+    assert scenario.system.tolerances == {"plant": 1e-6}
+    assert scenario.wiring is not None and scenario.wiring.system is scenario.system  # built once, handed on
