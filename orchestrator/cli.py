@@ -127,7 +127,7 @@ def cmd_rig_emulator(args) -> int:
 
 def cmd_schema(args) -> int:
     from .schema import json_text, reference_markdown
-    print(reference_markdown() if args.markdown else json_text(), end="")
+    print(reference_markdown() if args.markdown else json_text(args.kind), end="")
     return EXIT_OK
 
 
@@ -230,9 +230,9 @@ def parser() -> argparse.ArgumentParser:
                     help="compare only rows (of both tables) with this coordinate value (repeatable)")
     cp.add_argument("--plot", metavar="PNG", help="also plot value against baseline for every criterion")
     cp.set_defaults(func=cmd_compare)
-    sc = sub.add_parser("schema", help="print the JSON Schema of scenario files (for editors: the YAML language "
-                        "server checks and completes a scenario as you type)")
-    sc.add_argument("--markdown", action="store_true", help="print the scenario reference as Markdown instead")
+    sc = sub.add_parser("schema", help="print the JSON Schema of scenario (or sweep) files, for editors")
+    sc.add_argument("kind", nargs="?", choices=("scenario", "sweep"), default="scenario")
+    sc.add_argument("--markdown", action="store_true", help="print the reference of both as Markdown instead")
     sc.set_defaults(func=cmd_schema)
     rig = sub.add_parser("rig-emulator", help="serve a virtual plant behind the rig_bridge UDP protocol")
     rig.add_argument("--port", type=int, default=47000, help="UDP port (default 47000; 0 picks a free one)")

@@ -3,7 +3,8 @@
 Every excitation is multiplied by one ``scale`` (0.4 in the benchmark). The slope at t_k is what the master
 passes as the input derivative: the segment's slope for a piecewise-linear record (reproduced exactly inside
 a step), the analytic derivative for a chirp or a spline. ``KINDS`` lists every kind with its parameters'
-types and ranges; the scenario loader and the JSON Schema read them from there. Random excitations draw from ``numpy.random.default_rng(seed)``.
+types and ranges; the scenario loader and the JSON Schema read them from there. Random excitations draw
+from ``numpy.random.default_rng(seed)``.
 """
 
 from __future__ import annotations

@@ -162,15 +162,14 @@ def upgrade(data: dict, where: str) -> dict:
     return data
 
 
-def json_schema() -> dict:
-    """The JSON Schema (draft 2020-12) of scenario files as users write them."""
-    return {"$schema": "https://json-schema.org/draft/2020-12/schema",
-            "title": "rths scenario",
-            **SCENARIO.json()}
+def json_schema(kind: str = "scenario") -> dict:
+    """The JSON Schema (draft 2020-12) of scenario (or sweep) files as users write them."""
+    return {"$schema": "https://json-schema.org/draft/2020-12/schema", "title": f"rths {kind}",
+            **(SCENARIO if kind == "scenario" else SWEEP).json()}
 
 
-def json_text() -> str:
-    return json.dumps(json_schema(), indent=1, ensure_ascii=False) + "\n"
+def json_text(kind: str = "scenario") -> str:
+    return json.dumps(json_schema(kind), indent=1, ensure_ascii=False) + "\n"
 
 
 def _rows(kind: Type, key: str, rows: list[str]) -> None:
@@ -195,8 +194,9 @@ def reference_markdown() -> str:
     lines = ["# Scenario reference", "",
              "Generated from `orchestrator/schema.py` (`python -m orchestrator.schema --markdown`): the loader "
              "checks every scenario against these definitions, and `rths schema` prints the same as JSON Schema "
-             "(also in [scenario.schema.json](scenario.schema.json)). NAME stands for a name you choose; `[i]` for "
-             "an item of a list. A key left empty (null) is a key not given. Sweep files: see the table at the end.",
+             "(also in [scenario.schema.json](scenario.schema.json); for sweep files `rths schema sweep` and "
+             "[sweep.schema.json](sweep.schema.json)). NAME stands for a name you choose; `[i]` for an item of a "
+             "list. A key left empty (null) is a key not given. Sweep files: see the table at the end.",
              "", "Editors: with the YAML language server (VS Code's YAML extension and others), a first line "
              "`# yaml-language-server: $schema=<path to>/scenario.schema.json` checks and completes a scenario "
              "as you type.", ""]
@@ -210,4 +210,5 @@ def reference_markdown() -> str:
 
 if __name__ == "__main__":
     import sys
-    print(reference_markdown() if "--markdown" in sys.argv else json_text(), end="")
+    print(reference_markdown() if "--markdown" in sys.argv else json_text(sys.argv[1] if sys.argv[1:] else
+                                                                          "scenario"), end="")

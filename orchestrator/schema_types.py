@@ -251,7 +251,8 @@ class Mapping(Type):
             return
         for key in self.required:
             if value.get(key) is None:
-                problems.append(f"{_join(where, key)}: " + (f"{self.noun} needs {key}" if self.noun else "missing: this key is required"))
+                text = f"{self.noun} needs {key}" if self.noun else "missing: this key is required"
+                problems.append(f"{_join(where, key)}: {text}")
         for key, item in value.items():
             kind = self.fields.get(key, self.values)
             if item is None and key in self.fields:

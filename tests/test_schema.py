@@ -100,8 +100,9 @@ def test_bad_documents_are_refused_by_the_json_schema_and_by_the_loader(document
 
 
 def test_the_committed_schema_and_reference_are_the_generated_ones():
-    for path in (REPO / "docs" / "reference" / "scenario.schema.json", REPO / "orchestrator" / "scenario.schema.json"):
-        assert json.loads(path.read_text()) == schema.json_schema(), f"regenerate {path}: rths schema > {path}"
+    for kind in ("scenario", "sweep"):
+        for path in (REPO / "docs" / "reference" / f"{kind}.schema.json", REPO / "orchestrator" / f"{kind}.schema.json"):
+            assert json.loads(path.read_text()) == schema.json_schema(kind), f"regenerate: rths schema {kind} > {path}"
     assert (REPO / "docs" / "reference" / "scenario.md").read_text() == schema.reference_markdown(), \
         "regenerate: python -m orchestrator.schema --markdown > docs/reference/scenario.md"
 
@@ -114,9 +115,20 @@ def test_the_reference_names_every_key_of_every_section():
             assert f"| `{key}.{sub}" in text
 
 
+SWEEPS = sorted((REPO / "scenarios" / "sweeps").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("path", SWEEPS, ids=[p.name for p in SWEEPS])
+def test_every_shipped_sweep_validates_as_written(path):
+    validator = jsonschema.Draft202012Validator(schema.json_schema("sweep"))
+    assert [e.message for e in validator.iter_errors(yaml.safe_load(path.read_text()))] == []
+
+
 def test_rths_schema_prints_it(capsys):
     assert main(["schema"]) == 0
     assert json.loads(capsys.readouterr().out) == schema.json_schema()
+    assert main(["schema", "sweep"]) == 0
+    assert json.loads(capsys.readouterr().out) == schema.json_schema("sweep")
     assert main(["schema", "--markdown"]) == 0
     assert capsys.readouterr().out == schema.reference_markdown()
 
@@ -160,3 +172,17 @@ def test_the_agreed_keys_reach_the_system_and_the_connections():
     assert scenario.system.loop_solver == {"iterations": 3, "tolerance": 1e-9}
     assert scenario.system.tolerances == {"plant": 1e-6}
     assert scenario.wiring is not None and scenario.wiring.system is scenario.system  # built once, handed on
+
+
+def test_a_default_stop_time_is_rounded_down_to_the_grid(tmp_path):
+    """The excitation's own end need not lie on the grid (a record sampled at 50 Hz): the run ends at the last
+    communication point before it, where an explicit stop_time off the grid is refused."""
+    (tmp_path / "r.csv").write_text("t,a\n" + "".join(f"{k * 0.02:.2f},{k % 3}\n" for k in range(16)))
+    data = {"fmus": {"structure": {"model": "reference_structure"}},
+            "excitations": {"ground": {"type": "record", "file": str(tmp_path / "r.csv")}},
+            "connections": [{"from": "ground", "to": "structure.a_g"}], "log": {"signals": ["structure.x[1]"]}}
+    scenario = load(data)
+    assert scenario.system.n_points == int(0.3 * 4096) + 1  # 0.3 s = 1228.8 steps
+    with pytest.raises(ScenarioError, match=r"stop_time: 0.3 s is not a multiple of tau .* the nearest are "
+                                            r"0.2998046875 and 0.300048828125"):
+        load(dict(data, stop_time=0.3))
