@@ -33,11 +33,10 @@ from xml.sax.saxutils import quoteattr
 
 import yaml
 
-from orchestrator.timebase import TAU  # one step constant for the whole package
-
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
 RUNTIME_DIR = MODELS_DIR / "runtime"
 COMMON_DIR = MODELS_DIR / "common"  # equations shared by several models (header-only)
+TAU = 1.0 / 4096.0  # s: the benchmark's step, the default of every built FMU and every scenario (the one definition)
 
 CAUSALITIES = {"parameter": "p", "calculatedParameter": "c", "input": "i", "output": "o", "local": "l"}
 TYPES = ("Real", "Integer", "Boolean")

@@ -16,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from fmus.model import TAU
+
 from . import excitation as exc, sections
 from .benchmark.expand import BenchmarkError, expand
 from .benchmark.schema import BENCHMARK
@@ -23,7 +25,6 @@ from .check import check_system, variables_of
 from .errors import ScenarioError, suggest
 from .master import System, Wiring, WiringError, load_fmus
 from .schema import SCENARIO, upgrade
-from .timebase import TAU
 from .yamlio import apply_set, merge, parse, read_yaml
 
 __all__ = ["Scenario", "ScenarioError", "load", "resolve", "read_yaml", "apply_set", "suggest", "TAU"]

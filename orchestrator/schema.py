@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import json
 
+from fmus.model import TAU
+
 from .benchmark.schema import BENCHMARK, MATRIX_BLOCK
 from .errors import ScenarioError
 from .excitation import KINDS
 from .master import COUPLINGS
 from .schema_types import MISSING, Choice, Flag, ListOf, Mapping, Null, Number, NumberArray, OneOf, Tagged, Text, Type
-from .timebase import TAU
 
 VERSION = 2
 RENAMED: dict[int, dict[str, str]] = {2: {}}  # version -> {old top-level key: its name from that version on}

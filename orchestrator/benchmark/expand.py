@@ -23,7 +23,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from ..timebase import TAU
+from fmus.model import TAU
+
 from .building_cases import BUILDING_CASES
 from .perturbation import draw
 
