@@ -180,9 +180,16 @@ def cmd_fmus_info(args) -> int:
     return EXIT_OK
 
 
+class _Parser(argparse.ArgumentParser):
+    """A usage error in one line (with where to find the usage), exit code 2, as every other bad input."""
+
+    def error(self, message):
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: {message} (usage: {self.prog} -h)\n")
+
+
 def parser() -> argparse.ArgumentParser:
     from .cliargs import positive_int
-    p = argparse.ArgumentParser(prog="rths", description="Real-time hybrid simulation from FMI 2.0 co-simulation "
+    p = _Parser(prog="rths", description="Real-time hybrid simulation from FMI 2.0 co-simulation "
                                 "FMUs. Exit codes: 0 ok, 1 run failed or stopped early, 2 bad input, "
                                 "3 comparison outside tolerance, 130 interrupted.")
     sub = p.add_subparsers(dest="command", required=True)

@@ -583,12 +583,10 @@ def _check(tmp_path, build, code, phrase, capsys):
     assert "Traceback" not in err
     assert [str(w.message) for w in caught] == []  # nothing printed before the message
     lines = err.strip().splitlines()
-    if lines and lines[0].startswith("usage:"):  # argparse: its usage, then one line
-        lines = lines[-1:]
     assert 1 <= len(lines) <= 3, err
     assert any(phrase in line for line in lines), err
     names = [a for a in argv if "/" in a or a.startswith("--")]
-    assert all(any(n in line for n in names) or line.startswith("rths ") for line in lines), err  # names the input
+    assert all(any(n in line for n in names) for line in lines), err  # names the input (file or option)
     assert _files(folder) == before, "something was written"
     assert _children() <= before_children, "a process was left running"
 
