@@ -184,7 +184,12 @@ class _Parser(argparse.ArgumentParser):
     """A usage error in one line (with where to find the usage), exit code 2, as every other bad input."""
 
     def error(self, message):
-        self.exit(EXIT_BAD_INPUT, f"{self.prog}: {message} (usage: {self.prog} -h)\n")
+        import re
+
+        from .errors import suggest
+        choice = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
+        hint = suggest(choice.group(1), re.findall(r"'([^']*)'", choice.group(2))) if choice else ""
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: {message}{hint} (usage: {self.prog} -h)\n")
 
 
 def parser() -> argparse.ArgumentParser:

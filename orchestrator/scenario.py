@@ -38,7 +38,7 @@ class Scenario:
     system: System
     evaluation: dict
     output: dict
-    wiring: object = None  # the master.Wiring the loader built (and checked) for this system
+    wiring: Wiring | None = None  # the wiring the loader built (and checked) for this system: reuse it
 
 
 def _final_tau(data: dict, sets) -> float:

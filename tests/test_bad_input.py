@@ -498,6 +498,10 @@ CASES = [  # id, builder (tmp folder -> argv), exit code, the phrase the message
      "--jobs: expected a positive integer"),
     ("sweep_jobs_text", lambda tmp: sweep("matrix: {case: [4]}\n")(tmp) + ["--jobs", "many"], 2,
      "--jobs: expected a positive integer"),
+    ("usage_command_typo", lambda tmp: ["rn", "x.yaml"], 2, "invalid choice: 'rn'"),
+    ("usage_fmus_command_typo", lambda tmp: ["fmus", "biuld"], 2, "(did you mean 'build'?)"),
+    ("usage_driver_typo", lambda tmp: scenario()(tmp) + ["--driver", "numb"], 2, "(did you mean 'numba'?)"),
+    ("usage_no_scenario", lambda tmp: ["run"], 2, "the following arguments are required: scenario"),
     ("run_max_misses_zero", lambda tmp: scenario()(tmp) + ["--max-misses", "0"], 2,
      "--max-misses: expected a positive integer"),
     # comparisons
@@ -585,7 +589,7 @@ def _check(tmp_path, build, code, phrase, capsys):
     lines = err.strip().splitlines()
     assert 1 <= len(lines) <= 3, err
     assert any(phrase in line for line in lines), err
-    names = [a for a in argv if "/" in a or a.startswith("--")]
+    names = [a for a in argv if "/" in a or a.startswith("--")] + ["(usage: rths"]  # a usage error: the command
     assert all(any(n in line for n in names) for line in lines), err  # names the input (file or option)
     assert _files(folder) == before, "something was written"
     assert _children() <= before_children, "a process was left running"
