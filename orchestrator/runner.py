@@ -132,7 +132,7 @@ def _run_isolated(scenario: Scenario, driver: str, progress, realtime, log_file:
             receive()
             process.join(0.05)
     receive()
-    wiring = Wiring(system, load_fmus(system))
+    wiring = scenario.wiring or Wiring(system, load_fmus(system))  # the loader built and checked it
     log = np.load(log_file, mmap_mode="r") if log_file.exists() else np.zeros((0, len(wiring.fmu_log())))
     if payload is not None:
         result = pickle.loads(payload)
