@@ -173,7 +173,8 @@ def load(source: Path | str | dict, sets=(), builtin_fmu=None) -> Scenario:
     signals, optional, evaluation = sections.log_and_evaluation(ctx)
     interlocks = sections.interlocks(ctx)
     options = sections.system_options(ctx, tau)
-    output = {"folder": "runs/latest", "format": "parquet", "plots": True, **ctx.section("output", {})}
+    output = {"folder": "runs/latest", "format": "parquet", "precision": "float64", "plots": True,
+              **ctx.section("output", {}), "monitor": sections.monitor(ctx)}
     every = ctx.section("log", {}).get("every", 1)
     if problems:
         refuse(problems)

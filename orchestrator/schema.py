@@ -104,7 +104,11 @@ SECTIONS = {
     "log": Mapping(description="what is stored", fields={
         "signals": ListOf(description="signals stored (every one must exist)", item=SIGNAL),
         "optional": ListOf(description="signals stored where the FMU has them", item=SIGNAL),
-        "every": Number(description="store every N-th communication point", integer=True, minimum=1, default=1)}),
+        "every": Number(description="store every N-th communication point", integer=True, minimum=1, default=1),
+        "monitor": Mapping(description="the live monitor's strip charts (rths run --monitor): chart label -> "
+                           "signals, or differences 'a - b'; signals an FMU lacks are left out",
+                           values=ListOf(item=Text(meaning="a signal or a difference 'a - b'")),
+                           key_meaning="chart label")}),
     "evaluation": Mapping(description="criteria computed after the run", fields={
         "criteria": Flag(description="compute the benchmark's J1-J9", default=False),
         "designated": ListOf(description="the three floor displacements of the hybrid test", item=SIGNAL),

@@ -213,8 +213,15 @@ def connections(ctx: Context) -> list[Connection]:
     return out
 
 
+def monitor(ctx: Context) -> dict[str, list[str]]:
+    """The live monitor's charts, in the FMUs' own names (each part of a difference 'a - b' renamed)."""
+    charts = ctx.section("log", {}).get("monitor") or {}
+    return {label: [" - ".join(ctx.rename(part.strip()) for part in ref.split(" - ")) for ref in refs]
+            for label, refs in charts.items()}
+
+
 def log_and_evaluation(ctx: Context) -> tuple[list[str], list[str], dict]:
-    """(signals, optional signals, evaluation)."""
+    """(signals, optional signals, evaluation); the monitor's signals are logged where the FMUs have them."""
     log, given = ctx.section("log", {}), ctx.section("evaluation", {})
     for key in ("designated", "reference"):  # the resolved scenario lists both (run.json has always had them)
         given.setdefault(key, [])
@@ -227,6 +234,7 @@ def log_and_evaluation(ctx: Context) -> tuple[list[str], list[str], dict]:
         evaluation["tracking"] = {k: [ctx.rename(x) for x in v] for k, v in evaluation["tracking"].items()}
     signals = [ctx.rename(x) for x in log.get("signals", [])]
     optional = [ctx.rename(x) for x in log.get("optional", [])]  # where the FMU has them
+    optional += [part for refs in monitor(ctx).values() for ref in refs for part in ref.split(" - ")]
     if evaluation.get("criteria"):
         optional += [v for v in (evaluation.get("experimental") or {}).values() if v]  # absent: that row is null
         if len(evaluation["designated"]) != 3 or len(evaluation["reference"]) != 3:

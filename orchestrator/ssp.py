@@ -18,6 +18,10 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 from xml.sax.saxutils import escape, quoteattr
 
+from .schema import SECTIONS
+
+OUTPUT_KEYS = tuple(SECTIONS["output"].fields)  # what of the scenario's output settings a package carries
+
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
@@ -75,7 +79,7 @@ def _ssd(scenario, components, connections, renamed) -> str:
     evaluation["tracking"] = {k: [rename(x) for x in v] for k, v in (evaluation.get("tracking") or {}).items()}
     settings = {"tau": system.tau, "stop_time": (system.n_points - 1) * system.tau,
                 "log": {"signals": [rename(x) for x in system.log], "every": scenario.output["every"]},
-                "evaluation": evaluation, "output": {k: v for k, v in scenario.output.items() if k != "every"},
+                "evaluation": evaluation, "output": {k: v for k, v in scenario.output.items() if k in OUTPUT_KEYS},
                 "interlocks": [{"signal": i.signal, "minus": i.minus, "limit": i.limit, "action": i.action}
                                for i in system.interlocks]}
     lines = ['<?xml version="1.0" encoding="UTF-8"?>',

@@ -49,8 +49,7 @@ def load_sweep(path: Path) -> tuple[list[str], list[dict]]:
     if problems:
         raise ScenarioError([f"{path}: {p}" for p in problems])
     blocks = data["matrix"] if isinstance(data["matrix"], list) else [data["matrix"]]
-    fixed = data.get("benchmark") or {}
-    shared = data.get("scenario") or {}
+    fixed, shared = data.get("benchmark") or {}, data.get("scenario") or {}
     drawn = _perturbation_seeds(data.get("perturbations"))
     if drawn is not None:  # Monte Carlo: every block's plants are the nominal one (if listed) and the drawn ones
         blocks = [dict(b, plant=[p for p in b.get("plant", []) if p == "nominal"] + drawn) for b in blocks]
@@ -84,7 +83,8 @@ def _check_runs(path: Path, runs: list[dict]) -> None:
         except ScenarioError as e:
             lines = [p.split(": ", 1)[1] if p.startswith(f"{path}: ") else p for p in e.problems]
         for line in lines:
-            problems.setdefault(line, f"{path}: run {run_id(r['coords'])}: {line}")
+            label = ", ".join(f"{k}={v}" for k, v in r["coords"].items())
+            problems.setdefault(line, f"{path}: run {label}: {line}")
     if problems:
         raise ScenarioError(list(problems.values()))
 

@@ -423,7 +423,7 @@ CASES = [  # id, builder (tmp folder -> argv), exit code, the phrase the message
      "benchmark.plant.perturbation_seed: expected a non-negative integer"),
     ("benchmark_plant_seed_key", text("benchmark: {plant: {seed: 1}}\n"), 2, "benchmark.plant.seed: unknown key"),
     ("benchmark_plant_text", text("benchmark: {plant: perturbed}\n"), 2, "benchmark.plant: expected"),
-    ("benchmark_excitation_name", text("benchmark: {excitation: elcentr}\n"), 2, "benchmark.excitation: expected"),
+    ("benchmark_excitation_name", text("benchmark: {excitation: elcentr}\n"), 2, "benchmark.excitation: 'elcentr'"),
     ("benchmark_excitation_entry", text("benchmark: {excitation: {type: chirp, f1: 1}}\n"), 2, "a chirp needs T"),
     ("benchmark_excitation_number", text("benchmark: {excitation: 3}\n"), 2, "benchmark.excitation: expected"),
     ("benchmark_inner_rate", text("benchmark: {inner_rate: 0}\n"), 2, "inner_rate: expected a positive integer"),

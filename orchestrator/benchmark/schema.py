@@ -15,8 +15,9 @@ FIELDS = {
     "structure": Choice(description="the reference structure", options=tuple(STRUCTURES),
                         default="damaged_with_damper"),
     "case": Choice(description="partitioning (building) case", options=tuple(BUILDING_CASES), default=4),
-    "excitation": OneOf(description="ground motion: a built-in record or chirp, or an excitation entry",
-                        alternatives=(Choice(options=tuple(RECORDS) + tuple(CHIRPS)),
+    "excitation": OneOf(description=f"ground motion: a record ({', '.join(RECORDS)}, or <name>.csv in "
+                        f"$RTHS_DATA_DIR/ground_motions), a chirp ({', '.join(CHIRPS)}) or an excitation entry",
+                        alternatives=(Text(meaning="the name of a record or a chirp"),
                                       Tagged(variants={k: v.schema(k) for k, v in KINDS.items()})),
                         default="chirp_0.1_40"),
     "plant": OneOf(description="the nominal plant or a perturbed one", default="nominal", alternatives=(
