@@ -23,7 +23,7 @@ VERSION = 2
 RENAMED: dict[int, dict[str, str]] = {2: {}}  # version -> {old top-level key: its name from that version on}
 SIGNAL = Text(meaning="a signal fmu.variable or an excitation name", pattern=r"^[^\s.]+(\.\S+)?$")
 REFERENCE = Text(meaning="a $group.key reference", pattern=r"^\$[^.\s]+(\.[^.\s]+)+$")
-NUMBER = Number()
+NUMBER = Number(finite=False)  # inf or nan: the FMU's declared type and range decide (check.py says why)
 PARAMETER = OneOf(description="a number, true/false, a text, a (nested) list of numbers for an array "
                   "parameter such as M (M[i,j] in the FMU), or a $group.key reference into values",
                   alternatives=(NUMBER, Flag(), REFERENCE, Text(), NumberArray()),

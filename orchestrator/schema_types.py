@@ -20,8 +20,7 @@ def _show(value) -> str:
 
 
 def _either(options) -> str:
-    words = [str(o) for o in options]
-    return " or ".join(words) if len(words) <= 2 else "one of " + ", ".join(words)
+    return " or ".join(str(o) for o in options)
 
 
 @dataclass
@@ -62,8 +61,12 @@ class Number(Type):
     exclusive_minimum: float | None = None
     maximum: float | None = None
     integer: bool = False
+    finite: bool = True   # False: inf and nan pass (a parameter: the FMU's declared range decides)
+    meaning: str = ""     # what the number is, for the message ("a number of volts >= 0")
 
     def expected(self) -> str:
+        if self.meaning:
+            return self.meaning
         noun = "integer" if self.integer else "number"
         if self.exclusive_minimum == 0 and self.maximum is None:
             return f"a positive {noun}"
@@ -77,7 +80,8 @@ class Number(Type):
         return f"a{'n' if self.integer else ''} {noun}{low}{' and' if low and high else ''}{high}"
 
     def problem(self, value):
-        ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and \
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool) and \
+            (math.isfinite(value) or not self.finite) and \
             (not self.integer or isinstance(value, int)) and \
             (self.minimum is None or value >= self.minimum) and \
             (self.exclusive_minimum is None or value > self.exclusive_minimum) and \
@@ -187,7 +191,7 @@ class NumberArray(Type):
         return "a (nested) list of numbers"
 
     def problem(self, value):
-        number = Number()
+        number = Number(finite=False)  # as a single parameter: the FMU's declared range decides
         rows = value if isinstance(value, list) and value else None
         ok = rows is not None and (all(number.problem(x) is None for x in rows) or all(
             isinstance(r, list) and r and all(number.problem(x) is None for x in r) for r in rows))
@@ -205,7 +209,7 @@ class OneOf(Type):
     meaning: str = ""
 
     def expected(self):
-        return self.meaning or _either([a.expected() for a in self.alternatives]).replace("one of ", "")
+        return self.meaning or _either([a.expected() for a in self.alternatives])
 
     def check(self, value, where, problems):
         for alternative in self.alternatives:
@@ -286,13 +290,13 @@ class Tagged(Type):
     variants: dict = field(default_factory=dict)
 
     def expected(self):
-        return f"a mapping with {self.tag}: {_either(self.variants)}"
+        return f"a mapping with {self.tag}: {' | '.join(self.variants)}"
 
     def check(self, value, where, problems):
         kind = value.get(self.tag) if isinstance(value, dict) else None
         if not isinstance(kind, str) or kind not in self.variants:
             hint = suggest(kind, self.variants) if isinstance(kind, str) else ""
-            problems.append(f"{where}: {self.tag} must be {_either(self.variants)}{hint}")
+            problems.append(f"{where}: {self.tag} must be one of {', '.join(self.variants)}{hint}")
             return
         self.variants[kind].check(value, where, problems)
 

@@ -37,7 +37,7 @@ FIELDS = {
     "inner_rate": Number(description="controller and plant exchange N times per step of tau (multi-rate)",
                          integer=True, minimum=1, default=1),
     "damper_voltage": Number(description="MR damper voltage (V) of the plant and the reference structure alike",
-                             minimum=0, default=1.0),
+                             minimum=0, default=1.0, meaning="a number of volts >= 0"),
     "tune": Text(description="an identification result (rths identify) whose parameters the controller uses; "
                              "relative to the scenario file", meaning="a path to an identification .json"),
 }
