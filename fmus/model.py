@@ -38,7 +38,7 @@ from .project import project_path
 MODELS_DIR = project_path("models")
 RUNTIME_DIR = MODELS_DIR / "runtime"
 COMMON_DIR = MODELS_DIR / "common"  # equations shared by several models (header-only)
-TAU = 1.0 / 4096.0
+TAU = 1.0 / 4096.0  # s: the benchmark's step, the default of every built FMU and every scenario (the one definition)
 
 CAUSALITIES = {"parameter": "p", "calculatedParameter": "c", "input": "i", "output": "o", "local": "l"}
 TYPES = ("Real", "Integer", "Boolean")

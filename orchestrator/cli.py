@@ -19,7 +19,9 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_OUTSIDE_TOLERANCE, EXIT_INTERRUPTED =
 def cmd_run(args) -> int:
     from .benchmark import criteria as j_criteria, tracking
     from .benchmark.expand import shared_value_warnings
+    from .cliargs import output_folder
     from .runner import load_scenario, run_scenario
+    output_folder(args.out)
     scenario = load_scenario(Path(args.scenario), args.set)
     for line in shared_value_warnings(scenario.data, {n: p for n, (_, p) in scenario.system.fmus.items()}):
         print(f"rths: warning: {line}", file=sys.stderr)
@@ -110,16 +112,20 @@ def cmd_identify(args) -> int:
 
 
 def cmd_export_ssp(args) -> int:
+    from .cliargs import output_file
     from .runner import load_scenario
     from .ssp import export_ssp
+    output_file(args.out, "--out")
     out = export_ssp(load_scenario(Path(args.scenario), args.set), Path(args.out))
     print(f"wrote {out}")
     return EXIT_OK
 
 
 def cmd_sweep(args) -> int:
+    from .cliargs import output_folder
     from .sweep import run_sweep
     out = Path(args.out) if args.out else Path("runs") / Path(args.sweep).stem
+    output_folder(out)
     rows, failed = run_sweep(Path(args.sweep), out, args.jobs,
                              progress=None if args.quiet else progress_display(Path(args.sweep).stem, unit="run", delay=0),
                              executor=args.executor, address=args.address)
@@ -188,6 +194,12 @@ def cmd_rig_emulator(args) -> int:
         print(f"rig emulator: stopped after {emulator.runs} runs", file=sys.stderr)
     finally:
         emulator.close()
+    return EXIT_OK
+
+
+def cmd_schema(args) -> int:
+    from .schema import json_text, reference_markdown
+    print(reference_markdown() if args.markdown else json_text(args.kind), end="")
     return EXIT_OK
 
 
@@ -268,8 +280,21 @@ def cmd_scenarios(args) -> int:
     return EXIT_OK
 
 
+class _Parser(argparse.ArgumentParser):
+    """A usage error in one line (with where to find the usage), exit code 2, as every other bad input."""
+
+    def error(self, message):
+        import re
+
+        from .errors import suggest
+        choice = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
+        hint = suggest(choice.group(1), re.findall(r"'([^']*)'", choice.group(2))) if choice else ""
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: {message}{hint} (usage: {self.prog} -h)\n")
+
+
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="rths", description="Real-time hybrid simulation from FMI 2.0 co-simulation "
+    from .cliargs import positive_int
+    p = _Parser(prog="rths", description="Real-time hybrid simulation from FMI 2.0 co-simulation "
                                 "FMUs. Exit codes: 0 ok, 1 run failed or stopped early, 2 bad input, "
                                 "3 comparison outside tolerance, 130 interrupted.")
     sub = p.add_subparsers(dest="command", required=True)
@@ -290,7 +315,7 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--isolate", action="store_true", help=argparse.SUPPRESS)  # the default; kept for scripts
     r.add_argument("--realtime", action="store_true",
                    help="pace the steps to the wall clock (absolute deadlines); timing statistics in run.json")
-    r.add_argument("--max-misses", type=int, default=10, metavar="N",
+    r.add_argument("--max-misses", type=positive_int, default=10, metavar="N",
                    help="with --realtime: stop after N consecutive missed deadlines (default 10)")
     r.add_argument("--monitor", action="store_true",
                    help="serve a live monitor page while the run goes (strip charts, interlocks, real-time "
@@ -311,7 +336,7 @@ def parser() -> argparse.ArgumentParser:
     sw = sub.add_parser("sweep", help="run a matrix of benchmark runs and tabulate J1-J9")
     sw.add_argument("sweep", type=file_or_builtin, help="sweep YAML file, or a built-in sweep's name, e.g. sweeps/ci")
     sw.add_argument("--out", help="sweep folder (default: runs/<sweep name>); finished runs are not run again")
-    sw.add_argument("--jobs", type=int, help="worker processes (default: the number of cores)")
+    sw.add_argument("--jobs", type=positive_int, help="worker processes (default: the number of cores)")
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
     sw.add_argument("--executor", choices=("local", "dask"), default="local",
                     help="local process pool (default) or a dask.distributed cluster")
@@ -335,6 +360,10 @@ def parser() -> argparse.ArgumentParser:
                                                    "row) for a CI system")
     cp.add_argument("--markdown", metavar="MD", help="also write a summary for a pull-request comment")
     cp.set_defaults(func=cmd_compare)
+    sc = sub.add_parser("schema", help="print the JSON Schema of scenario (or sweep) files, for editors")
+    sc.add_argument("kind", nargs="?", choices=("scenario", "sweep"), default="scenario")
+    sc.add_argument("--markdown", action="store_true", help="print the reference of both as Markdown instead")
+    sc.set_defaults(func=cmd_schema)
     rig = sub.add_parser("rig-emulator", help="serve a virtual plant behind the rig_bridge UDP protocol")
     rig.add_argument("--port", type=int, default=47000, help="UDP port (default 47000; 0 picks a free one)")
     rig.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
@@ -373,7 +402,7 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     from .excitation import ExcitationError
-    from .scenario import ScenarioError
+    from .errors import ScenarioError
     from fmus.build import BuildError
     from fmus.model import ModelError
     args = parser().parse_args(argv)

@@ -30,6 +30,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from fmus.model import TAU
+
 from .building_cases import BUILDING_CASES
 
 from .perturbation import draw
@@ -127,7 +129,7 @@ def _tune(spec: dict, controller: str, controller_entry: dict, base_dir: Path | 
     return command_filter, {"tuning": dict(command_filter, **parameters)}
 
 
-def expand(spec: dict, base_dir: Path | None = None) -> dict:  # base_dir: the scenario's folder (for tune)
+def expand(spec: dict, tau: float = TAU, base_dir: Path | None = None) -> dict:  # base_dir: the scenario's folder (tune)
     unknown = set(spec) - KEYS
     if unknown:
         raise BenchmarkError(f"benchmark: unknown keys {sorted(unknown)} (known: {sorted(KEYS)})")
@@ -180,8 +182,8 @@ def expand(spec: dict, base_dir: Path | None = None) -> dict:  # base_dir: the s
     if inner_rate > 1:
         for name in ("plant", "controller"):
             fmus[name]["rate"] = inner_rate
-        if controller == "pi_p":  # a discrete controller: its sample time is its exchange step
-            controller_entry["parameters"] = {"sample_time": 1.0 / 4096 / inner_rate}
+    if controller == "pi_p" and (inner_rate > 1 or tau != TAU):  # a discrete controller: its sample time is
+        controller_entry["parameters"] = {"sample_time": tau / inner_rate}  # its exchange step (default: TAU)
     designated = [("numerical_substructure.x_d", "controller.x_d")]
     if controller != "pi_p":
         designated += [("numerical_substructure.v_d", "controller.v_d"), ("numerical_substructure.a_d", "controller.a_d")]
