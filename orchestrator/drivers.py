@@ -30,6 +30,7 @@ import ctypes
 import numpy as np
 
 HOLD, EXTRAPOLATE, EXACT = 0, 1, 2
+COUPLINGS = {"hold": HOLD, "extrapolate": EXTRAPOLATE, "exact": EXACT}  # scenario name -> code in ops
 EXCITATION, FMU_OUTPUT, GENERAL = 0, 1, 2
 REAL, INTEGER, BOOLEAN = 0, 1, 2
 SET_REAL, GET_REAL, DO_STEP, SET_INPUT_DER, GET_OUTPUT_DER, SET_INTEGER, GET_INTEGER, SET_BOOLEAN, GET_BOOLEAN, \

@@ -26,7 +26,8 @@ from pathlib import Path
 
 from . import sweep
 from .sweep_folders import finished_criteria
-from .scenario import ScenarioError, _merge, _suggest, apply_set, read_yaml
+from .errors import ScenarioError, suggest as _suggest
+from .yamlio import apply_set, merge as _merge, read_yaml
 
 MAP_KEYS = {"description", "scenario", "x", "y", "controllers"}
 AXIS_KEYS = {"key", "values", "label"}

@@ -16,7 +16,7 @@ from fmus.model import TAU
 from .benchmark.schema import BENCHMARK, MATRIX_BLOCK
 from .errors import ScenarioError
 from .excitation import KINDS
-from .master import COUPLINGS
+from .drivers import COUPLINGS
 from .schema_types import MISSING, Choice, Flag, ListOf, Mapping, Null, Number, NumberArray, OneOf, Tagged, Text, Type
 
 VERSION = 2

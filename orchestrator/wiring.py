@@ -11,7 +11,7 @@ from scipy.sparse.csgraph import connected_components
 from . import drivers, units
 from .fmu import FMUError, LoadedFMU
 
-COUPLINGS = {"hold": drivers.HOLD, "extrapolate": drivers.EXTRAPOLATE, "exact": drivers.EXACT}
+COUPLINGS = drivers.COUPLINGS
 # FMI 2.0 types the loop moves; Enumeration values travel through the Integer functions
 TYPES = {"Real": drivers.REAL, "Integer": drivers.INTEGER, "Enumeration": drivers.INTEGER,
          "Boolean": drivers.BOOLEAN}

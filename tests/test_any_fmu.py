@@ -566,7 +566,7 @@ def test_an_algebraic_loop_that_does_not_converge_stops_the_run(tmp_path, lag):
 @pytest.mark.parametrize("change, expected", [
     ({"connections": [{"from": "u", "to": "s.u", "delay": True}]},
      "u -> s.u: delay: an excitation is known at every point; delay FMU outputs only"),
-    ({"step": 1.5 * TAU}, "FMU 's': step 0.00146484375 s must be tau/N or N tau for an integer N"),
+    ({"step": 1.5 * TAU}, "fmus.s.step: 0.00146484375 s is neither a multiple nor a divisor of tau"),
     ({"connections": [{"from": "u", "to": "s.u", "units": "convert"}]},
      "u -> s.u: units: convert needs two FMU ends; give scale: and offset:"),
 ])

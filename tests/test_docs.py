@@ -210,7 +210,7 @@ def test_every_scenario_snippet_in_the_docs_loads_and_runs(tmp_path, text, load_
             (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
             provide(tmp_path / name)
     (tmp_path / "scenario.yaml").write_text(text, encoding="utf-8")
-    scenario = load_scenario(tmp_path / "scenario.yaml", ["stop_time=0.05"])
+    scenario = load_scenario(tmp_path / "scenario.yaml", ["stop_time=0.0625"])
     if load_only:
         return
     scenario.output["plots"] = False

@@ -11,6 +11,7 @@ import scipy.signal as sig
 
 from conftest import REPO
 from orchestrator import identify_fit
+from orchestrator.sweep_folders import run_id
 from test_models import plant_tf
 
 DC_GAIN = 0.9818872074  # of the analytic G_p (the benchmark paper's plant model, checked in test_models)
@@ -133,7 +134,7 @@ def test_a_drop_in_plant_run_says_which_reference_j4_j9_use(tmp_path):
     from orchestrator.runner import load_scenario
     assert "mismatch" not in load_scenario(REPO / "scenarios" / "default.yaml").data["provenance"]["reference"]
     scenario = generic_scenario(tmp_path, 20.0, 0.7)
-    done = rths("run", scenario, "--set", "stop_time=0.05", "--out", tmp_path / "run", "--no-plots", "--quiet")
+    done = rths("run", scenario, "--set", "stop_time=0.0625", "--out", tmp_path / "run", "--no-plots", "--quiet")
     assert done.returncode == 0, done.stderr
     assert "note: J4-J9 compare against the benchmark's reference structure 'intact_without_damper' (without " \
            "the MR damper, intact)" in done.stdout and "this run's plant is generic_plant" in done.stdout
@@ -187,7 +188,7 @@ def test_robustness_map_marks_the_untuned_divergence_and_the_tuned_controller_ru
     rows = {(r["controller"], r["frequency"]): r for r in csv.DictReader(open(tmp_path / "map" / "criteria.csv"))}
     assert rows["paper", "40"]["status"] == "incomplete" and "became -nan" in rows["paper", "40"]["reason"]
     assert all(rows[c, f]["status"] == "complete" for c, f in [("paper", "10"), ("tuned", "10"), ("tuned", "40")])
-    tuned = json.loads((tmp_path / "map" / "identify" / "frequency=40,damping=0.7" / "identification.json").read_text())
+    tuned = json.loads((tmp_path / "map" / "identify" / run_id({"frequency": 40, "damping": 0.7}) / "identification.json").read_text())
     assert tuned["parameters"]["alpha1"]["value"] == pytest.approx((2 * np.pi * 40) ** 2, rel=0.03)
     assert (tmp_path / "map" / "map_paper.png").stat().st_size > 0 and (tmp_path / "map" / "map_tuned.png").exists()
 

@@ -15,7 +15,7 @@ from conftest import REPO
 from orchestrator.results import matlab_names
 from orchestrator.runner import load_scenario, run_scenario
 
-SHORT = ["stop_time=0.05"]
+SHORT = ["stop_time=0.0625"]
 
 
 def run(tmp_path, name, *sets, scenario="van_der_pol"):
@@ -85,7 +85,7 @@ def test_an_unknown_format_or_precision_is_refused_naming_the_key(tmp_path):
 def test_sweep_folders_are_short_and_runs_csv_maps_them_to_their_coordinates(tmp_path):
     from orchestrator.sweep import load_sweep, run_id, run_sweep
     sweep = tmp_path / "tiny.yaml"
-    sweep.write_text("benchmark: {excitation: chirp_0.1_40}\nscenario: {stop_time: 0.05}\n"
+    sweep.write_text("benchmark: {excitation: chirp_0.1_40}\nscenario: {stop_time: 0.0625}\n"
                      "matrix: {structure: [intact_without_damper, damaged_with_damper], case: [4]}\n")
     _, runs = load_sweep(sweep)
     assert run_id({"case": 4, "structure": "x"}) == run_id({"structure": "x", "case": 4})

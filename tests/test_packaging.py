@@ -64,7 +64,7 @@ def test_every_packaged_scenario_loads_from_elsewhere_with_nothing_beside_the_re
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("RTHS_DATA_DIR", str(tmp_path))
     for path in sorted((REPO / "scenarios").glob("*.yaml")):
-        scenario = load_scenario(path, ["stop_time=0.01"])
+        scenario = load_scenario(path, ["stop_time=0.009765625"])
         assert scenario.system.n_points == 41, path
 
 
@@ -102,7 +102,7 @@ def rths(*args, cwd, env=None, python=sys.executable):
 
 def test_built_in_scenarios_run_by_name_from_any_folder(tmp_path):
     (tmp_path / "default").mkdir()  # a folder of that name (e.g. results) does not hide the built-in scenario
-    out = rths("run", "default", "--set", "stop_time=0.05", "--out", str(tmp_path / "run"), "--quiet", "--no-plots",
+    out = rths("run", "default", "--set", "stop_time=0.0625", "--out", str(tmp_path / "run"), "--quiet", "--no-plots",
                cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     assert json.loads((tmp_path / "run" / "run.json").read_text())["scenario"]["provenance"]["benchmark"]["case"] == 4

@@ -15,6 +15,7 @@ from orchestrator import schema
 from orchestrator.cli import main
 from orchestrator.runner import load_scenario as load
 from orchestrator.scenario import ScenarioError
+from orchestrator import yamlio
 from orchestrator.yamlio import read_yaml
 
 VALIDATOR = jsonschema.Draft202012Validator(schema.json_schema())
@@ -33,7 +34,7 @@ def test_every_shipped_scenario_validates_as_written(path):
 
 
 def _yaml_blocks(text: str):
-    return re.findall(r"```yaml\n(.*?)```", text, re.S)
+    return re.findall(r"```yaml[^\n]*\n(.*?)```", text, re.S)
 
 
 def test_the_documentation_examples_validate():
@@ -42,11 +43,12 @@ def test_the_documentation_examples_validate():
     for md in [REPO / "README.md", *sorted((REPO / "docs").rglob("*.md"))]:
         for block in _yaml_blocks(md.read_text()):
             try:
-                document = yaml.safe_load(block)
+                document = yaml.load(block, Loader=yamlio._Loader)  # YAML 1.2 numbers, as the editors read them
             except yaml.YAMLError:
                 assert md.name == "README.md", f"{md}: an example is not YAML"
                 continue
-            if isinstance(document, dict) and "matrix" not in document:
+            # a scenario (not a sweep, a CI job or a fragment of another file)
+            if isinstance(document, dict) and "matrix" not in document and {"benchmark", "fmus"} & set(document):
                 assert [e.message for e in VALIDATOR.iter_errors(document)] == [], (md, block)
                 checked += 1
     assert checked >= 3
@@ -162,7 +164,7 @@ def test_a_tau_override_reaches_the_sample_controllers_sample_time():
 
 def test_the_agreed_keys_reach_the_system_and_the_connections():
     data = copy.deepcopy(VDP)
-    data["connections"][6].update(delay=True, scale=2.0, offset=0.5)
+    data["connections"][6].update(delay=True, scale=2.0, offset=0.5, coupling="hold")  # a delayed value is held
     data.update(coupling_scheme="jacobi", algebraic_loops={"iterations": 3, "tolerance": 1e-9})
     data["fmus"]["plant"].update(tolerance=1e-6)
     scenario = load(data)
