@@ -134,8 +134,9 @@ def test_pi_p_against_scipy_lfilter(stepper, converters):
 
 
 def test_pi_p_refuses_a_step_other_than_its_sample_time(stepper, capfd):
+    from fmpy.fmi1 import FMICallException
     s = stepper("pi_p")
     s.step(TAU)
-    with pytest.raises(Exception):
+    with pytest.raises(FMICallException, match="fmi2DoStep failed with status 3"):
         s.step(2 * TAU)
     assert "not its sample_time" in capfd.readouterr().out

@@ -66,11 +66,10 @@ def test_a_failing_fmu_stops_the_run_cleanly_and_keeps_the_results(tmp_path):
 def test_bad_scenarios_give_one_line_per_problem(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("tau: -1\nfmuss: {}\nbenchmark: {case: 9}\n")
-    with pytest.raises(ScenarioError) as e:
+    with pytest.raises(ScenarioError, match=r"benchmark.case: 9 is not one of \[1, 2, 3, 4\]"):
         load_scenario(bad)
-    assert "case" in str(e.value)
     bad.write_text("tau: -1\nfmus: {x: {model: plnat}}\nfmuss: 1\n")
-    with pytest.raises(ScenarioError) as e:
+    with pytest.raises(ScenarioError, match="did you mean 'fmus'") as e:
         load_scenario(bad)
     text = "\n".join(e.value.problems)
     assert "did you mean 'fmus'" in text and "did you mean 'plant'" in text and "tau" in text
@@ -134,7 +133,7 @@ connections:
   - {from: motion, to: c.x_d}
   - {from: motion.x_d, to: c.x_d}
 """)
-    with pytest.raises(ScenarioError) as e:
+    with pytest.raises(ScenarioError, match="a kanai_tajimi needs peak") as e:
         load_scenario(bad)
     text = "\n".join(e.value.problems)
     assert "excitations.quake.peak: a kanai_tajimi needs peak" in text

@@ -65,22 +65,21 @@ def test_substeps_to_hmax(built):
     one.close(), eight.close()
 
 
-def _messages(stepper):
-    return stepper.slave.callbacks
-
-
-def test_clear_errors(built):
+@pytest.mark.parametrize("call, message", [
+    (lambda s: s.slave.setReal([100000], [1.0]), "unknown Real value reference 100000"),
+    (lambda s: s.set("a_g", float("nan")), "a_g set to nan at t = 0 s"),
+    (lambda s: s.set("x_d", 1.0), "x_d is a output and cannot be set"),
+    (lambda s: s.set("m_e", 1.0), "m_e (parameter) cannot be set in mode 'step'"),
+    (lambda s: s.slave.doStep(1.0, TAU), "fmi2DoStep at t = 1 s, but the FMU is at t = 0 s"),
+], ids=["unknown reference", "non-finite input", "output set", "parameter after init", "wrong time"])
+def test_clear_errors(built, capfd, call, message):
+    """Each refused call returns fmi2Error and logs one message naming the problem (fmpy prints the log)."""
+    from fmpy.fmi1 import FMICallException
     s = Stepper(built["numerical_substructure"])
-    with pytest.raises(Exception):
-        s.slave.setReal([100000], [1.0])  # unknown value reference
-    with pytest.raises(Exception):
-        s.set("a_g", float("nan"))  # non-finite input
-    with pytest.raises(Exception):
-        s.set("x_d", 1.0)  # an output cannot be set
-    with pytest.raises(Exception):
-        s.set("m_e", 1.0)  # a parameter cannot be set after initialisation
-    with pytest.raises(Exception):
-        s.slave.doStep(1.0, TAU)  # wrong communication point
+    capfd.readouterr()
+    with pytest.raises(FMICallException, match=r"failed with status 3 \(error\)"):
+        call(s)
+    assert capfd.readouterr().out.strip() == f"[ERROR] {message}"
     s.close()
 
 
@@ -91,14 +90,15 @@ def test_error_messages_name_the_problem(built):
         instantiate(fmu, {"m_e": -1.0}, 0.0, 1.0)
 
 
-def test_guid_mismatch_is_refused(built):
+def test_guid_mismatch_is_refused(built, capfd):
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
     md = read_model_description(str(built["plant"]))
     slave = FMU2Slave(guid="{00000000-0000-0000-0000-000000000000}", unzipDirectory=extract(str(built["plant"])),
                       modelIdentifier="plant", instanceName="x")
-    with pytest.raises(Exception):
+    with pytest.raises(Exception, match="Failed to instantiate model"):  # fmpy raises a bare Exception here
         slave.instantiate()
+    assert f"GUID mismatch: expected {md.guid}" in capfd.readouterr().out
     assert md.guid != "{00000000-0000-0000-0000-000000000000}"
 
 

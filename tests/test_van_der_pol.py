@@ -63,13 +63,15 @@ def test_bls_forgetting_factor_uses_the_two_norm_of_the_gain():
         assert 0 < np.median(expected) < 200  # the forgetting is active, not pinned at a bound
 
 
-def test_bls_smc_refuses_an_input_gain_estimate_that_changes_sign(stepper):
+def test_bls_smc_refuses_an_input_gain_estimate_that_changes_sign(stepper, capfd):
+    from fmpy.fmi1 import FMICallException
     c = stepper("bls_smc", {"control_plant": 0})
     c.set("a", 1e3)  # an acceleration the control cannot explain: the gain estimate is driven through zero
     c.set("x", 0.05)
-    with pytest.raises(Exception):
+    with pytest.raises(FMICallException, match="fmi2DoStep failed with status 3"):
         for _ in range(200):
             c.step()
+    assert "has lost the sign of b_hat0 = 1 (the method needs a known sign)" in capfd.readouterr().out
 
 
 def run(name, sets=(), log=(), stop_time=None):
