@@ -4,7 +4,6 @@ clean stop when the rig goes away."""
 import json
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -49,32 +48,52 @@ def test_bridge_and_emulator_give_the_built_in_plants_criteria(tmp_path, emulato
     assert built_in.returncode == 0, built_in.stderr
     a = json.loads((tmp_path / "bridged" / "criteria.json").read_text())
     b = json.loads((tmp_path / "built_in" / "criteria.json").read_text())
-    for choice in ("estimated", "measured", "true"):
-        for n, value in b[choice].items():
-            assert abs(a[choice][n] - value) <= 0.05, (choice, n, a[choice][n], value)
+    unrounded_a, unrounded_b = a.pop("unrounded"), b.pop("unrounded")
+    assert a == b  # the criteria as the benchmark rounds them: exactly equal
+    for choice, values in unrounded_b.items():  # unrounded: within 1e-4 relative (measured: 1e-5, J2 of x_m)
+        for n, value in values.items():
+            assert unrounded_a[choice][n] == pytest.approx(value, rel=1e-4, abs=1e-9), (choice, n)
     run = json.loads((tmp_path / "bridged" / "run.json").read_text())
     assert run["fmus"]["plant"]["path"].endswith("rig_bridge.fmu")
 
 
-def test_killing_the_rig_mid_run_stops_cleanly_with_partial_results(tmp_path, emulator):
-    proc, port = emulator
-    # the whole 90 s chirp: far longer than the second after which the rig goes away
-    run = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run",
-                            str(bridge_scenario(tmp_path, port, 0.2, stop_time=90.0)),
-                            "--out", str(tmp_path / "killed"), "--no-plots", "--quiet"], cwd=REPO,
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    started = time.monotonic()
-    while not (tmp_path / "killed" / "run.json").exists() and time.monotonic() - started < 60:
-        time.sleep(0.05)  # run.json appears when the run starts stepping
-    time.sleep(1.0)
-    proc.kill()
-    out, err = run.communicate(timeout=60)
-    assert run.returncode == 1 and "Traceback" not in err
-    lines = err.strip().splitlines()
+ANSWERED = 3000  # commands the rig answers before it goes away: a stop mid-run decided by a count, not a clock
+
+
+@pytest.fixture
+def rig_that_goes_away():
+    """The emulator in a thread of this process: it answers ANSWERED commands, then closes its socket."""
+    import threading
+
+    from orchestrator.rig import Emulator
+    from orchestrator.runner import load_scenario
+    plant = load_scenario(REPO / "scenarios" / "default.yaml").system.fmus["plant"]
+    emulator = Emulator(plant[0], {k: v for k, v in plant[1].items() if k != "command_input"}, 0)
+
+    def serve():
+        try:
+            emulator.serve(ANSWERED)
+        finally:
+            emulator.close()
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    yield emulator.port
+    thread.join(timeout=60)
+
+
+def test_a_rig_that_goes_away_mid_run_stops_cleanly_with_partial_results(tmp_path, rig_that_goes_away):
+    # the whole 90 s chirp: far more steps than the rig answers
+    run = rths("run", str(bridge_scenario(tmp_path, rig_that_goes_away, 0.2, stop_time=90.0)),
+               "--out", str(tmp_path / "killed"), "--no-plots", "--quiet")
+    assert run.returncode == 1 and "Traceback" not in run.stderr
+    lines = run.stderr.strip().splitlines()
     assert len(lines) == 1 and "FMU 'plant'" in lines[0] and ("no reply from the rig" in lines[0]
-                                                             or "nothing listens there" in lines[0]), err
+                                                             or "nothing listens there" in lines[0]), run.stderr
+    assert f"step {ANSWERED}" in lines[0], lines[0]  # the first unanswered command
     record = json.loads((tmp_path / "killed" / "run.json").read_text())
-    assert record["status"] == "incomplete" and 0 < record["completed_points"] < record["points"]
+    assert record["status"] == "incomplete"
+    assert record["completed_points"] == ANSWERED, record["completed_points"]  # exactly the answered steps
     assert (tmp_path / "killed" / "timeseries.parquet").exists()
 
 
