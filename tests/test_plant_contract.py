@@ -1,9 +1,11 @@
 """The plant contract: a foreign plant FMU dropped in through a variable map, and the pre-run check of FMUs."""
 
+import os
 import shutil
 import subprocess
 import sys
 import zipfile
+from pathlib import Path
 
 import pytest
 
@@ -22,10 +24,13 @@ QUIET = {"noise_power_x": 0.0, "noise_power_F": 0.0}
 @pytest.fixture(scope="module")
 def python_plant(tmp_path_factory):
     """A plant FMU built at test time by another tool: pythonfmu, the equations in tests/data/python_plant.py."""
-    if shutil.which("pythonfmu") is None:
+    # beside this interpreter first: a virtual environment's tools are there even when it is not activated
+    pythonfmu = shutil.which("pythonfmu", path=os.pathsep.join([str(Path(sys.executable).parent),
+                                                                os.environ.get("PATH", "")]))
+    if pythonfmu is None:
         pytest.skip("pythonfmu is not installed (pip install pythonfmu)")
     out = tmp_path_factory.mktemp("pythonfmu")
-    subprocess.run(["pythonfmu", "build", "-f", str(HERE / "data" / "python_plant.py"), "-d", str(out)], check=True,
+    subprocess.run([pythonfmu, "build", "-f", str(HERE / "data" / "python_plant.py"), "-d", str(out)], check=True,
                    capture_output=True)
     return out / "python_plant.fmu"
 
@@ -41,21 +46,20 @@ def run(tmp_path, name, benchmark, fmus=None, stop_time=10.0):
 @needs_data
 def test_foreign_plant_through_the_map_agrees_with_the_built_in_plant(tmp_path, python_plant):
     """Intact w/o d, El Centro (10 s), y_gc held (a pythonfmu FMU takes no input derivatives), noise off in
-    both: the criteria agree within 0.05 pp."""
+    both: the criteria are equal (README: 0.00 pp apart)."""
     held = dict(BENCHMARK, command_coupling="y_gc_held")
     built_in = run(tmp_path, "built_in", held, {"plant": {"parameters": QUIET}})
     foreign = run(tmp_path, "foreign", held, {"plant": {"fmu": str(python_plant),
                                                           "map": {"y_gc": "cmd_m", "x_m": "lvdt", "F_m": "loadcell"}}})
-    deltas = {(choice, n): abs(foreign[choice][n] - built_in[choice][n]) for choice in ("estimated", "measured")
-              for n in NAMES}
-    print("foreign vs built-in plant, largest |difference| (pp):", max(deltas.values()))
-    assert all(d <= 0.05 for d in deltas.values()), deltas
+    for choice in ("estimated", "measured"):
+        assert foreign[choice] == built_in[choice], choice
     assert foreign["true"] is None  # the foreign plant offers no true displacement: that row is null
     # how far the held command lies from the continuous-time command path (reported in the README)
     interpolated = run(tmp_path, "interpolated", BENCHMARK, {"plant": {"parameters": QUIET}})
     gap = {n: round(built_in["estimated"][n] - interpolated["estimated"][n], 2) for n in NAMES}
     print("held minus interpolated command, x_hat criteria (pp):", gap)
-    assert 0.3 < max(map(abs, gap.values())) < 2.0  # measured: about 1 pp on J6-J9 (README)
+    moved = [abs(gap[n]) for n in NAMES[3:]]  # J4-J9 move by 0.65-1.02 pp (README)
+    assert min(moved) == pytest.approx(0.65, abs=0.005) and max(moved) == pytest.approx(1.02, abs=0.005), gap
 
 
 def rths(*args):

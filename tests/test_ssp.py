@@ -72,5 +72,5 @@ def test_an_independent_engine_runs_the_package(package):
     difference = np.max(np.abs(theirs - mine), axis=0) / peak
     print(f"ecospy vs our master, peak difference / peak: interface {difference[0]:.3%}, roof {difference[1]:.3%}")
     # the same FMUs: the trajectories agree to the coupling's effect (inputs held, one step of delay on the
-    # controller's feedthrough path), not to rounding
-    assert np.all(difference < 0.05) and np.all(difference > 1e-9)
+    # controller's feedthrough path), not to rounding: 0.17 % of the peaks (README), to +-0.01 pp
+    assert np.all(np.abs(difference - 0.0017) <= 0.0001 + 1e-12), difference
