@@ -1,6 +1,6 @@
 """Master overhead per coupled step, as ratios measured in one run (the machines here are shared and noisy).
 
-    python benchmarks/master_overhead.py [--seconds 10] [--repeat 3]
+    python benchmarks/master_overhead.py [--seconds 10] [--repeat 7]
 
 The system is the benchmark loop of El Centro, case 4, Intact w/o d (numerical substructure, plant,
 adaptive controller, reference structure) over ``--seconds`` of simulated time. The same FMUs run under:
@@ -10,17 +10,22 @@ adaptive controller, reference structure) over ``--seconds`` of simulated time. 
 * fmpy's ``FMU2Slave`` methods called from a Python loop (the usual way to script FMUs);
 * ecospy and libcosimpy, two C++ co-simulation engines (Jacobi: inputs held, no excitation, so this part
   compares the per-step cost of the same FMUs, not trajectories);
-* "FMU work only": every FMU steps, nothing is exchanged (C), which is subtracted to give the master's own
-  overhead per step.
+* "FMU work only": every FMU steps, nothing is exchanged (C), once on the loop as it is and once with inputs
+  held and no excitation; the matching one is subtracted to give the master's own overhead per step.
 
-Then the wall time of a whole El Centro run (Damaged w/ d, 168,674 steps, 4 FMUs, criteria, storage, no
-plots) in fresh processes. Results: printed, and written to build/benchmarks/master_overhead.json.
+Every row is run once to warm up, then timed in each of ``--repeat`` interleaved repetitions; the best (the
+minimum: on a shared machine the least disturbed run) is reported, with every sample. Then a whole El Centro run (Damaged w/ d,
+168,674 steps, 4 FMUs, criteria, storage, no plots) in fresh processes, ``--repeat`` times with the FMUs in
+the forked child (the default of `rths run`) and in-process: median and best wall time, and the loop and
+compile times the run records. Results: printed, and written to benchmarks/results/master_overhead.json
+(`python benchmarks/report.py` turns them into docs/performance.md).
 """
 
 from __future__ import annotations
 
 import argparse
 import ctypes
+import json
 import statistics
 import subprocess
 import sys
@@ -208,59 +213,81 @@ def time_libcosim(s) -> float | str:
     return time.perf_counter() - t0
 
 
-def fresh_process_runs(repeat: int) -> list[float]:
-    walls = []
+def fresh_process_runs(repeat: int) -> dict:
+    """A whole El Centro run as a user starts it, ``repeat`` times each with the FMUs in the forked child (the
+    default of `rths run`) and in-process, interleaved; wall time and the run's own loop and compile times."""
+    runs: dict[str, dict[str, list[float]]] = {}
     with tempfile.TemporaryDirectory() as out:
-        for _ in range(repeat + 1):  # the first also fills the compile cache if it is cold
-            t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(SCENARIO), "--no-plots", "--quiet",
-                            "--out", out], check=True, cwd=REPO, stdout=subprocess.DEVNULL)
-            walls.append(time.perf_counter() - t0)
-    return walls[1:]
+        for rep in range(repeat + 1):  # the first also fills the compile cache if it is cold: not counted
+            for mode, flags in (("forked_child", []), ("in_process", ["--in-process"])):
+                t0 = time.perf_counter()
+                subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(SCENARIO), "--no-plots",
+                                "--quiet", "--out", out, *flags], check=True, cwd=REPO, stdout=subprocess.DEVNULL)
+                wall = time.perf_counter() - t0
+                timings = json.loads((Path(out) / "run.json").read_text())["timings"]
+                if rep > 0:
+                    row = runs.setdefault(mode, {"wall_s": [], "loop_s": [], "compile_s": []})
+                    row["wall_s"].append(wall)
+                    row["loop_s"].append(timings.get("loop_s", float("nan")))
+                    row["compile_s"].append(timings.get("compile_s", float("nan")))
+    return {mode: {key: {"median": statistics.median(v), "best": min(v), "all": v} for key, v in row.items()}
+            for mode, row in runs.items()}
 
+
+# name -> (system, how it is timed); the FMU work the master's overhead is measured against
+ROWS = ("fmu_only", "c", "numba", "python", "fmpy", "numba_held", "fmu_only_held", "ecospy", "libcosimpy")
+FMU_WORK = {"c": "fmu_only", "numba": "fmu_only", "python": "fmu_only", "fmpy": "fmu_only",
+            "numba_held": "fmu_only_held", "ecospy": "fmu_only_held", "libcosimpy": "fmu_only_held"}
+
+
+def measure_loops(seconds: float, repeat: int, lib) -> tuple[int, dict[str, list], dict[str, str]]:
+    """Seconds of every row, ``repeat`` interleaved repetitions of each (every row in every repetition)."""
+    s = system(seconds)
+    drivers._compile_numba()
+    time_driver(system(0.01), "numba")  # load the compiled loop from the cache outside the measurement
+    jacobi = system(seconds, excitation=False, hold=True)
+    ns_step = system(seconds, excitation=False, hold=True, h_max=round(s.tau * 1e9) * 1e-9)
+    timers = {"fmu_only": lambda: time_driver(s, "fmu_only", lib), "c": lambda: time_driver(s, "c", lib),
+              "numba": lambda: time_driver(s, "numba"), "python": lambda: time_driver(s, "python"),
+              "fmpy": lambda: time_driver(s, "fmpy"), "numba_held": lambda: time_driver(jacobi, "numba"),
+              "fmu_only_held": lambda: time_driver(jacobi, "fmu_only", lib), "ecospy": lambda: time_ecospy(jacobi),
+              "libcosimpy": lambda: time_libcosim(ns_step)}
+    samples: dict[str, list] = {name: [] for name in ROWS}
+    unavailable: dict[str, str] = {}
+    for rep in range(repeat + 1):  # repetition 0 warms caches and pages up for every row: not counted
+        for name in ROWS:
+            if name not in unavailable:
+                value = timers[name]()
+                if isinstance(value, str):
+                    unavailable[name] = value
+                elif rep > 0:
+                    samples[name].append(value)
+    return s.n_points - 1, {k: v for k, v in samples.items() if v}, unavailable
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seconds", type=float, default=10.0, help="simulated seconds per measurement")
-    ap.add_argument("--repeat", type=int, default=5, help="interleaved repetitions (the best is reported)")
+    ap.add_argument("--repeat", type=int, default=7, help="interleaved repetitions of every row (the best is reported)")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        lib = compile_c_master(Path(tmp))
-        s = system(args.seconds)
-        steps = s.n_points - 1
-        drivers._compile_numba()
-        time_driver(system(0.01), "numba")  # load the compiled loop from the cache outside the measurement
-        jacobi = system(args.seconds, excitation=False, hold=True)
-        ns_step = system(args.seconds, excitation=False, hold=True, h_max=round(s.tau * 1e9) * 1e-9)
-        # interleaved repetitions, best of each: on a shared machine the minimum is the least disturbed run
-        samples: dict[str, list] = {}
-        for rep in range(args.repeat):
-            for name, run in (("fmu_only", lambda: time_driver(s, "fmu_only", lib)),
-                              ("c", lambda: time_driver(s, "c", lib)), ("numba", lambda: time_driver(s, "numba")),
-                              ("numba_held", lambda: time_driver(jacobi, "numba")),
-                              ("fmu_only_held", lambda: time_driver(jacobi, "fmu_only", lib)),
-                              ("ecospy", lambda: time_ecospy(jacobi)), ("libcosimpy", lambda: time_libcosim(ns_step)),
-                              ("python", lambda: time_driver(s, "python")), ("fmpy", lambda: time_driver(s, "fmpy"))):
-                if rep > 0 and name in ("python", "fmpy", "libcosimpy"):
-                    continue  # slow and far off: once is enough
-                samples.setdefault(name, []).append(run())
-        median = {k: min(v) for k, v in samples.items() if all(isinstance(x, float) for x in v)}
-        engines = {k: (median.pop(k) if k in median else samples[k][0]) for k in ("ecospy", "libcosimpy")}
-    us = {k: 1e6 * v / steps for k, v in median.items()}
-    overhead = {k: us[k] - us["fmu_only"] for k in ("c", "numba", "python", "fmpy")}
-    report = {"steps": steps, "us_per_step": us, "master_overhead_us_per_step": overhead,
-              "ratios": {"numba / c (total)": us["numba"] / us["c"],
-                         "numba / c (overhead)": overhead["numba"] / overhead["c"],
-                         "numba / python": us["numba"] / us["python"], "numba / fmpy": us["numba"] / us["fmpy"]}}
-    for name, value in engines.items():
-        if isinstance(value, float):
-            report["us_per_step"][name] = 1e6 * value / steps
-            report["ratios"][f"numba (held) / {name}"] = us["numba_held"] / report["us_per_step"][name]
-        else:
-            report[name] = value
-    walls = fresh_process_runs(args.repeat)
-    report["elcentro_fresh_process_s"] = {"median": statistics.median(walls), "best": min(walls), "all": walls}
+        steps, samples, unavailable = measure_loops(args.seconds, args.repeat, compile_c_master(Path(tmp)))
+    # the best of the repetitions: on a shared machine the minimum is the least disturbed run
+    best_us = {k: 1e6 * min(v) / steps for k, v in samples.items()}
+    overhead = {k: best_us[k] - best_us[w] for k, w in FMU_WORK.items() if k in best_us and w in best_us}
+    ratios = {"numba / c (total)": best_us["numba"] / best_us["c"],
+              "numba / c (overhead)": overhead["numba"] / overhead["c"],
+              "numba / python": best_us["numba"] / best_us["python"], "numba / fmpy": best_us["numba"] / best_us["fmpy"]}
+    for engine in ("ecospy", "libcosimpy"):
+        if engine in best_us:
+            ratios[f"numba (held) / {engine} (total)"] = best_us["numba_held"] / best_us[engine]
+            ratios[f"numba (held) / {engine} (overhead)"] = overhead["numba_held"] / overhead[engine]
+            ratios[f"{engine}: FMU work / total (lower bound of the total ratio)"] = (
+                best_us["fmu_only_held"] / best_us[engine])
+    report = {"seconds": args.seconds, "steps": steps, "repeat": args.repeat, "statistic": "best (minimum)",
+              "us_per_step": best_us, "master_overhead_us_per_step": overhead, "ratios": ratios,
+              "all_s": samples, "unavailable": unavailable,
+              "elcentro_fresh_process": fresh_process_runs(args.repeat)}
     save("master_overhead", report)
 
 

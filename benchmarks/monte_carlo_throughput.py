@@ -3,7 +3,8 @@ LocalCluster, for the same perturbed plants (El Centro, case 4, Damaged w/ d, th
 
     python benchmarks/monte_carlo_throughput.py [--count 20]
 
-Results: printed, and written to build/benchmarks/monte_carlo_throughput.json.
+Results: printed, and written to benchmarks/results/monte_carlo_throughput.json (`python benchmarks/report.py`
+turns them into docs/performance.md).
 """
 
 import argparse

@@ -1,9 +1,20 @@
-"""Where the benchmarks leave their measurements: build/benchmarks/<name>.json (git-ignored), and stdout."""
+"""Where the benchmarks leave their measurements, and the performance tables made from them.
+
+Each benchmark calls ``save(name, data)``: benchmarks/results/<name>.json (committed) and stdout.
+
+    python benchmarks/report.py
+
+writes docs/performance.md from the committed JSON, so the prose cannot drift from the measurement
+(tests/test_benchmark_report.py checks that the committed Markdown is what this script makes of the JSON).
+"""
+
+from __future__ import annotations
 
 import json
 from pathlib import Path
 
-FOLDER = Path(__file__).resolve().parents[1] / "build" / "benchmarks"
+FOLDER = Path(__file__).resolve().parent / "results"
+DOC = Path(__file__).resolve().parents[1] / "docs" / "performance.md"
 
 
 def save(name: str, data) -> None:
@@ -11,3 +22,120 @@ def save(name: str, data) -> None:
     print(text)
     FOLDER.mkdir(parents=True, exist_ok=True)
     (FOLDER / f"{name}.json").write_text(text + "\n")
+
+
+def load(folder: Path, name: str):
+    path = folder / f"{name}.json"
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def table(header: list[str], rows: list[list]) -> list[str]:
+    return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + [
+        "| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+
+
+def number(value, digits=2) -> str:
+    return "–" if value is None else f"{value:,.{digits}f}"
+
+
+def not_measured(script: str) -> list[str]:
+    return [f"Not measured yet: run `python benchmarks/{script}`.", ""]
+
+
+LOOP_ROWS = [  # key in us_per_step, what the row is
+    ("fmu_only", "the FMUs' own work only (C, every FMU steps, nothing exchanged)"),
+    ("c", "plain C master over the same tables (`benchmarks/c_master.c`)"),
+    ("numba", "**compiled loop (numba)**"),
+    ("python", "Python fallback driver"),
+    ("fmpy", "fmpy `FMU2Slave` methods from a Python loop"),
+    ("fmu_only_held", "the FMUs' own work only, inputs held, no excitation"),
+    ("numba_held", "compiled loop, inputs held, no excitation (what a Jacobi engine does)"),
+    ("ecospy", "ecospy, the same FMUs and connections (held)"),
+    ("libcosimpy", "libcosimpy, the same (held)"),
+]
+
+
+def master_overhead(m) -> list[str]:
+    out = ["## Master overhead per coupled step", ""]
+    if m is None:
+        return out + not_measured("master_overhead.py")
+    out += [f"`python benchmarks/master_overhead.py --seconds {m['seconds']:g} --repeat {m['repeat']}`: the benchmark "
+            f"loop of El Centro, case 4, Intact w/o d (4 FMUs) over {m['steps']:,} steps, every row timed in each of "
+            f"{m['repeat']} interleaved repetitions, the best (minimum) reported; the master's own work is the row "
+            "minus the FMUs' own work of the same loop (held or not).", ""]
+    us, overhead = m["us_per_step"], m["master_overhead_us_per_step"]
+    rows = [[label, number(us[key]), number(overhead.get(key)) if key in overhead else "–"]
+            for key, label in LOOP_ROWS if key in us]
+    out += table(["loop", "µs per coupled step", "of which the master's own work"], rows) + [""]
+    out += [f"- {name}: {value:.3g}" for name, value in m["ratios"].items()]
+    out += [f"- {name}: not measured ({why})" for name, why in m.get("unavailable", {}).items()] + [""]
+    fresh = m.get("elcentro_fresh_process")
+    if fresh:
+        out += [f"A whole El Centro run (Damaged w/ d, 168,674 steps, 4 FMUs, criteria, Parquet storage, no plots) "
+                f"in a fresh process, {m['repeat']} times each, with the FMUs built and numba's cache warm:", ""]
+        rows = [[mode.replace("_", " "), number(r["wall_s"]["median"]), number(r["wall_s"]["best"]),
+                 number(r["loop_s"]["median"]), number(r["compile_s"]["median"])] for mode, r in fresh.items()]
+        out += table(["FMUs run", "wall s, median", "wall s, best", "loop s, median", "loading compiled code s, median"],
+                     rows) + [""]
+    return out
+
+
+def long_run(runs) -> list[str]:
+    out = ["## Long runs", ""]
+    if runs is None:
+        return out + not_measured("long_run.py")
+    out += ["`python benchmarks/long_run.py`: a synthetic Kanai–Tajimi record through the benchmark loop, histories "
+            "stored every 64th point. Memory is sampled in the forked child that steps the FMUs and holds the log, "
+            "and in the `rths run` process; the kernel's high-water mark of the largest process bounds the samples.",
+            ""]
+    rows = [[number(r["minutes"], 1), f"{r['points']:,}", r["status"], number(r["wall_s"]), number(r["loop_s"]),
+             r["child_peak_anon_MB"], r["child_peak_file_MB"], r["parent_peak_anon_MB"], r["tree_max_rss_MB"],
+             r["full_rate_log_MB"], r["results_on_disk_MB"]] for r in runs]
+    header = ["minutes", "steps", "status", "wall s", "loop s", "child heap MB", "child file pages MB",
+              "parent heap MB", "max RSS MB", "full-rate log MB", "results on disk MB"]
+    return out + table(header, rows) + [""]
+
+
+def monte_carlo(m) -> list[str]:
+    out = ["## Monte Carlo throughput", ""]
+    if m is None:
+        return out + not_measured("monte_carlo_throughput.py")
+    out += [f"`python benchmarks/monte_carlo_throughput.py --count {m['runs']}`: {m['runs']} whole El Centro runs of "
+            "perturbed plants (case 4, Damaged w/ d, `paper_calibrated`), 2 processes or workers.", ""]
+    rows = [[name, number(m[name]["seconds"]), number(m[name]["runs_per_minute"], 1), m[name]["failed"]]
+            for name in ("local", "dask") if name in m]
+    out += table(["executor", "seconds", "runs per minute", "failed"], rows)
+    return out + ["", f"Identical criteria on both executors: {'yes' if m.get('identical_criteria') else 'no'}.", ""]
+
+
+def realtime_jitter(r) -> list[str]:
+    out = ["## Real-time jitter", ""]
+    if r is None:
+        return out + not_measured("realtime_jitter.py")
+    out += ["`python benchmarks/realtime_jitter.py`: a whole El Centro run paced at 4096 Hz (`rths run --realtime`).", ""]
+    rows = [[name.replace("_us", ""), number(r[name].get("p50")), number(r[name].get("p99")), number(r[name].get("max"))]
+            for name in ("compute_us", "lateness_us") if name in r]
+    out += table(["per step, µs", "p50", "p99", "max"], rows)
+    return out + ["", f"{r.get('missed', 0):,} of {r.get('steps', 0):,} deadlines missed.", ""]
+
+
+def render(folder: Path = FOLDER) -> str:
+    lines = ["# Performance", "",
+             "Generated by `python benchmarks/report.py` from the JSON the benchmarks wrote into `benchmarks/results/`:",
+             "do not edit by hand, rerun the benchmark and the script. Wall-clock figures depend on the machine and its",
+             "load; the ratios within one run are what carries over.", ""]
+    lines += master_overhead(load(folder, "master_overhead"))
+    lines += long_run(load(folder, "long_run"))
+    lines += monte_carlo(load(folder, "monte_carlo_throughput"))
+    lines += realtime_jitter(load(folder, "realtime_jitter"))
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def main() -> None:
+    DOC.parent.mkdir(parents=True, exist_ok=True)
+    DOC.write_text(render())
+    print(f"wrote {DOC}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,26 @@
+"""The performance tables in docs/performance.md are what benchmarks/report.py makes of the committed JSON the
+benchmarks wrote (benchmarks/results/): the prose cannot drift from the measurement."""
+
+import importlib.util
+
+from conftest import REPO
+
+
+def report_module():
+    spec = importlib.util.spec_from_file_location("benchmark_report", REPO / "benchmarks" / "report.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_performance_doc_is_generated_from_the_committed_json():
+    report = report_module()
+    assert report.DOC.read_text() == report.render(), "run `python benchmarks/report.py` after a benchmark"
+
+
+def test_every_committed_measurement_appears_in_the_doc():
+    """Each benchmarks/results/<name>.json has its section filled, not the 'not measured yet' line."""
+    report = report_module()
+    text = report.render()
+    for path in sorted(report.FOLDER.glob("*.json")):
+        assert f"Not measured yet: run `python benchmarks/{path.stem}.py`" not in text, path.name
