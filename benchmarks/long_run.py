@@ -81,7 +81,13 @@ def run(minutes: float, folder: Path) -> dict:
             "parent_peak_anon_MB": peaks["parent"].get("RssAnon"),
             "parent_peak_file_MB": peaks["parent"].get("RssFile"), "tree_max_rss_MB": max_rss_MB,
             "results_on_disk_MB": disk,
-            "full_rate_log_MB": record["points"] * (len(record["scenario"]["log"]["signals"]) + 1) * 8 >> 20}
+            "full_rate_log_MB": record["points"] * logged_columns(folder / "run") * 8 >> 20}
+
+
+def logged_columns(run_folder: Path) -> int:
+    """Columns of the full-rate log: those of the stored histories (the same signals, every 64th point)."""
+    import pyarrow.parquet as pq
+    return len(pq.read_schema(run_folder / "timeseries.parquet").names)
 
 
 def main() -> None:

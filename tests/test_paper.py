@@ -40,21 +40,25 @@ def test_ci_subset_reproduces_the_stored_project_results(ci_sweep, on):
     check(ci_sweep, BASELINES / "project_ci.csv", 0.01, on)  # 0.01: another compiler may round a last digit
 
 
-def test_paper_configuration_within_0_15_pp_of_the_monolithic_reference(ci_sweep):
-    check(ci_sweep, BASELINES / "monolithic_paper.csv", 0.15, configuration="paper", case=4)
+def test_paper_configuration_within_0_04_pp_of_the_monolithic_reference(ci_sweep):
+    check(ci_sweep, BASELINES / "monolithic_paper.csv", 0.04, configuration="paper", case=4)  # README: 0.04 pp
 
 
 def test_paper_configuration_j1_to_j3_match_the_published_tables(ci_sweep):
-    checks = compare(read_table(ci_sweep), read_table(BASELINES / "published_elcentro.csv"), {"all": 0.05},
-                     select={"configuration": "paper", "case": "4"})[0]
+    checks = compare(read_table(ci_sweep), read_table(BASELINES / "published_elcentro.csv"), {"all": 0.02},
+                     select={"configuration": "paper", "case": "4"})[0]  # README: +-0.02 pp
     first_three = [c for c in checks if c.criterion in ("J1", "J2", "J3")]
     assert len(first_three) == 6 and all(c.ok for c in first_three), [(c.coords, c.criterion) for c in first_three]
     assert all(c.value in ("0", "[0, 0]") for c in first_three if c.criterion == "J1")
 
 
-def test_calibrated_configuration_within_0_5_pp_of_the_published_tables(ci_sweep):
+def test_calibration_check_paper_calibrated_within_0_5_pp_of_the_published_tables(ci_sweep):
+    """A calibration check, not a reproduction: `paper_calibrated` was tuned to the published tables, so this
+    shows the calibration still holds on case 4 (the nominal row one by one, the perturbed group as a range)."""
     checks = check(ci_sweep, BASELINES / "published_elcentro.csv", 0.5, configuration="paper_calibrated", case=4)
     assert {c.coords["plant"] for c in checks} == {"nominal", "perturbed"}
+    check(ci_sweep, BASELINES / "published_elcentro.csv", 0.14, configuration="paper_calibrated", case=4,
+          plant="nominal")  # README: every published nominal value within 0.14 pp
 
 
 def test_every_run_stays_below_five_percent(ci_sweep):
@@ -67,7 +71,7 @@ def test_compare_cli_exit_codes(ci_sweep):
         return subprocess.run([sys.executable, "-m", "orchestrator.cli", "compare", str(ci_sweep), *args],
                               capture_output=True, text=True, cwd=REPO)
     ok = rths(str(BASELINES / "monolithic_paper.csv"), "--select", "configuration=paper", "--select", "case=4",
-              "--tol", "all=0.15", "--plot", str(ci_sweep / "compare.png"))
+              "--tol", "all=0.04", "--plot", str(ci_sweep / "compare.png"))
     assert ok.returncode == 0, ok.stdout + ok.stderr
     assert (ci_sweep / "compare.png").stat().st_size > 10_000
     outside = rths(str(BASELINES / "monolithic_paper.csv"), "--select", "configuration=paper", "--select", "case=4")

@@ -91,6 +91,10 @@ def run(name, sets=(), log=(), stop_time=None):
     return dict(record, criteria=criteria), {k: frame[k].to_numpy() for k in frame.columns}
 
 
+README_TRACKING = {"van_der_pol_original": (0.129, 0.322), "van_der_pol": (0.171, 0.321),
+                   "van_der_pol_reformed2": (0.334, 0.733)}  # peak errors in %: displacement, velocity
+
+
 @pytest.mark.parametrize("name", ["van_der_pol_original", "van_der_pol", "van_der_pol_reformed2"])
 def test_van_der_pol_example_tracks_below_one_percent(name):
     """seed-method.md §4: all three control plants track with peak errors below 1 % (displacement, velocity)."""
@@ -98,6 +102,9 @@ def test_van_der_pol_example_tracks_below_one_percent(name):
     assert record["status"] == "complete"
     errors = record["criteria"]["tracking"]
     assert 0 < errors["displacement"] < 1.0 and 0 < errors["velocity"] < 1.0, errors
+    stated = README_TRACKING[name]  # the README's table, to the digits it states
+    assert errors["displacement"] == pytest.approx(stated[0], abs=5e-4) and \
+        errors["velocity"] == pytest.approx(stated[1], abs=5e-4), (errors, stated)
 
 
 def test_original_plant_estimates_converge_to_a_constant_plant():
@@ -111,5 +118,17 @@ def test_original_plant_estimates_converge_to_a_constant_plant():
             f"fmus.controller.parameters.hMax={tau}"]
     _, signals = run("van_der_pol_original", sets, log=["controller.b_hat"])
     late = signals["time"] > 6
-    for name, truth in (("alpha_hat1", 40.0), ("alpha_hat2", 2.0), ("b_hat", 1.0)):
-        assert abs(np.median(signals[f"controller.{name}"][late]) - truth) < 0.01 * truth, name
+    # README: alpha_hat1 within 0.3 % of 40 (measured 0.28 %); the others within 1 % (measured 0.44 % for alpha_hat2)
+    for name, truth, within in (("alpha_hat1", 40.0, 0.003), ("alpha_hat2", 2.0, 0.01), ("b_hat", 1.0, 0.01)):
+        assert abs(np.median(signals[f"controller.{name}"][late]) - truth) < within * truth, name
+
+
+def test_at_tau_the_coupling_error_biases_the_original_plants_estimate():
+    """README: 'the original plant's alpha_hat1 settles near 34 instead of 40 when the two exchange at tau'."""
+    sets = ["fmus.plant.parameters.alpha1_amplitude=0", "fmus.plant.parameters.alpha2_amplitude=0",
+            "fmus.plant.parameters.b_amplitude=0", "fmus.controller.parameters.alpha_hat0=[30, 1]",
+            "fmus.controller.parameters.b_hat0=1.5"]
+    _, signals = run("van_der_pol_original", sets)
+    settled = np.median(signals["controller.alpha_hat1"][signals["time"] > 6])
+    print("alpha_hat1 at tau:", settled)
+    assert settled == pytest.approx(34.0, abs=0.5)  # "near 34": to the digits stated

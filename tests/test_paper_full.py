@@ -1,0 +1,119 @@
+"""The README's full-matrix claims, on demand (`pytest -m slow`, minutes): the 288 runs of
+scenarios/sweeps/paper.yaml against the stored project results, the monolithic reference and the published
+tables; and the memory of a 10-minute run.
+
+Set RTHS_PAPER_SWEEP=DIR to run the sweep into DIR and keep it (a rerun skips finished runs); by default it
+runs into a temporary folder.
+"""
+
+import importlib.util
+import os
+from pathlib import Path
+
+import pytest
+
+from conftest import DATA, REPO
+from orchestrator.benchmark.criteria import NAMES
+from orchestrator.compare import compare, read_table
+
+BASELINES = REPO / "scenarios" / "baselines"
+pytestmark = [pytest.mark.slow,
+              pytest.mark.skipif(not (DATA / "ground_motions" / "elcentro.csv").exists(),
+                                 reason="benchmark data not beside the repository")]
+ON_TRACK = NAMES[3:]  # J4-J9: the tracking of the whole structure
+
+
+@pytest.fixture(scope="module")
+def paper_sweep(tmp_path_factory):
+    from orchestrator.sweep import run_sweep
+    out = Path(os.environ["RTHS_PAPER_SWEEP"]) if os.environ.get("RTHS_PAPER_SWEEP") else \
+        tmp_path_factory.mktemp("paper_sweep")
+    rows, failed = run_sweep(REPO / "scenarios" / "sweeps" / "paper.yaml", out, jobs=os.cpu_count())
+    assert failed == 0 and len(rows) == 288
+    return out
+
+
+def checks_against(results, baseline, tol, on="estimated", **select):
+    checks, problems = compare(read_table(results), read_table(BASELINES / baseline), {"all": tol}, on,
+                               {k: str(v) for k, v in select.items()})
+    assert not problems, problems
+    return checks
+
+
+def outside(checks):
+    return [(c.coords, c.criterion, c.value, c.baseline) for c in checks if not c.ok]
+
+
+@pytest.mark.parametrize("on", ["estimated", "measured", "true"])
+def test_full_matrix_reproduces_the_stored_project_results(paper_sweep, on):
+    """scenarios/baselines/project_full.csv: all 288 runs, every criterion on x_hat, x_m and the true x."""
+    checks = checks_against(paper_sweep, "project_full.csv", 0.01, on)  # 0.01: another compiler's last digit
+    assert len(checks) == 288 * len(NAMES) and not outside(checks)
+
+
+def test_paper_configuration_within_0_04_pp_of_the_monolithic_reference(paper_sweep):
+    """README: 'ours lie within 0.04 pp of it' (54 of 54 values)."""
+    checks = checks_against(paper_sweep, "monolithic_paper.csv", 0.04, configuration="paper")
+    assert len(checks) == 54 and not outside(checks)
+
+
+def test_calibration_check_paper_calibrated_within_0_5_pp_of_the_published_tables(paper_sweep):
+    """A calibration check, not a reproduction: `paper_calibrated` was tuned to the published tables, so this
+    shows the calibration still holds (72 of 72 values within 0.5 pp: nominal rows one by one, the perturbed
+    groups as ranges widened by 0.5 pp)."""
+    checks = checks_against(paper_sweep, "published_elcentro.csv", 0.5, configuration="paper_calibrated")
+    assert len(checks) == 72 and not outside(checks)
+
+
+def test_calibration_check_nominal_rows_within_0_14_pp_of_the_published_tables(paper_sweep):
+    """A calibration check: 'the calibrated configuration matches every published nominal value within 0.14 pp'."""
+    checks = checks_against(paper_sweep, "published_elcentro.csv", 0.14, configuration="paper_calibrated",
+                            plant="nominal")
+    assert len(checks) == 36 and not outside(checks)
+
+
+@pytest.mark.parametrize("configuration", ["paper", "paper_calibrated"])
+def test_j1_to_j3_match_the_published_tables_within_0_02_pp(paper_sweep, configuration):
+    """'J1-J3 match the published tables in both configurations (+-0.02 pp)': nominal rows and perturbed ranges."""
+    checks = [c for c in checks_against(paper_sweep, "published_elcentro.csv", 0.02, configuration=configuration)
+              if c.criterion in NAMES[:3]]
+    assert len(checks) == 24 and not outside(checks)
+
+
+def test_calibration_check_perturbed_ranges_overlap_the_published_ones(paper_sweep):
+    """A calibration check: 'the calibrated ranges overlap the published ones for every criterion' (J4-J9)."""
+    checks = [c for c in checks_against(paper_sweep, "published_elcentro.csv", 0.0, configuration="paper_calibrated")
+              if c.coords["plant"] == "perturbed" and c.criterion in ON_TRACK]
+    assert len(checks) == 24 and not outside(checks)
+
+
+def test_every_run_stays_below_five_percent_except_one_at_the_limit(paper_sweep):
+    """'Every one of the 288 runs stays below 5 % on every criterion except one at the limit: Intact w/ d,
+    chirp 0.1-40 Hz, perturbed plant 2, paper_calibrated, J4 = 5.00 %'."""
+    rows = read_table(paper_sweep)
+    assert len(rows) == 288
+    at_or_over = [(r["structure"], r["excitation"], r["plant"], r["configuration"], n, float(r[n]))
+                  for r in rows for n in NAMES[1:] if float(r[n]) >= 5.0]
+    assert at_or_over == [("intact_with_damper", "chirp_0.1_40", "2", "paper_calibrated", "J4", 5.0)], at_or_over
+
+
+def long_run_benchmark():
+    spec = importlib.util.spec_from_file_location("long_run", REPO / "benchmarks" / "long_run.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_a_ten_minute_run_keeps_its_full_rate_log_off_the_heap(tmp_path):
+    """'A full-rate log above 64 MB goes to a memory-mapped file': measured in the forked child that holds it,
+    a 10-minute record's peak heap stays below the size of its full-rate log, and from 1 to 10 minutes the heap
+    grows by less than half of what the log grows by (the rest of the growth is the excitation's samples)."""
+    long_run = long_run_benchmark()
+    (tmp_path / "1").mkdir(), (tmp_path / "10").mkdir()
+    short, long = long_run.run(1, tmp_path / "1"), long_run.run(10, tmp_path / "10")
+    assert short["status"] == long["status"] == "complete"
+    assert long["full_rate_log_MB"] > 64
+    assert long["child_peak_anon_MB"] < long["full_rate_log_MB"], long
+    growth = long["child_peak_anon_MB"] - short["child_peak_anon_MB"]
+    assert growth < 0.5 * (long["full_rate_log_MB"] - short["full_rate_log_MB"]), (short, long)
+    assert long["results_on_disk_MB"] < 0.05 * long["full_rate_log_MB"]  # histories every 64th point
