@@ -101,7 +101,7 @@ def test_d_a_hold_error_shrinks_with_the_inner_rate(tmp_path):
         held = criteria(tmp_path, f"held{rate}", "benchmark.command_coupling=y_gc_held", f"benchmark.inner_rate={rate}")
         errors.append(max(abs(held[c][n] - reference[c][n]) for c in ("estimated", "true") for n in NAMES))
     assert errors[0] > 0.5  # the D/A hold at 4096 Hz moves the true-displacement criteria by more than 0.5 pp
-    assert errors[0] > errors[1] > errors[2] and errors[2] < 0.1, errors
+    assert errors[0] > errors[1] > errors[2] and errors[2] <= 0.01 + 1e-9, errors  # README: tau/8 all but 0.01 pp
     (tmp_path / "errors.json").write_text(json.dumps(errors))
 
 

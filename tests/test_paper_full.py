@@ -117,3 +117,27 @@ def test_a_ten_minute_run_keeps_its_full_rate_log_off_the_heap(tmp_path):
     growth = long["child_peak_anon_MB"] - short["child_peak_anon_MB"]
     assert growth < 0.5 * (long["full_rate_log_MB"] - short["full_rate_log_MB"]), (short, long)
     assert long["results_on_disk_MB"] < 0.05 * long["full_rate_log_MB"]  # histories every 64th point
+
+
+# README, "The command coupling, a D/A converter, and multi-rate stepping": El Centro, case 4, Damaged w/ d,
+# nominal, `paper`, the whole record; x_hat J4, J6, J9 and true-x J2, J3, J4, to the two decimals stated
+COMMAND_PATH_TABLE = {
+    ("u", 1): (1.25, 1.18, 1.94, 2.89, 18.93, 2.96),
+    ("y_gc_held", 1): (1.48, 1.47, 2.04, 3.92, 20.32, 4.03),
+    ("y_gc_held", 2): (1.28, 1.22, 1.96, 2.95, 19.13, 3.04),
+    ("y_gc_held", 4): (1.26, 1.19, 1.95, 2.88, 18.99, 2.97),
+    ("y_gc_held", 8): (1.25, 1.18, 1.94, 2.88, 18.94, 2.96),
+}
+
+
+@pytest.mark.parametrize("coupling, rate", list(COMMAND_PATH_TABLE))
+def test_command_path_and_inner_rate_table(tmp_path, coupling, rate):
+    from orchestrator.runner import load_scenario, run_scenario
+    scenario = load_scenario(REPO / "scenarios" / "elcentro_case4_damaged.yaml",
+                             [f"benchmark.command_coupling={coupling}", f"benchmark.inner_rate={rate}"])
+    scenario.output["plots"] = False
+    record, criteria = run_scenario(scenario, tmp_path / "run")
+    assert record["status"] == "complete"
+    got = tuple(criteria["estimated"][n] for n in ("J4", "J6", "J9")) + tuple(
+        criteria["true"][n] for n in ("J2", "J3", "J4"))
+    assert got == pytest.approx(COMMAND_PATH_TABLE[coupling, rate], abs=0.005 + 1e-9), got
