@@ -87,6 +87,21 @@ def test_calibration_check_perturbed_ranges_overlap_the_published_ones(paper_swe
     assert len(checks) == 24 and not outside(checks)
 
 
+def test_stated_parameters_give_a_fraction_of_the_published_j4_to_j9(paper_sweep):
+    """With the `paper` configuration the nominal J4-J9 come out at 0.31-0.83 of the published values (J4, J6,
+    J7: 0.31-0.50; J5, J8, J9: 0.47-0.83), as the monolithic reference found: to the two decimals stated."""
+    published = {(r["case"], n): float(r[n]) for r in read_table(BASELINES / "published_elcentro.csv")
+                 if r["plant"] == "nominal" for n in ON_TRACK}
+    ratios = {(r["case"], n): float(r[n]) / published[r["case"], n] for r in read_table(paper_sweep)
+              if r["structure"] == "damaged_with_damper" and r["excitation"] == "elcentro" and r["plant"] == "nominal"
+              and r["configuration"] == "paper" for n in ON_TRACK}
+    assert len(ratios) == 24
+    first = [v for (_, n), v in ratios.items() if n in ("J4", "J6", "J7")]
+    second = [v for (_, n), v in ratios.items() if n in ("J5", "J8", "J9")]
+    assert (round(min(first), 2), round(max(first), 2)) == (0.31, 0.50), sorted(first)
+    assert (round(min(second), 2), round(max(second), 2)) == (0.47, 0.83), sorted(second)
+
+
 def test_every_run_stays_below_five_percent_except_one_at_the_limit(paper_sweep):
     """'Every one of the 288 runs stays below 5 % on every criterion except one at the limit: Intact w/ d,
     chirp 0.1-40 Hz, perturbed plant 2, paper_calibrated, J4 = 5.00 %'."""
