@@ -156,3 +156,34 @@ def test_command_path_and_inner_rate_table(tmp_path, coupling, rate):
     got = tuple(criteria["estimated"][n] for n in ("J4", "J6", "J9")) + tuple(
         criteria["true"][n] for n in ("J2", "J3", "J4"))
     assert got == pytest.approx(COMMAND_PATH_TABLE[coupling, rate], abs=0.005 + 1e-9), got
+
+
+@pytest.fixture(scope="module")
+def baseline_controllers_sweep(tmp_path_factory):
+    from orchestrator.sweep import run_sweep
+    out = tmp_path_factory.mktemp("baseline_controllers")
+    rows, failed = run_sweep(REPO / "scenarios" / "sweeps" / "baseline_controllers.yaml", out, jobs=os.cpu_count())
+    assert failed == 0 and len(rows) == 48
+    return read_table(out)
+
+
+def test_v_smc_tracks_case_4_el_centro_with_j2_from_2_0_to_9_1_percent(baseline_controllers_sweep):
+    """README: 'V-SMC tracks with J2 2.0 % (Intact w/o d) to 9.1 % (Damaged w/ d) at case 4, El Centro' (x_m)."""
+    j2 = {r["structure"]: float(r["J2_measured"]) for r in baseline_controllers_sweep
+          if r["controller"] == "smc" and r["case"] == "4" and r["excitation"] == "elcentro"}
+    assert j2["intact_without_damper"] == pytest.approx(2.0, abs=0.05 + 1e-9), j2
+    assert j2["damaged_with_damper"] == pytest.approx(9.1, abs=0.05 + 1e-9), j2
+    assert min(j2.values()) == j2["intact_without_damper"] and max(j2.values()) == j2["damaged_with_damper"], j2
+
+
+def test_pi_p_tracks_the_intact_structures_and_goes_unstable_after_the_damage(baseline_controllers_sweep):
+    """README: pi_p 'has J1 4.6-6.1 ms and J2 10-23 % on the intact structures, and goes unstable after the
+    damage in every damaged run' (x_m; unstable: the specimen runs away, J2 in the thousands of percent)."""
+    pi_p = [r for r in baseline_controllers_sweep if r["controller"] == "pi_p"]
+    intact = [r for r in pi_p if r["structure"] != "damaged_with_damper"]
+    damaged = [r for r in pi_p if r["structure"] == "damaged_with_damper"]
+    assert len(intact) == 16 and len(damaged) == 8
+    j1, j2 = [float(r["J1_measured"]) for r in intact], [float(r["J2_measured"]) for r in intact]
+    assert (round(min(j1), 1), round(max(j1), 1)) == (4.6, 6.1), sorted(j1)
+    assert (round(min(j2)), round(max(j2))) == (10, 23), sorted(j2)
+    assert all(float(r["J2_measured"]) > 1000 for r in damaged), [r["J2_measured"] for r in damaged]
