@@ -14,10 +14,11 @@ adaptive controller, reference structure) over ``--seconds`` of simulated time. 
   held and no excitation; the matching one is subtracted to give the master's own overhead per step.
 
 Every row is run once to warm up, then timed in each of ``--repeat`` interleaved repetitions; the best (the
-minimum: on a shared machine the least disturbed run) is reported, with every sample. Then a whole El Centro run (Damaged w/ d,
-168,674 steps, 4 FMUs, criteria, storage, no plots) in fresh processes, ``--repeat`` times with the FMUs in
-the forked child (the default of `rths run`) and in-process: median and best wall time, and the loop and
-compile times the run records. Results: printed, and written to benchmarks/results/master_overhead.json
+minimum: on a shared machine the least disturbed run) is reported, with every sample. Then a whole El
+Centro run (Damaged w/ d, 168,674 steps, 4 FMUs, criteria, storage, no plots) in fresh processes,
+``--repeat`` times with the FMUs in the forked child (the default of `rths run`) and in-process: median and
+best wall time, and the loop and compile times the run records. Results: printed, and written to
+benchmarks/results/master_overhead.json
 (`python benchmarks/report.py` turns them into docs/performance.md).
 """
 

@@ -9,9 +9,10 @@ over the whole trajectory. Why the tolerances:
   Psi_hat of the BLS recovered by numpy's solve and eigvalsh, the matrices as numpy products), so the two can
   differ only by rounding, amplified along the trajectory: 1e-9 of each signal's peak (measured: at most 5e-11).
 - the reference structure: solve_ivp (DOP853, rtol 1e-10) gives the continuous solution; RK4 at tau on
-  this structure (highest mode 38 Hz in case 4, h omega = 0.06) has a relative error of order (h omega)^4 / 120 per radian of motion
-  (measured: at most 3e-7 of the peak); 1e-6 of the peak holds the claim with margin, far below any modelling error
-  (a wrong damper sign or a damage that did not switch moves the response by percent).
+  this structure (highest mode 38 Hz in case 4, h omega = 0.06) has a relative error of order
+  (h omega)^4 / 120 per radian of motion (measured: at most 3e-7 of the peak); 1e-6 of the peak holds with
+  margin, far below any modelling error (a wrong damper sign or a damage that did not switch moves the
+  response by percent).
 """
 
 import numpy as np
