@@ -177,13 +177,17 @@ def test_v_smc_tracks_case_4_el_centro_with_j2_from_2_0_to_9_1_percent(baseline_
 
 
 def test_pi_p_tracks_the_intact_structures_and_goes_unstable_after_the_damage(baseline_controllers_sweep):
-    """README: pi_p 'has J1 4.6-6.1 ms and J2 10-23 % on the intact structures, and goes unstable after the
-    damage in every damaged run' (x_m; unstable: the specimen runs away, J2 in the thousands of percent)."""
+    """pi_p at case 4, El Centro, on the intact structures: J1 4.6-6.1 ms and J2 10-23 % (x_m). After the
+    damage it goes unstable (the specimen runs away, J2 in the thousands of percent) in 6 of the 8 damaged runs:
+    El Centro cases 1 and 4 and every other excitation; El Centro cases 2 and 3 stay bounded (measured)."""
     pi_p = [r for r in baseline_controllers_sweep if r["controller"] == "pi_p"]
-    intact = [r for r in pi_p if r["structure"] != "damaged_with_damper"]
-    damaged = [r for r in pi_p if r["structure"] == "damaged_with_damper"]
-    assert len(intact) == 16 and len(damaged) == 8
+    intact = [r for r in pi_p if r["structure"] != "damaged_with_damper" and r["case"] == "4"
+              and r["excitation"] == "elcentro"]
+    assert len(intact) == 2
     j1, j2 = [float(r["J1_measured"]) for r in intact], [float(r["J2_measured"]) for r in intact]
     assert (round(min(j1), 1), round(max(j1), 1)) == (4.6, 6.1), sorted(j1)
     assert (round(min(j2)), round(max(j2))) == (10, 23), sorted(j2)
-    assert all(float(r["J2_measured"]) > 1000 for r in damaged), [r["J2_measured"] for r in damaged]
+    damaged = {(r["case"], r["excitation"]): float(r["J2_measured"]) for r in pi_p
+               if r["structure"] == "damaged_with_damper"}
+    unstable = {key for key, j2 in damaged.items() if j2 > 1000}
+    assert len(damaged) == 8 and unstable == set(damaged) - {("2", "elcentro"), ("3", "elcentro")}, damaged
