@@ -79,7 +79,9 @@ def test_clear_errors(built, capfd, call, message):
     capfd.readouterr()
     with pytest.raises(FMICallException, match=r"failed with status 3 \(error\)"):
         call(s)
-    assert capfd.readouterr().out.strip() == f"[ERROR] {message}"
+    # fmpy tags it [ERROR]; once orchestrator.fmu has set the process-wide logger, [Error]
+    level, _, text = capfd.readouterr().out.strip().partition("] ")
+    assert level.lower() == "[error" and text == message, (level, text)
     s.close()
 
 
