@@ -96,15 +96,14 @@ def test_cli_fmus_list():
 
 @pytest.mark.skipif(not (DATA / "ground_motions" / "elcentro.csv").exists(), reason="benchmark data not beside")
 def test_elcentro_case4_damaged_reproduces_the_monolithic_reference(tmp_path):
-    """rths run prints J1-J9; x_hat criteria within 0.15 pp of seed-method.md §5.8 (case 4, Damaged w/ d)."""
+    """rths run prints J1-J9; x_hat criteria within 0.04 pp of the monolithic reference (case 4, Damaged w/ d)."""
     out = rths("run", str(REPO / "scenarios" / "elcentro_case4_damaged.yaml"), "--out", str(tmp_path), "--quiet")
     assert out.returncode == 0, out.stderr
     assert "estimated (x_hat)" in out.stdout
     got = json.loads((tmp_path / "criteria.json").read_text())["estimated"]
-    monolithic = [0.00, 0.46, 0.57, 1.24, 2.23, 1.17, 1.21, 1.99, 1.94]
-    for k, target in enumerate(monolithic, start=1):
-        assert abs(got[f"J{k}"] - target) <= 0.15, (f"J{k}", got[f"J{k}"], target)
-    assert abs(got["J2"] - 0.46) <= 0.05 and abs(got["J3"] - 0.56) <= 0.05  # published table
+    for name, target in monolithic("damaged_with_damper").items():  # README: within 0.04 pp
+        assert abs(got[name] - target) <= 0.04 + 1e-9, (name, got[name], target)
+    assert abs(got["J2"] - 0.46) <= 0.02 + 1e-9 and abs(got["J3"] - 0.56) <= 0.02 + 1e-9  # published: +-0.02 pp
     for png in ("floors.png", "tracking.png", "adaptation.png"):
         assert (tmp_path / png).stat().st_size > 10_000
 
@@ -116,9 +115,16 @@ def test_case4_intact_reproduces_the_monolithic_reference():
     from orchestrator.benchmark.criteria import evaluate
     result = run(scenario.system)
     got = evaluate(result.signals, scenario.evaluation, scenario.system.tau)["estimated"]
-    monolithic = [0.00, 0.54, 0.57, 1.04, 0.61, 0.97, 0.98, 0.51, 0.51]
-    for k, target in enumerate(monolithic, start=1):
-        assert abs(got[f"J{k}"] - target) <= 0.15, (f"J{k}", got[f"J{k}"], target)
+    for name, target in monolithic("intact_without_damper").items():  # README: within 0.04 pp
+        assert abs(got[name] - target) <= 0.04 + 1e-9, (name, got[name], target)
+
+
+def monolithic(structure, case="4"):
+    """J1-J9 of the independent monolithic implementation (scenarios/baselines/monolithic_paper.csv)."""
+    import csv
+    with open(REPO / "scenarios" / "baselines" / "monolithic_paper.csv") as f:
+        row = next(r for r in csv.DictReader(f) if r["structure"] == structure and r["case"] == case)
+    return {f"J{k}": float(row[f"J{k}"]) for k in range(1, 10)}
 
 
 def test_excitation_kinds_are_validated_and_channels_named(tmp_path):
