@@ -120,8 +120,9 @@ def long_run_benchmark():
 
 
 def test_a_ten_minute_run_keeps_its_full_rate_log_off_the_heap(tmp_path):
-    """'A full-rate log above 64 MB goes to a memory-mapped file': measured in the forked child that holds it,
-    a 10-minute record's peak heap stays below the size of its full-rate log, and from 1 to 10 minutes the heap
+    """'A full-rate log above 64 MB goes to a memory-mapped file': measured in the forked child that holds it
+    (and in the `rths run` process above it), a 10-minute record's peak heap stays below the size of its
+    full-rate log (measured: 224 and 277 MB against 412 MB), and from 1 to 10 minutes the child's heap
     grows by less than half of what the log grows by (the rest of the growth is the excitation's samples)."""
     long_run = long_run_benchmark()
     (tmp_path / "1").mkdir(), (tmp_path / "10").mkdir()
@@ -129,6 +130,7 @@ def test_a_ten_minute_run_keeps_its_full_rate_log_off_the_heap(tmp_path):
     assert short["status"] == long["status"] == "complete"
     assert long["full_rate_log_MB"] > 64
     assert long["child_peak_anon_MB"] < long["full_rate_log_MB"], long
+    assert long["parent_peak_anon_MB"] < long["full_rate_log_MB"], long
     growth = long["child_peak_anon_MB"] - short["child_peak_anon_MB"]
     assert growth < 0.5 * (long["full_rate_log_MB"] - short["full_rate_log_MB"]), (short, long)
     assert long["results_on_disk_MB"] < 0.05 * long["full_rate_log_MB"]  # histories every 64th point
