@@ -117,7 +117,7 @@ def time_driver(s, name: str, lib=None) -> float:
             drivers.DRIVERS[name](0, s.n_points, s.n_points, 0.0, s.tau, a["components"], a["functions"], a["ops"],
                                   a["values"], a["slopes"], a["log_vars"], 1, a["log"], a["previous"], a["outcome"],
                                   *buffers, a["fast"], 1, a["poly"], np.zeros((0, 5), dtype=np.int64), np.zeros(0),
-                                  np.zeros((0, 3)))
+                                  np.zeros((0, 3)), np.zeros(32, dtype=np.int64), np.zeros((0, 2), dtype=np.int64))
         elapsed = time.perf_counter() - t0
         assert a["outcome"][0] == s.n_points and a["outcome"][1] == 0, (name, a["outcome"])
         return elapsed

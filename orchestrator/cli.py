@@ -1,7 +1,7 @@
 """The ``rths`` command line.
 
 Exit codes: 0 success, 1 the run failed or stopped early, 2 bad input or usage, 3 a comparison outside
-tolerance, 130 interrupted.
+tolerance, 130 interrupted (SIGINT, Ctrl-C), 143 stopped by SIGTERM, 129 stopped by SIGHUP.
 """
 
 from __future__ import annotations
@@ -37,15 +37,13 @@ def cmd_run(args) -> int:
         scenario.output["format"] = "csv"
     if args.no_plots:
         scenario.output["plots"] = False
-    realtime = {"max_misses": args.max_misses} if args.realtime else None
+    realtime = _realtime_options(args)
     record, criteria = run_scenario(scenario, Path(args.out) if args.out else None, args.driver,
                                     progress=None if args.quiet else _progress_bar(Path(args.scenario).stem),
                                     realtime=realtime, isolate=not args.in_process)
     if args.realtime and "realtime" in record["timings"]:
-        rt = record["timings"]["realtime"]
-        print(f"real time: {rt['missed']} of {rt['steps']} deadlines missed; compute p50/p99/max "
-              f"{rt['compute_us']['p50']:.1f}/{rt['compute_us']['p99']:.1f}/{rt['compute_us']['max']:.1f} µs, "
-              f"lateness p99/max {rt['lateness_us']['p99']:.1f}/{rt['lateness_us']['max']:.1f} µs")
+        from .realtime import summary_line
+        print(summary_line(record["timings"]["realtime"]))
     if criteria and "measured" in criteria:
         print(j_criteria.table(criteria))
     if criteria and "tracking" in criteria:
@@ -55,9 +53,52 @@ def cmd_run(args) -> int:
             print(f"rths: interlock {il['signal']} reached {il['limit']:g} at {il['count']} communication points "
                   f"(first at t = {il['first_time']:.4f} s, {il['action']})", file=sys.stderr)
     print(f"results: {record['folder']}")
+    return _exit_code(record)
+
+
+def _exit_code(record: dict) -> int:
+    from .stop import EXIT_CODES
     if record["status"] != "complete":
         print(f"rths: run stopped early: {record['reason']}", file=sys.stderr)
-        return EXIT_INTERRUPTED if record["reason"].startswith("interrupted") else EXIT_FAILED
+        return EXIT_CODES.get(record.get("stopped_by"), EXIT_FAILED)
+    if record["reason"]:
+        print(f"rths: {record['reason']}", file=sys.stderr)
+    return EXIT_OK
+
+
+def _realtime_options(args) -> dict | None:
+    """The real-time flags; each needs --realtime. Bad values: one line, exit 2."""
+    given = {"--cpu": args.cpu, "--priority": args.priority, "--max-misses": args.max_misses,
+             "--max-lateness": args.max_lateness}
+    problems = [f"{flag} needs --realtime" for flag, value in given.items() if value is not None and not args.realtime]
+    import os
+    if args.cpu is not None and args.cpu not in os.sched_getaffinity(0):
+        problems.append(f"--cpu {args.cpu}: not one of the CPUs this process may use "
+                        f"({', '.join(map(str, sorted(os.sched_getaffinity(0))))})")
+    if args.priority is not None and not 0 <= args.priority <= 99:
+        problems.append(f"--priority {args.priority}: SCHED_FIFO priorities are 1-99 (0: do not ask)")
+    if args.max_misses is not None and args.max_misses < 1:
+        problems.append(f"--max-misses {args.max_misses}: must be at least 1")
+    if args.max_lateness is not None and not args.max_lateness > 0:
+        problems.append(f"--max-lateness {args.max_lateness}: must be a positive number of seconds")
+    if problems:
+        from .scenario import ScenarioError
+        raise ScenarioError(problems)
+    if not args.realtime:
+        return None
+    return {"cpu": args.cpu, "priority": args.priority, "max_misses": args.max_misses,
+            "max_lateness": args.max_lateness}
+
+
+def cmd_recover(args) -> int:
+    from .recover import RecoverError
+    from .runner import recover_run
+    try:
+        record = recover_run(Path(args.folder))
+    except RecoverError as e:
+        print(f"rths: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print(f"recovered {record['completed_points']} of {record['points']} communication points: {record['folder']}")
     return EXIT_OK
 
 
@@ -166,6 +207,17 @@ def cmd_fmus_info(args) -> int:
     return EXIT_OK
 
 
+def _add_realtime_flags(r) -> None:
+    r.add_argument("--max-misses", type=int, metavar="N",
+                   help="with --realtime: stop after N consecutive missed deadlines (default 200)")
+    r.add_argument("--max-lateness", type=float, metavar="SECONDS",
+                   help="with --realtime: stop when a step finishes more than SECONDS late (default 0.05)")
+    r.add_argument("--cpu", type=int, metavar="N",
+                   help="with --realtime: the CPU the FMU process runs on (default: the last one)")
+    r.add_argument("--priority", type=int, metavar="P",
+                   help="with --realtime: ask for SCHED_FIFO at priority P (default 80; 0: do not ask)")
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rths", description="Real-time hybrid simulation from FMI 2.0 co-simulation "
                                 "FMUs. Exit codes: 0 ok, 1 run failed or stopped early, 2 bad input, "
@@ -187,9 +239,11 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--isolate", action="store_true", help=argparse.SUPPRESS)  # the default; kept for scripts
     r.add_argument("--realtime", action="store_true",
                    help="pace the steps to the wall clock (absolute deadlines); timing statistics in run.json")
-    r.add_argument("--max-misses", type=int, default=10, metavar="N",
-                   help="with --realtime: stop after N consecutive missed deadlines (default 10)")
+    _add_realtime_flags(r)
     r.set_defaults(func=cmd_run)
+    rc = sub.add_parser("recover", help="turn the log of a run whose rths process was killed into results")
+    rc.add_argument("folder", help="the results folder of the killed run")
+    rc.set_defaults(func=cmd_recover)
     ex = sub.add_parser("export-ssp", help="write a scenario's system as an SSP 1.0 package (excitations as FMUs)")
     ex.add_argument("scenario", help="scenario YAML file")
     ex.add_argument("--out", required=True, help="the .ssp file to write")

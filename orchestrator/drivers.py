@@ -23,16 +23,19 @@ import ctypes
 
 import numpy as np
 
+from .realtime import PACED, pace
+
 HOLD, EXTRAPOLATE, EXACT = 0, 1, 2
 SET_REAL, GET_REAL, DO_STEP, SET_INPUT_DER, GET_OUTPUT_DER = range(5)
 # outcome[0] = communication points done, outcome[1] = what stopped the run, [2] = FMU, [3] = value reference
-DONE, FMI_ERROR, NOT_FINITE, INTERLOCK = 0, 1, 2, 3
+DONE, FMI_ERROR, NOT_FINITE, INTERLOCK, STOPPED = 0, 1, 2, 3, 4  # STOPPED: [2] = the cause (stop.py)
 ABORT, WARN = 0, 1
 FMI_ERROR_STATUS = 3  # fmi2Error; Discard (2) is treated as an error as well, Warning (1) is not
 
 
 def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_values, src_slopes, log_vars, every,
-          log, previous, outcome, vr_buf, val_buf, order_buf, fast, n_inner, poly, interlocks, limits, trips):
+          log, previous, outcome, vr_buf, val_buf, order_buf, fast, n_inner, poly, interlocks, limits, trips, control,
+          step_times):
     """Communication points k_begin .. k_end-1. Written once: run as Python with ctypes callers, or compiled
     by numba with the same code and intrinsic callers (``_compile_numba``).
 
@@ -43,10 +46,17 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
 
     Interlocks, checked at every communication point: ``interlocks[m] = (fmu, vr, fmu2, vr2, action)`` trips
     when |value (minus the second signal, if vr2 >= 0)| >= ``limits[m]``; ``trips[m]`` counts the points,
-    keeps the first and the value there; ``action`` ABORT stops the run at that point."""
+    keeps the first and the value there; ``action`` ABORT stops the run at that point.
+
+    The stop path (``stop.py``): a cause in ``control[0]`` stops the run at the next communication point.
+    Real time (``realtime.py``): with ``control[realtime.PACED]`` set, ``pace`` records each point's timing in
+    ``step_times`` and waits for its deadline."""
     p_vr, p_val, p_order = vr_buf.ctypes.data, val_buf.ctypes.data, order_buf.ctypes.data  # once per call
     h_inner = h / n_inner
     for k in range(k_begin, k_end):
+        if control[0] != 0:
+            outcome[0], outcome[1], outcome[2], outcome[3] = k, STOPPED, control[0], -1
+            return
         t = t0 + k * h
         for i in range(n_inner):
             dt = i * h_inner
@@ -152,6 +162,8 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
                         if status >= 2:
                             outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, f, -1
                             return
+        if control[PACED] != 0:
+            pace(k, control, step_times)
         outcome[0] = k + 1
 
 
@@ -192,8 +204,9 @@ def _compile_numba():
         from numba import njit
 
         from . import _intrinsics
+        from .realtime import compiled_pace
         namespace = dict(globals(), call_set=_intrinsics.call_set, call_der=_intrinsics.call_der,
-                         call_step=_intrinsics.call_step)
+                         call_step=_intrinsics.call_step, pace=compiled_pace())
         # the same code object, with globals in which the callers are intrinsics
         compiled_source = pytypes.FunctionType(_loop.__code__, namespace, "_loop")
         _numba_loop = njit(cache=True)(compiled_source)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import drivers
+from . import drivers, realtime as rt, stop
 from .fmu import FMUError, LoadedFMU, free, instantiate, read_fmu
 
 COUPLINGS = {"hold": drivers.HOLD, "extrapolate": drivers.EXTRAPOLATE, "exact": drivers.EXACT}
@@ -75,6 +75,7 @@ class RunResult:
     timings: dict[str, float] = field(default_factory=dict)
     coupling: list[dict] = field(default_factory=list)  # resolved connections, in execution order
     interlocks: list[dict] = field(default_factory=list)  # each with its count and first trip
+    stopped_by: str = ""                         # what set the stop flag (stop.cause_name), if anything did
 
 
 def _split(ref: str) -> tuple[str, str]:
@@ -219,62 +220,19 @@ def load_fmus(system: System) -> dict[str, LoadedFMU]:
     return {name: read_fmu(name, path) for name, (path, _) in system.fmus.items()}
 
 
-class RealTimePacer:
-    """Paces communication steps to the monotonic clock: step k must be done by start + (k+1) tau (absolute
-    deadlines: no drift). Records each step's compute time and lateness; gives up after ``max_misses``
-    consecutive missed deadlines."""
-
-    EDGES_US = [0, 5, 10, 20, 50, 100, 150, 200, 250, 500, 1000, 1e12]
-
-    def __init__(self, tau: float, n_points: int, max_misses: int = 10):
-        self.tau_ns, self.max_misses = tau * 1e9, max_misses
-        self.compute = np.zeros(n_points, dtype=np.int64)
-        self.late = np.zeros(n_points, dtype=np.int64)
-        self.done = 0
-        self.consecutive = 0
-        self.start = _time.monotonic_ns()
-
-    def begin(self) -> int:
-        return _time.monotonic_ns()
-
-    def end(self, k: int, began: int) -> bool:
-        """After step k; waits for its deadline. False when too many deadlines in a row were missed."""
-        now = _time.monotonic_ns()
-        deadline = self.start + int(round((k + 1) * self.tau_ns))
-        self.compute[k], self.late[k] = now - began, max(0, now - deadline)
-        self.done = k + 1
-        if now > deadline:
-            self.consecutive += 1
-            return self.consecutive < self.max_misses
-        self.consecutive = 0
-        if deadline - now > 400_000:  # sleep coarsely, then spin: the OS wakes a sleeper late
-            _time.sleep((deadline - now - 300_000) * 1e-9)
-        while _time.monotonic_ns() < deadline:
-            pass
-        return True
-
-    def summary(self) -> dict:
-        compute, late = self.compute[:self.done] / 1e3, self.late[:self.done] / 1e3
-
-        def stats(x):
-            return {"p50": float(np.percentile(x, 50)), "p99": float(np.percentile(x, 99)), "max": float(x.max())} \
-                if len(x) else {}
-        return {"steps": self.done, "missed": int(np.count_nonzero(self.late[:self.done])),
-                "max_consecutive_allowed": self.max_misses, "compute_us": stats(compute), "lateness_us": stats(late),
-                "histogram_edges_us": self.EDGES_US[:-1] + ["inf"],
-                "compute_histogram": np.histogram(compute, self.EDGES_US)[0].tolist(),
-                "lateness_histogram": np.histogram(late, self.EDGES_US)[0].tolist()}
-
-
 def run(system: System, driver: str = "numba", progress=None, realtime: dict | None = None,
-        log_file: Path | None = None, outcome: np.ndarray | None = None) -> RunResult:
+        log_file: Path | None = None, outcome: np.ndarray | None = None,
+        control: np.ndarray | None = None) -> RunResult:
     """Run a system to its end or to the first failure; what was computed is always returned.
 
-    realtime: {"max_misses": N} paces the steps to the wall clock (``RealTimePacer``).
+    realtime: options of ``realtime.Pacing`` (max_misses, max_lateness, cpu, priority): paces the steps to the
+    wall clock, with the process made ready before the clock starts.
     log_file: keep the full-rate log in this memory-mapped .npy file instead of memory (long runs; and a
     process watching this one can read what was logged if it dies); the signals are then views of it.
     outcome: four int64 the loop keeps current at every step (points done, what stopped it, FMU, value
-    reference), e.g. in memory shared with a watching process."""
+    reference), e.g. in memory shared with a watching process.
+    control: the stop path's control block (``stop.py``), e.g. shared with a watching process that may stop
+    the run; signals set its stop flag while the loop runs."""
     timings: dict[str, float] = {}
     t_start = _time.perf_counter()
     fmus = load_fmus(system)
@@ -305,38 +263,23 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
             t0 = _time.perf_counter()
             drivers._compile_numba()
             timings["compile_s"] = _time.perf_counter() - t0
-        reason, status = "", "complete"
-        t_loop = _time.perf_counter()
-        k = 0
+        control = stop.new_control() if control is None else control
+        pacing = rt.Pacing(realtime, system.tau, system.n_points, control) if realtime is not None else None
+        step_times = pacing.step_times if pacing else np.zeros((0, 2), dtype=np.int64)
         args = (components, functions, ops, values, slopes, log_vars, system.log_every, log, previous, outcome, *buffers,
-                wiring.fast, wiring.n_inner, poly, interlocks, limits, trips)
-        pacer = None
-        if realtime is not None:
+                wiring.fast, wiring.n_inner, poly, interlocks, limits, trips, control, step_times)
+        if pacing:
             step(0, 0, system.n_points, 0.0, system.tau, *args)  # no step: loads the compiled loop before the clock
-            pacer = RealTimePacer(system.tau, system.n_points, **realtime)
-        try:
-            while k < system.n_points:
-                k_end = min(k + (1 if pacer else CHUNK), system.n_points)
-                began = pacer.begin() if pacer else 0
-                step(k, k_end, system.n_points, 0.0, system.tau, *args)
-                if outcome[1] != drivers.DONE:
-                    status, reason = "incomplete", _describe_failure(outcome, fmus, system, trips)
-                    break
-                k = int(outcome[0])
-                if pacer and not pacer.end(k - 1, began):
-                    status = "incomplete"
-                    reason = (f"real time lost: {pacer.max_misses} consecutive deadlines missed at t = "
-                              f"{k * system.tau:.6f} s (step {k}); the last step took {pacer.compute[k - 1] / 1e3:.0f} µs "
-                              f"of {system.tau * 1e6:.0f} µs")
-                    break
-                if progress and (not pacer or k % CHUNK == 0 or k == system.n_points):
-                    progress(k, system.n_points)
-        except KeyboardInterrupt:
-            status, reason = "incomplete", f"interrupted (Ctrl-C) at t = {k * system.tau:.6f} s, step {k}"
-            outcome[0] = k
+            rt.warm_calls(functions, components, ops, log_vars)
+            print(pacing.prepare((log, values, slopes, previous, poly, step_times)), flush=True)
+        t_loop = _time.perf_counter()
+        status, reason, stopped_by = _step_all(step, args, system, outcome, control, pacing, progress)
+        if status == "failed":
+            status, reason = "incomplete", _describe_failure(outcome, fmus, system, trips)
+        stop.before_terminate(fmus, control)
         timings["loop_s"] = _time.perf_counter() - t_loop
-        if pacer:
-            timings["realtime"] = pacer.summary()
+        if pacing:
+            timings["realtime"] = pacing.summary(int(outcome[0]))
         completed = int(outcome[0])
     finally:
         for fmu in fmus.values():
@@ -356,7 +299,34 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
                 "first_value": None if trips[m, 0] == 0 else float(trips[m, 2])}
                for m, il in enumerate(system.interlocks)]
     return RunResult(time=time, signals=signals, completed_points=completed, status=status, reason=reason,
-                     timings=timings, coupling=coupling, interlocks=tripped)
+                     timings=timings, coupling=coupling, interlocks=tripped, stopped_by=stopped_by)
+
+
+def _step_all(step, args, system: System, outcome, control, pacing, progress) -> tuple[str, str, str]:
+    """The loop from t = 0 to the end or to a stop: in chunks (progress in between), or paced in one call (no
+    Python between the steps). Returns (status, reason, stopped_by); status "failed": see the outcome."""
+    k = 0
+    with stop.signals_stop(control):
+        if pacing:
+            pacing.start()
+        try:
+            while k < system.n_points:
+                step(k, system.n_points if pacing else min(k + CHUNK, system.n_points), system.n_points, 0.0,
+                     system.tau, *args)
+                k = int(outcome[0])
+                if outcome[1] != drivers.DONE:
+                    break
+                if progress:
+                    progress(k, system.n_points)
+        finally:
+            if pacing:
+                pacing.finish()
+    if outcome[1] == drivers.STOPPED:
+        code = int(outcome[2])
+        reason = rt.describe_loss(code, k, system.tau, control) if code in stop.LOST else \
+            stop.describe(code, k, system.tau)
+        return "incomplete", reason, stop.cause_name(code)
+    return ("complete" if outcome[1] == drivers.DONE else "failed"), "", ""
 
 
 def _describe_failure(outcome: np.ndarray, fmus: dict[str, LoadedFMU], system: System, trips: np.ndarray) -> str:

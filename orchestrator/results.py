@@ -30,8 +30,12 @@ def _versions() -> dict[str, str | None]:
 
 def _write_json(path: Path, data) -> None:
     tmp = path.with_suffix(path.suffix + ".part")
-    tmp.write_text(json.dumps(data, indent=2, default=_jsonable) + "\n")
-    os.replace(tmp, path)
+    try:
+        tmp.write_text(json.dumps(data, indent=2, default=_jsonable) + "\n")
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)  # a full disk leaves no temporary file behind
+        raise
 
 
 def _jsonable(x):
@@ -45,16 +49,36 @@ def _jsonable(x):
 
 
 def mark_incomplete(folder: Path, scenario, reason: str) -> None:
-    """Best effort (the disk may be full): run.json says the folder is incomplete, and why."""
+    """Best effort (the disk may be full): run.json says the folder is incomplete, and why; the temporary
+    files of the writers go (the run's memory-mapped log stays, for rths recover)."""
+    for part in folder.glob("*.part"):
+        part.unlink(missing_ok=True)
     try:
         _write_json(folder / "run.json", {"status": "incomplete", "reason": reason, "scenario": scenario.data})
     except OSError:
         pass
 
 
-def start(folder: Path, scenario) -> None:
+def start(folder: Path, scenario) -> bool:
+    """run.json says "running", with what ``rths recover`` needs if this process is killed: the process, the
+    scenario and its file (relative paths), the output options. True if the folder was created."""
+    created = not folder.exists()
     folder.mkdir(parents=True, exist_ok=True)
-    _write_json(folder / "run.json", {"status": "running", "scenario": scenario.data})
+    _write_json(folder / "run.json", {"status": "running", "pid": os.getpid(), "scenario": scenario.data,
+                                      "scenario_file": str(scenario.path) if scenario.path else None,
+                                      "output": scenario.output})
+    return created
+
+
+def discard(folder: Path, created: bool) -> None:
+    """Undo ``start`` for input that turned out not to run: nothing written."""
+    for name in ("run.json", "log.part.npy", "state.part.npy"):
+        (folder / name).unlink(missing_ok=True)
+    if created:
+        try:
+            folder.rmdir()
+        except OSError:
+            pass
 
 
 def write_timeseries(folder: Path, columns: dict[str, np.ndarray], fmt: str) -> str:
@@ -87,6 +111,7 @@ def write(folder: Path, scenario, result, criteria: dict | None, fmus_info: dict
     run = {
         "status": result.status,
         "reason": result.reason,
+        "stopped_by": result.stopped_by,
         "completed_points": result.completed_points,
         "points": scenario.system.n_points,
         "tau": scenario.system.tau,

@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
-import os
-import signal
+import contextlib
 from pathlib import Path
 
-from . import results
+from . import drivers, recover, results, stop
 from .benchmark import criteria as j_criteria, tracking
 from .fmu import FMUError, read_fmu
-from .master import RunResult, Wiring, WiringError, load_fmus, run
+from .isolate import run_isolated
+from .master import WiringError, run
+from .recover import RecoverError
 from .scenario import Scenario, ScenarioError, load
 
 BIG_LOG_BYTES = 64 << 20  # a full-rate log larger than this goes to a memory-mapped file in the results folder
@@ -34,6 +35,14 @@ def load_scenario(source, sets=()) -> Scenario:
     return load(source, sets, builtin_fmu=builtin_fmu)
 
 
+def fmus_information(scenario: Scenario) -> dict:
+    info = {}
+    for name, (path, _) in scenario.system.fmus.items():
+        fmu = read_fmu(name, path)
+        info[name] = {"path": str(path), "guid": fmu.guid, "sha256": fmu.sha256()}
+    return info
+
+
 def run_scenario(scenario: Scenario, out: Path | None = None, driver: str = "numba", progress=None,
                  realtime: dict | None = None, isolate: bool = False):
     """Returns (run record, criteria or None). Raises ScenarioError for input that cannot run.
@@ -42,113 +51,98 @@ def run_scenario(scenario: Scenario, out: Path | None = None, driver: str = "num
     peak tracking errors under "tracking" when evaluation.tracking names signal pairs.
 
     isolate: the FMUs run in a child process; if it dies (an FMU crashing the process), the results up to the
-    last completed chunk of steps are kept and the run is marked incomplete."""
+    last completed step are kept and the run is marked incomplete.
+
+    Every stop takes one path (``stop.py``): SIGINT, SIGTERM and SIGHUP set the stop flag, the loop stops at
+    its next step, the results so far are written, run.json says why (``stopped_by``, ``reason``)."""
     folder = Path(out or scenario.output["folder"]).absolute()  # a relative folder is relative to the cwd
     system = scenario.system
-    log_file = folder / "log.part.npy"
-    big = system.n_points * (len(system.log) + 1) * 8 > BIG_LOG_BYTES
+    file_backed = isolate or system.n_points * (len(system.log) + 1) * 8 > BIG_LOG_BYTES
+    problem = recover.leftover(folder)
+    if problem:
+        raise ScenarioError([problem])
     try:
-        fmus_info = {}
-        for name, (path, _) in system.fmus.items():
-            fmu = read_fmu(name, path)
-            fmus_info[name] = {"path": str(path), "guid": fmu.guid, "sha256": fmu.sha256()}
+        fmus_info = fmus_information(scenario)
         try:
-            results.start(folder, scenario)
+            created = results.start(folder, scenario)
+            block = recover.state_block(folder if file_backed else None)
         except OSError as e:
             raise ResultsError(e.errno, f"cannot write the results folder {folder}: {e.strerror}") from None
-        if isolate:
-            result = _run_isolated(scenario, driver, progress, realtime, log_file)
-        else:
-            result = run(system, driver=driver, progress=progress, realtime=realtime, log_file=log_file if big else None)
+        outcome, control = block[:recover.OUTCOME_SLOTS], block[recover.OUTCOME_SLOTS:]
+        with stop.python_signals_stop(control):
+            try:
+                if isolate:
+                    result = run_isolated(system, driver, progress, realtime, folder, block)
+                else:
+                    result = run(system, driver=driver, progress=progress, realtime=realtime, outcome=outcome,
+                                 control=control, log_file=folder / recover.LOG_FILE if file_backed else None)
+            except (WiringError, FMUError) as e:
+                results.discard(folder, created)  # input that cannot run: nothing written
+                raise ScenarioError([f"{scenario.path or '<scenario>'}: {e}"]) from None
+            criteria = _criteria(scenario, result)
+            return _write(folder, scenario, result, criteria, fmus_info), criteria
     except (WiringError, FMUError) as e:
         raise ScenarioError([f"{scenario.path or '<scenario>'}: {e}"]) from None
-    criteria = None
-    if result.status == "complete":
-        criteria = {}
+
+
+def _criteria(scenario: Scenario, result) -> dict | None:
+    """J1-J9 and tracking of a complete run; criteria that cannot be computed (e.g. a run of a few steps) say
+    why in the run's reason, and the results are written all the same."""
+    if result.status != "complete":
+        return None
+    criteria = {}
+    try:
         if scenario.evaluation.get("criteria"):
             criteria.update(j_criteria.evaluate(result.signals, scenario.evaluation, scenario.system.tau))
         if scenario.evaluation.get("tracking"):
             criteria["tracking"] = tracking.evaluate(result.signals, scenario.evaluation["tracking"])
-        criteria = criteria or None
+    except Exception as e:  # any failure of the evaluation: the run itself is kept
+        result.reason = f"the criteria could not be computed ({type(e).__name__}: {e})"
+        return None
+    return criteria or None
+
+
+def _write(folder: Path, scenario: Scenario, result, criteria, fmus_info) -> dict:
+    """The results; on a full disk what was computed stays (the memory-mapped log, for rths recover) and
+    run.json says incomplete and why."""
     try:
         record = results.write(folder, scenario, result, criteria, fmus_info)
+        if "realtime" in result.timings and scenario.output.get("plots", True):
+            from .realtime import plot_histogram
+            plot_histogram(result.timings["realtime"], folder / "realtime.png")
     except OSError as e:
-        results.mark_incomplete(folder, scenario, f"the results could not be written: {e.strerror or e}")
+        kept = (folder / recover.LOG_FILE).exists()
+        results.mark_incomplete(folder, scenario, f"the results could not be written: {e.strerror or e}" +
+                                (f"; the log is kept: free space, then rths recover {folder}" if kept else ""))
         raise ResultsError(e.errno, f"cannot write the results to {folder}: {e.strerror or e}") from None
     finally:
         result.signals.clear()  # views of the memory-mapped log: released before the file goes
-        log_file.unlink(missing_ok=True)
+    recover.remove_parts(folder)
     record["folder"] = str(folder)
-    return record, criteria
+    return record
 
 
-def _run_isolated(scenario: Scenario, driver: str, progress, realtime, log_file: Path) -> RunResult:
-    """master.run in a forked child that logs into a memory-mapped file and reports each finished chunk."""
-    import multiprocessing as mp
-    import pickle
-
+def recover_run(folder: Path) -> dict:
+    """rths recover: the results of a run whose rths process was killed, from its memory-mapped log."""
+    folder = Path(folder).absolute()
+    record = recover.running_record(folder)
+    if record is None:
+        raise RecoverError(f"{folder}: no run to recover (run.json is missing or does not say \"running\")")
+    if recover.alive(record.get("pid")):
+        raise RecoverError(f"{folder}: the run is still in progress (process {record['pid']})")
+    where = Path(record.get("scenario_file") or ".").parent
+    with contextlib.chdir(where if where.is_dir() else Path.cwd()):  # relative paths as the run saw them
+        scenario = load_scenario(record["scenario"])
+    scenario.output.update(record.get("output") or {})
+    if not ((folder / recover.LOG_FILE).exists() and (folder / recover.STATE_FILE).exists()):
+        results.mark_incomplete(folder, scenario, "the rths process was killed; its log was in its memory and is "
+                                "lost (a run in the FMU child process, the default, can be recovered)")
+        raise RecoverError(f"{folder}: the killed run kept its log in memory, nothing to recover; run.json now "
+                           f"says incomplete")
     import numpy as np
-    system = scenario.system
-    ctx = mp.get_context("fork")  # the child starts with this process's state: nothing to import again
-    shared = np.frombuffer(ctx.RawArray("q", 4), dtype=np.int64)  # the loop's outcome, current at every step
-    reader, writer = ctx.Pipe(duplex=False)
-
-    def interrupt(signum, frame):
-        raise KeyboardInterrupt
-
-    def child():
-        # Ctrl-C at a terminal reaches the whole process group: the child ignores it and stops only when the
-        # parent passes it on (once, as SIGUSR1), so that it always gets to report how the run ended
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signal.signal(signal.SIGUSR1, interrupt)
-        outcome = run(system, driver=driver, realtime=realtime, log_file=log_file, outcome=shared)
-        signal.signal(signal.SIGUSR1, signal.SIG_IGN)
-        outcome.signals, outcome.time = {}, None  # the parent reads the log from the file
-        writer.send_bytes(pickle.dumps(outcome))
-        os._exit(0)
-
-    process = ctx.Process(target=child, daemon=True)
-    process.start()
-    writer.close()
-    payload = None
-
-    def receive():  # read as soon as the child writes: a full pipe would keep it from exiting
-        nonlocal payload
-        try:
-            if payload is None and reader.poll():
-                payload = reader.recv_bytes()
-        except EOFError:  # the child died before it could say how it ended
-            pass
-
-    try:
-        while process.is_alive():
-            receive()
-            process.join(0.05)
-            if progress:
-                progress(int(shared[0]), system.n_points)
-    except KeyboardInterrupt:
-        os.kill(process.pid, signal.SIGUSR1)
-        while process.is_alive():
-            receive()
-            process.join(0.05)
-    receive()
-    wiring = Wiring(system, load_fmus(system))
-    log = np.load(log_file, mmap_mode="r") if log_file.exists() else np.zeros((0, len(wiring.fmu_log())))
-    if payload is not None:
-        result = pickle.loads(payload)
-        completed = result.completed_points
-    else:
-        completed = int(shared[0])
-        cause = (f"signal {signal.Signals(-process.exitcode).name}" if process.exitcode and process.exitcode < 0
-                 else f"exit code {process.exitcode}")
-        result = RunResult(time=np.zeros(0), signals={}, completed_points=completed, status="incomplete",
-                           reason=f"the FMU process died ({cause}) after t = {completed * system.tau:.6f} s "
-                                  f"(step {completed}); the results up to that step are kept",
-                           coupling=[{"from": r["source"], "to": r["target"], "coupling": r["coupling"],
-                                      "order": r["order"]} for r in wiring.order])
-    rows = min(len(log), (completed + system.log_every - 1) // system.log_every)
-    result.time = np.arange(rows) * system.log_every * system.tau
-    columns = {ref: log[:rows, j] for j, ref in enumerate(wiring.fmu_log())}
-    result.signals = {ref: columns[ref] if ref in columns else system.excitations[ref][0][::system.log_every][:rows]
-                      for ref in system.log}
-    return result
+    block = np.array(np.load(folder / recover.STATE_FILE, mmap_mode="r"))
+    reason = recover.reason_from_state(block, scenario.system.tau)
+    result = recover.rebuild_result(scenario.system, np.load(folder / recover.LOG_FILE, mmap_mode="r"),
+                                    int(block[0]), f"{reason}; the results up to there were recovered by rths recover")
+    result.stopped_by = stop.cause_name(int(block[2])) if block[1] == drivers.STOPPED else "killed"
+    return _write(folder, scenario, result, None, fmus_information(scenario))

@@ -1,6 +1,7 @@
 """Faults: an FMU returning fmi2Error or fmi2Fatal, a NaN output, an FMU that crashes the process, a full disk,
-Ctrl-C. Each stops the run cleanly, keeps the results up to the last completed step, marks run.json
-incomplete and names what happened and where."""
+Ctrl-C, SIGTERM, SIGHUP, the rths process killed, criteria that cannot be computed. Each stops the run cleanly,
+keeps the results up to the last completed step, marks run.json incomplete (never "running") and names what
+happened and where; no process is left running and no temporary file stays."""
 
 import errno
 import json
@@ -8,6 +9,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -53,6 +55,10 @@ def test_a_crashing_fmu_takes_the_process_down_in_process(tmp_path, faulty):
     out, record = run(tmp_path, faulty, 2, "--in-process")
     assert out.returncode == -signal.SIGSEGV
     assert record["status"] == "running"  # what it wrote does not look complete
+    recovered = subprocess.run([sys.executable, "-m", "orchestrator.cli", "recover", str(tmp_path / "run")],
+                               capture_output=True, text=True, cwd=REPO)
+    assert recovered.returncode == 2 and "kept its log in memory" in recovered.stderr
+    assert json.loads((tmp_path / "run" / "run.json").read_text())["status"] == "incomplete"
 
 
 def test_by_default_a_crashing_fmu_leaves_the_results_so_far(tmp_path, faulty):
@@ -75,43 +81,202 @@ def test_the_child_process_gives_the_same_results_as_in_process(tmp_path, faulty
         pd.read_parquet(tmp_path / "b" / "run" / "timeseries.parquet"))
 
 
-def test_a_full_disk_is_reported_and_leaves_run_json_incomplete(tmp_path, faulty, monkeypatch):
+@pytest.mark.parametrize("isolate", [False, True], ids=["in process", "child"])
+def test_a_full_disk_keeps_the_log_and_leaves_no_temporary_file(tmp_path, faulty, monkeypatch, isolate):
+    """The time history cannot be written: run.json says incomplete and why, the writer's .part file goes,
+    the memory-mapped log stays (the child's), and rths recover writes the results once there is room."""
     from orchestrator import results
-    from orchestrator.runner import ResultsError, load_scenario, run_scenario
+    from orchestrator.runner import ResultsError, load_scenario, recover_run, run_scenario
+    write_timeseries = results.write_timeseries
 
-    def full(*args, **kwargs):
+    def full(folder, *args, **kwargs):
+        (folder / "timeseries.parquet.part").write_bytes(b"half")
         raise OSError(errno.ENOSPC, "No space left on device")
     monkeypatch.setattr(results, "write_timeseries", full)
     scenario = load_scenario({"stop_time": 0.1, "fmus": {"f": {"fmu": str(faulty)}}, "log": {"signals": ["f.y"]}})
-    with pytest.raises(ResultsError, match="No space left on device") as e:
-        run_scenario(scenario, tmp_path / "run")
-    assert str(tmp_path / "run") in str(e.value)
-    record = json.loads((tmp_path / "run" / "run.json").read_text())
+    with pytest.raises(ResultsError, match="No space left on device"):
+        run_scenario(scenario, tmp_path / "run", isolate=isolate)
+    folder = tmp_path / "run"
+    record = json.loads((folder / "run.json").read_text())
     assert record["status"] == "incomplete" and "No space left on device" in record["reason"]
+    assert not list(folder.glob("*.part"))
+    assert (folder / "log.part.npy").exists() == isolate
+    if isolate:
+        monkeypatch.setattr(results, "write_timeseries", write_timeseries)
+        (folder / "run.json").write_text(json.dumps({**record, "status": "running", "pid": 0}))
+        n = scenario.system.n_points
+        assert recover_run(folder)["completed_points"] == n == len(pd.read_parquet(folder / "timeseries.parquet"))
 
 
-@pytest.mark.parametrize("whole_group", [False, True], ids=["to the process", "at a terminal (process group)"])
-def test_ctrl_c_stops_cleanly_with_partial_results(tmp_path, whole_group):
+def test_a_full_disk_while_writing_run_json_leaves_no_part_file(tmp_path, monkeypatch):
+    from orchestrator import results
+    real = Path.write_text
+
+    def full(self, text, *args, **kwargs):
+        if self.name.endswith(".part"):
+            real(self, text[:10])
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(self, text, *args, **kwargs)
+    monkeypatch.setattr(Path, "write_text", full)
+    with pytest.raises(OSError, match="No space left"):
+        results._write_json(tmp_path / "run.json", {"status": "running"})
+    assert list(tmp_path.iterdir()) == []
+
+
+def start_run(folder, *args, scenario=REPO / "scenarios" / "default.yaml"):
+    """rths run in its own session; returns once its loop has taken steps (read from the run's state file)."""
+    import numpy as np
+    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(folder),
+                             "--quiet", "--no-plots", *args], cwd=REPO, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    state = folder / "state.part.npy"
+    for _ in range(1200):
+        try:
+            if np.load(state, mmap_mode="r")[0] > 0:
+                return proc
+        except (OSError, ValueError):
+            pass
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
+    raise AssertionError("the run did not start within a minute")
+
+
+def children(pid) -> list[int]:
+    path = f"/proc/{pid}/task/{pid}/children"
+    try:
+        return [int(c) for c in open(path).read().split()]
+    except OSError:
+        return []
+
+
+def wait_gone(pid, seconds=60) -> bool:
+    import os
+    for _ in range(int(seconds / 0.05)):
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return True
+        try:  # a zombie is gone too
+            if open(f"/proc/{pid}/stat").read().split()[2] == "Z":
+                return True
+        except OSError:
+            return True
+        time.sleep(0.05)
+    return False
+
+
+@pytest.mark.parametrize("sig, code, reason", [
+    (signal.SIGINT, 130, "interrupted (Ctrl-C)"),
+    (signal.SIGTERM, 143, "stopped by SIGTERM"),
+    (signal.SIGHUP, 129, "stopped by SIGHUP"),
+], ids=["SIGINT", "SIGTERM", "SIGHUP"])
+@pytest.mark.parametrize("whole_group", [False, True], ids=["to the process", "to the process group"])
+def test_a_signal_stops_cleanly_with_partial_results(tmp_path, sig, code, reason, whole_group):
+    """Ctrl-C at a terminal, or kill of the group, reaches the FMUs' child process too: one stop all the same."""
     import os
     folder = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", str(REPO / "scenarios" / "default.yaml"),
-                             "--out", str(folder), "--quiet", "--no-plots", "--realtime", "--max-misses", "100000"],
-                            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
-    started = time.monotonic()
-    while not (folder / "run.json").exists() and time.monotonic() - started < 60:
-        time.sleep(0.05)
-    time.sleep(1.0)  # paced to the clock: the 90 s chirp cannot be over
+    proc = start_run(folder, "--realtime")
+    child = children(proc.pid)
     if whole_group:
-        os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: the FMUs' child process gets it too
+        os.killpg(proc.pid, sig)
     else:
-        proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130 and "Traceback" not in err, err
-    assert "interrupted (Ctrl-C)" in err
+        proc.send_signal(sig)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == code and "Traceback" not in err, err
+    assert err.strip().splitlines() == [err.strip().splitlines()[0]] and reason in err
     record = json.loads((folder / "run.json").read_text())
     assert record["status"] == "incomplete" and 0 < record["completed_points"] < record["points"]
+    assert record["stopped_by"] == sig.name and reason in record["reason"]
     assert len(pd.read_parquet(folder / "timeseries.parquet")) == record["completed_points"]
+    assert all(wait_gone(c, 5) for c in child)  # nothing left running
+    assert not list(folder.glob("*.part*"))  # nor any temporary file
+
+
+def test_sigterm_in_process_stops_cleanly(tmp_path):
+    folder = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", str(REPO / "scenarios" / "default.yaml"),
+                             "--out", str(folder), "--quiet", "--no-plots", "--in-process", "--realtime"], cwd=REPO,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    for _ in range(1200):
+        if proc.stdout.readline().startswith("real time: "):  # the line said before the clock starts
+            break
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143 and "stopped by SIGTERM" in err and "Traceback" not in err, err
+    record = json.loads((folder / "run.json").read_text())
+    assert record["status"] == "incomplete" and record["stopped_by"] == "SIGTERM"
+    assert len(pd.read_parquet(folder / "timeseries.parquet")) == record["completed_points"]
+
+
+@pytest.mark.parametrize("mode", [[], ["--realtime"], ["--in-process"], ["--in-process", "--realtime"]],
+                         ids=["child", "child real time", "in process", "in process real time"])
+def test_a_signal_while_an_fmu_steps_stops_the_run_at_the_next_step(tmp_path, faulty, mode):
+    """The faulty FMU sends its own process SIGTERM inside fmi2DoStep of step 2047 (t_fault = 0.5 s): the stop
+    flag is set there, and the loop stops at communication point 2048, not at the end of a chunk."""
+    out, record = run(tmp_path, faulty, 5, *mode, *(["--max-misses", "100000"] if "--realtime" in mode else []))
+    assert out.returncode == 143 and "Traceback" not in out.stderr, out.stderr
+    assert record["status"] == "incomplete" and record["stopped_by"] == "SIGTERM"
+    assert record["completed_points"] == 2048 and "step 2048" in record["reason"]
+    assert len(pd.read_parquet(tmp_path / "run" / "timeseries.parquet")) == 2048
+
+
+def test_the_child_never_outlives_its_parent_and_rths_recover_keeps_the_results(tmp_path):
+    import numpy as np
+    folder = tmp_path / "run"
+    proc = start_run(folder)
+    child = children(proc.pid)
+    assert len(child) == 1
+    proc.kill()  # SIGKILL: the parent cannot do anything about it
+    proc.communicate(timeout=60)
+    assert wait_gone(child[0])  # the kernel told the child, which stopped at its next step and left
+    state = np.load(folder / "state.part.npy")
+    assert state[1] == 4 and state[2] == signal.SIGUSR2  # drivers.STOPPED by stop.PARENT_DIED_SIGNAL
+    assert json.loads((folder / "run.json").read_text())["status"] == "running"
+    again = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(REPO / "scenarios" / "default.yaml"),
+                            "--out", str(folder), "--quiet"], capture_output=True, text=True, cwd=REPO)
+    assert again.returncode == 2 and f"rths recover {folder}" in again.stderr
+    assert len(again.stderr.strip().splitlines()) == 1
+    recovered = subprocess.run([sys.executable, "-m", "orchestrator.cli", "recover", str(folder)],
+                               capture_output=True, text=True, cwd=REPO)
+    assert recovered.returncode == 0, recovered.stderr
+    record = json.loads((folder / "run.json").read_text())
+    assert record["status"] == "incomplete" and record["stopped_by"] == "parent died"
+    assert "the rths process that started the run died" in record["reason"] and "rths recover" in record["reason"]
+    saved = pd.read_parquet(folder / "timeseries.parquet")
+    assert len(saved) == record["completed_points"] == state[0] > 0
+    assert not list(folder.glob("*.part*"))
+    twice = subprocess.run([sys.executable, "-m", "orchestrator.cli", "recover", str(folder)],
+                           capture_output=True, text=True, cwd=REPO)
+    assert twice.returncode == 2 and "no run to recover" in twice.stderr
+
+
+def test_a_stop_requested_through_the_state_file_ends_the_run(tmp_path):
+    """What a monitor's Stop button does: stop.request_stop on the shared control block."""
+    import numpy as np
+    from orchestrator import recover, stop
+    folder = tmp_path / "run"
+    proc = start_run(folder, "--realtime")
+    block = np.load(folder / recover.STATE_FILE, mmap_mode="r+")
+    stop.request_stop(block[recover.OUTCOME_SLOTS:])
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 1 and "stopped on request" in err
+    record = json.loads((folder / "run.json").read_text())
+    assert record["stopped_by"] == "stop requested" and 0 < record["completed_points"] < record["points"]
+
+
+def test_criteria_that_cannot_be_computed_say_why_and_the_results_stay(tmp_path, monkeypatch):
+    from orchestrator.benchmark import criteria as j_criteria
+    from orchestrator.runner import load_scenario, run_scenario
+
+    def crash(*args, **kwargs):
+        raise IndexError("index 3 is out of bounds")
+    monkeypatch.setattr(j_criteria, "evaluate", crash)
+    scenario = load_scenario(REPO / "scenarios" / "default.yaml", ["stop_time=0.05"])
+    record, criteria = run_scenario(scenario, tmp_path / "run")
+    assert criteria is None and record["status"] == "complete"
+    saved = json.loads((tmp_path / "run" / "run.json").read_text())
+    assert "the criteria could not be computed (IndexError: index 3 is out of bounds)" == saved["reason"]
+    assert len(pd.read_parquet(tmp_path / "run" / "timeseries.parquet")) == record["points"]
 
 
 def test_a_long_run_in_the_child_matches_the_in_process_run(tmp_path):

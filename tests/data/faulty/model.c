@@ -1,4 +1,5 @@
-/* Fails on purpose at t_fault: a NaN output, a crash of the whole process, fmi2Error or fmi2Fatal. */
+/* Fails on purpose at t_fault: a NaN output, a crash of the whole process, fmi2Error or fmi2Fatal, or a SIGTERM
+   to its own process (what a scheduler sends, landing while the FMU steps). */
 #include <math.h>
 #include <signal.h>
 
@@ -20,4 +21,8 @@ void model_event(Instance *c, bool end_of_step) {
     if (INT(fault) == 2) raise(SIGSEGV); /* what a buggy FMU does to its importer */
     if (INT(fault) == 3) rt_fail(c, "the faulty model fails as asked");
     if (INT(fault) == 4) rt_fatal(c, "the faulty model fails fatally as asked");
+    if (INT(fault) == 5 && !R(signalled)) {
+        R(signalled) = 1;
+        raise(SIGTERM);
+    }
 }

@@ -1,7 +1,8 @@
 name: faulty
 description: A test model that fails on purpose at t_fault, in the way `fault` says.
 variables:
-  - {name: fault, type: Integer, causality: parameter, start: 0, min: 0, max: 4, description: "0 none, 1 NaN output, 2 crash the process, 3 fmi2Error, 4 fmi2Fatal"}
+  - {name: fault, type: Integer, causality: parameter, start: 0, min: 0, max: 5, description: "0 none, 1 NaN output, 2 crash the process, 3 fmi2Error, 4 fmi2Fatal, 5 SIGTERM once"}
   - {name: t_fault, causality: parameter, unit: s, start: 0.5, description: when}
   - {name: u, causality: input, start: 0, optional: true, description: an input}
   - {name: y, causality: output, description: "the time, or NaN"}
+  - {name: signalled, causality: local, start: 0, description: "1 once fault 5 raised its signal"}

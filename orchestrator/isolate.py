@@ -1,0 +1,75 @@
+"""The FMUs in a forked child process (the default of ``rths run``): an FMU that crashes the process leaves the
+results so far, and the child never outlives the rths process that started it.
+
+Parent and child share the state block (``recover.STATE_FILE``: the loop's outcome and the stop path's
+control block) and the memory-mapped log. The parent stops the child by setting the stop flag (its signal
+handlers do, ``stop.python_signals_stop``); the child's signals set it too (``stop.signals_stop``), and the
+kernel signals the child when the parent dies, even by SIGKILL, which stops it at its next step.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import signal
+
+import numpy as np
+
+from . import recover, stop
+from .master import RunResult, run
+
+
+def run_isolated(system, driver: str, progress, realtime, folder, block: np.ndarray) -> RunResult:
+    """master.run in a forked child that logs into ``folder / recover.LOG_FILE``."""
+    import multiprocessing as mp
+    log_file = folder / recover.LOG_FILE
+    outcome, control = block[:recover.OUTCOME_SLOTS], block[recover.OUTCOME_SLOTS:]
+    ctx = mp.get_context("fork")  # the child starts with this process's state: nothing to import again
+    reader, writer = ctx.Pipe(duplex=False)
+    parent = os.getpid()
+
+    def child():
+        for s in stop.STOP_SIGNALS:  # after the loop: ignored (the child only reports how the run ended)
+            signal.signal(s, signal.SIG_IGN)
+        with stop.signals_stop(control):  # before and during the loop: a stop lands at the next step
+            stop.die_with_parent(parent)
+            result = run(system, driver=driver, realtime=realtime, log_file=log_file, outcome=outcome,
+                         control=control)
+        result.signals, result.time = {}, None  # the parent reads the log from the file
+        try:
+            writer.send_bytes(pickle.dumps(result))
+        except OSError:  # the parent is gone: the state and the log stay for rths recover
+            pass
+        os._exit(0)
+
+    process = ctx.Process(target=child, daemon=True)
+    process.start()
+    writer.close()
+    payload = None
+
+    def receive():  # read as soon as the child writes: a full pipe would keep it from exiting
+        nonlocal payload
+        try:
+            if payload is None and reader.poll():
+                payload = reader.recv_bytes()
+        except EOFError:  # the child died before it could say how it ended
+            pass
+
+    while process.is_alive():
+        receive()
+        process.join(0.05)
+        if progress:
+            progress(int(outcome[0]), system.n_points)
+    receive()
+    log = np.load(log_file, mmap_mode="r") if log_file.exists() else None
+    if payload is not None:
+        result = pickle.loads(payload)
+        rebuilt = recover.rebuild_result(system, log, result.completed_points, result.reason)
+        result.time, result.signals = rebuilt.time, rebuilt.signals
+        return result
+    completed = int(outcome[0])
+    cause = (f"signal {signal.Signals(-process.exitcode).name}" if process.exitcode and process.exitcode < 0
+             else f"exit code {process.exitcode}")
+    return recover.rebuild_result(system, log, completed, f"the FMU process died ({cause}) after t = "
+                                  f"{completed * system.tau:.6f} s (step {completed}); the results up to that "
+                                  f"step are kept")

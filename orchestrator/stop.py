@@ -1,0 +1,152 @@
+"""The one stop path: a stop flag in a shared control block that the loop checks at every communication point.
+
+Every cause of a stop writes its code into ``control[STOP]`` (the first cause wins): a signal (its number:
+SIGINT, SIGTERM, SIGHUP, and ``PARENT_DIED_SIGNAL``, which the kernel sends a child process whose parent
+died), lost real time (``LOST_MISSES``, ``LOST_LATENESS``, set by the pacing), or anyone holding the block
+(``request_stop``: a monitor's Stop button). The loop then stops at the next communication point and the same
+sequence follows whatever the cause: ``before_terminate`` (the plant's safe ramp), terminate, write results.
+
+Signals reach the flag through a compiled C signal handler, so a stop lands at the next step even while the
+compiled loop runs (a Python handler would only run when the loop returns). The handler is compiled once
+and cached; it finds the current block through the process-wide slot ``rths_stop_slot``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import signal
+
+import numpy as np
+
+# control block layout (int64 slots); the pacing's slots are in realtime.py
+STOP = 0
+CONTROL_SLOTS = 32
+PARENT_DIED_SIGNAL = signal.SIGUSR2
+LOST_MISSES, LOST_LATENESS, REQUESTED = 1001, 1002, 1003
+LOST = (LOST_MISSES, LOST_LATENESS)
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, PARENT_DIED_SIGNAL)
+EXIT_CODES = {"SIGINT": 130, "SIGTERM": 143, "SIGHUP": 129}  # 128 + the signal, as a shell reports it
+
+_slot = ctypes.c_int64(0)  # address of the control block the handler writes to (0: none)
+_handler = None
+
+
+def new_control(buffer=None) -> np.ndarray:
+    """A control block, in ``buffer`` (e.g. shared or memory-mapped) or private memory."""
+    control = np.zeros(CONTROL_SLOTS, dtype=np.int64) if buffer is None else buffer
+    control[:] = 0
+    return control
+
+
+def request_stop(control: np.ndarray, cause: int = REQUESTED) -> None:
+    """Stop the run that uses this block at its next communication point (e.g. a monitor's Stop button)."""
+    if control[STOP] == 0:
+        control[STOP] = cause
+
+
+def cause_name(code: int) -> str:
+    if code == PARENT_DIED_SIGNAL:
+        return "parent died"
+    if 0 < code < 100:
+        return signal.Signals(code).name
+    return {LOST_MISSES: "real time lost", LOST_LATENESS: "real time lost", REQUESTED: "stop requested"}.get(
+        code, f"cause {code}")
+
+
+def describe(code: int, k: int, tau: float) -> str:
+    """The reason recorded in run.json for a stop with this code at communication point k (real time lost:
+    ``realtime.describe_loss``)."""
+    where = f"at t = {k * tau:.6f} s, step {k}"
+    if code == signal.SIGINT:
+        return f"interrupted (Ctrl-C) {where}"
+    if code == PARENT_DIED_SIGNAL:
+        return f"the rths process that started the run died; the FMUs stopped {where}"
+    if code in (signal.SIGTERM, signal.SIGHUP):
+        return f"stopped by {signal.Signals(code).name} {where}"
+    if code == REQUESTED:
+        return f"stopped on request {where}"
+    return f"stopped ({cause_name(code)}) {where}"
+
+
+def before_terminate(fmus: dict, control: np.ndarray) -> None:
+    """Extension point of the stop sequence: runs after the loop stopped and before the FMUs are terminated,
+    whatever stopped it. The bringing-your-own-plant work puts the plant's safe ramp here (bring the actuator
+    to rest before fmi2Terminate). Today it does nothing: no built-in plant needs a ramp."""
+
+
+def _compile_handler():
+    """The C signal handler: the signal's number into control[STOP] unless a cause is there already."""
+    global _handler
+    if _handler is None:
+        import llvmlite.binding as ll
+        from numba import cfunc, types
+
+        from ._rt_intrinsics import load_i64, slot_address, store_i64
+        ll.add_symbol("rths_stop_slot", ctypes.addressof(_slot))
+
+        @cfunc(types.void(types.int32), cache=True)
+        def handler(signum):
+            block = slot_address()
+            if block != 0 and load_i64(block) == 0:
+                store_i64(block, signum)
+        _handler = handler
+    return _handler
+
+
+_libc = ctypes.CDLL(None, use_errno=True)
+_libc.signal.restype = ctypes.c_void_p
+_libc.signal.argtypes = [ctypes.c_int, ctypes.c_void_p]
+
+
+@contextlib.contextmanager
+def signals_stop(control: np.ndarray, signals=STOP_SIGNALS):
+    """While inside: these signals set the stop flag of ``control`` (from C, at any moment). On exit the
+    Python-level handlers are back (``signal.signal`` reinstalls Python's own C handler). Outside the main
+    thread (where Python cannot set handlers) it does nothing."""
+    import threading
+    if threading.current_thread() is not threading.main_thread():
+        yield control
+        return
+    address = _compile_handler().address
+    previous = {s: signal.getsignal(s) for s in signals}
+    _slot.value = control.ctypes.data
+    for s in signals:
+        _libc.signal(s, address)
+    try:
+        yield control
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler if handler is not None else signal.SIG_DFL)
+        _slot.value = 0
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """In a child process: the kernel sends PARENT_DIED_SIGNAL when the parent dies (even by SIGKILL)."""
+    PR_SET_PDEATHSIG = 1
+    _libc.prctl(PR_SET_PDEATHSIG, int(PARENT_DIED_SIGNAL), 0, 0, 0)
+    import os
+    if os.getppid() != parent_pid:  # it died before the request took effect
+        signal.raise_signal(PARENT_DIED_SIGNAL)
+
+
+@contextlib.contextmanager
+def python_signals_stop(control: np.ndarray, signals=(signal.SIGINT, signal.SIGTERM, signal.SIGHUP)):
+    """While inside, outside the compiled loop: these signals set the stop flag too (the loop, when it runs or
+    starts, stops at its next communication point), instead of killing the process or raising
+    KeyboardInterrupt. Outside the main thread it does nothing."""
+    import threading
+    if threading.current_thread() is not threading.main_thread():
+        yield control
+        return
+    previous = {s: signal.getsignal(s) for s in signals}
+
+    def request(signum, frame):
+        request_stop(control, signum)
+    for s in signals:
+        signal.signal(s, request)
+    try:
+        yield control
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler if handler is not None else signal.SIG_DFL)
