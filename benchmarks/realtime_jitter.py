@@ -1,12 +1,25 @@
-"""Jitter of a whole El Centro run in real time (rths run --realtime): 168,674 steps paced at 4096 Hz.
+"""Real time as a user runs it: whole El Centro runs (168,674 steps at 4096 Hz) with `rths run --realtime` and
+its default stop rule, in four modes side by side, interleaved (one run of each mode, then again):
 
-    python benchmarks/realtime_jitter.py
+* ``child``: the default (the FMUs in a forked child process, pinned to the last CPU, SCHED_FIFO if granted);
+* ``in_process``: ``--in-process``;
+* ``cpu_hog``: the default, with a CPU-bound process spinning on another CPU the whole run;
+* ``rig_bridge``: the plant replaced by the rig bridge, talking UDP to ``rths rig-emulator`` on loopback.
 
-Prints and writes build/benchmarks/realtime_jitter.json: per-step compute time and lateness (p50, p99, max),
-missed deadlines and the histograms. Takes the record's 41 s.
+    python benchmarks/realtime_jitter.py [--repeat 5] [--stop-time SECONDS]
+
+For each run: whether it completed, what stopped it, the misses (overall, in the first second, the longest
+run of consecutive misses), lateness and compute time (p50, p99, p99.9, max), what the process was granted,
+page faults and context switches in the paced section, the CPU time the pacing used. Per mode: how many runs
+completed and the worst of each figure. Printed and written to build/benchmarks/realtime_jitter.json. The
+machine must be quiet for figures worth quoting (each run takes the record's 41 s).
 """
 
+from __future__ import annotations
+
+import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -17,13 +30,96 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from report import save  # noqa: E402
 
+SCENARIO = REPO / "scenarios" / "elcentro_case4_damaged.yaml"
+MODES = ("child", "in_process", "cpu_hog", "rig_bridge")
+
+
+def rths(*args, **kwargs):
+    return subprocess.run([sys.executable, "-m", "orchestrator.cli", *map(str, args)], capture_output=True, text=True,
+                          cwd=REPO, **kwargs)
+
+
+def start(*args) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, *map(str, args)], cwd=REPO, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def one_run(mode: str, folder: Path, sets: list[str], port: int | None) -> dict:
+    scenario, extra, hog = SCENARIO, [], None
+    if mode == "in_process":
+        extra = ["--in-process"]
+    if mode == "cpu_hog":
+        other = min(os.sched_getaffinity(0))  # the run is pinned to the last CPU
+        hog = start("-c", f"import os; os.sched_setaffinity(0, {{{other}}})\nwhile True: pass")
+    if mode == "rig_bridge":
+        import yaml
+        excitation = yaml.safe_load(SCENARIO.read_text())["benchmark"]["excitation"]
+        excitation["file"] = str((SCENARIO.parent / excitation["file"]).resolve())  # extends does not resolve it
+        scenario = folder.with_suffix(".yaml")
+        scenario.write_text(json.dumps({"extends": str(SCENARIO),
+                                        "benchmark": {"command_coupling": "u_held", "excitation": excitation},
+                                        "fmus": {"plant": {"model": "rig_bridge", "parameters": {
+                                            "port": port, "command_input": 1, "timeout": 0.5}}}}))
+    try:
+        out = rths("run", scenario, "--realtime", "--out", folder, "--no-plots", "--quiet", *extra,
+                   *[a for s in sets for a in ("--set", s)])
+    finally:
+        if hog:
+            hog.kill()
+            hog.wait()
+    if not (folder / "run.json").exists():
+        raise SystemExit(f"{mode}: rths run wrote nothing: {out.stderr.strip()}")
+    record = json.loads((folder / "run.json").read_text())
+    rt = record.get("timings", {}).get("realtime", {})
+    loop_s = record.get("timings", {}).get("loop_s") or 0
+    return {"mode": mode, "exit_code": out.returncode, "completed": record["status"] == "complete",
+            "stopped_by": record.get("stopped_by", ""), "reason": record.get("reason", ""),
+            "steps": rt.get("steps"), "missed": rt.get("missed"), "missed_first_second": rt.get("missed_first_second"),
+            "longest_miss_run": rt.get("longest_miss_run"), "lateness_us": rt.get("lateness_us"),
+            "compute_us": rt.get("compute_us"), "granted": rt.get("granted"), "page_faults": rt.get("page_faults"),
+            "context_switches_involuntary": rt.get("context_switches_involuntary"),
+            "cpu_fraction": (rt["cpu_s"] / loop_s) if rt.get("cpu_s") is not None and loop_s else None}
+
+
+def worst(runs: list[dict]) -> dict:
+    def top(key, sub=None):
+        values = [(r[key] or {}).get(sub) if sub else r[key] for r in runs]
+        values = [v for v in values if v is not None]
+        return max(values) if values else None
+    return {"runs": len(runs), "completed": sum(r["completed"] for r in runs),
+            "missed_first_second_max": top("missed_first_second"), "missed_max": top("missed"),
+            "longest_miss_run_max": top("longest_miss_run"),
+            **{f"lateness_{q}_us_max": top("lateness_us", q) for q in ("p99", "p99.9", "max")},
+            **{f"compute_{q}_us_max": top("compute_us", q) for q in ("p99.9", "max")}}
+
 
 def main() -> None:
-    with tempfile.TemporaryDirectory() as out:
-        subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(REPO / "scenarios" / "elcentro_case4_damaged.yaml"),
-                        "--realtime", "--max-misses", "1000000", "--no-plots", "--quiet", "--out", out], check=True, cwd=REPO)
-        rt = json.loads((Path(out) / "run.json").read_text())["timings"]["realtime"]
-    save("realtime_jitter", rt)
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--repeat", type=int, default=5, help="runs per mode, interleaved (default 5)")
+    p.add_argument("--stop-time", type=float, help="shorter runs, to check the benchmark works (default: whole)")
+    p.add_argument("--modes", default=",".join(MODES), help=f"comma-separated subset of {','.join(MODES)}")
+    args = p.parse_args()
+    sets = [f"stop_time={args.stop_time}"] if args.stop_time else []
+    modes = args.modes.split(",")
+    emulator, port = None, None
+    if "rig_bridge" in modes:
+        emulator = start("-m", "orchestrator.cli", "rig-emulator", "--port", "0", "--scenario", SCENARIO)
+        port = int(emulator.stdout.readline().split("udp 127.0.0.1:")[1].split(";")[0])
+    runs = []
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            for repetition in range(args.repeat):
+                for mode in modes:
+                    runs.append(one_run(mode, Path(tmp) / f"{mode}_{repetition}", sets, port))
+                    print(f"{mode} #{repetition + 1}: {'complete' if runs[-1]['completed'] else runs[-1]['reason']}",
+                          file=sys.stderr)
+    finally:
+        if emulator:
+            emulator.kill()
+            emulator.wait()
+    save("realtime_jitter", {"scenario": str(SCENARIO.relative_to(REPO)), "stop_time": args.stop_time,
+                             "cpus": sorted(os.sched_getaffinity(0)),
+                             "modes": {m: worst([r for r in runs if r["mode"] == m]) for m in modes}, "runs": runs})
 
 
 if __name__ == "__main__":

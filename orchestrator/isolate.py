@@ -1,8 +1,8 @@
 """The FMUs in a forked child process (the default of ``rths run``): an FMU that crashes the process leaves the
 results so far, and the child never outlives the rths process that started it.
 
-Parent and child share the state block (``recover.STATE_FILE``: the loop's outcome and the stop path's
-control block) and the memory-mapped log. The parent stops the child by setting the stop flag (its signal
+Parent and child share the state block (the loop's outcome and the stop path's control block) and the log,
+in memory (``recover.shared_array``) or, for a log too big for memory, a memory-mapped file. The parent stops the child by setting the stop flag (its signal
 handlers do, ``stop.python_signals_stop``); the child's signals set it too (``stop.signals_stop``), and the
 kernel signals the child when the parent dies, even by SIGKILL, which stops it at its next step.
 """
@@ -19,10 +19,14 @@ from . import recover, stop
 from .master import RunResult, run
 
 
-def run_isolated(system, driver: str, progress, realtime, folder, block: np.ndarray) -> RunResult:
-    """master.run in a forked child that logs into ``folder / recover.LOG_FILE``."""
+def run_isolated(system, driver: str, progress, realtime, folder, block: np.ndarray, big: bool) -> RunResult:
+    """master.run in a forked child; big: the log is the memory-mapped ``folder / recover.LOG_FILE``."""
     import multiprocessing as mp
-    log_file = folder / recover.LOG_FILE
+
+    from .master import Wiring, load_fmus
+    shape = ((system.n_points - 1) // system.log_every + 1, len(Wiring(system, load_fmus(system)).fmu_log()))
+    log = np.lib.format.open_memmap(folder / recover.LOG_FILE, mode="w+", dtype=np.float64, shape=shape) if big \
+        else recover.shared_array(shape)
     outcome, control = block[:recover.OUTCOME_SLOTS], block[recover.OUTCOME_SLOTS:]
     ctx = mp.get_context("fork")  # the child starts with this process's state: nothing to import again
     reader, writer = ctx.Pipe(duplex=False)
@@ -33,13 +37,13 @@ def run_isolated(system, driver: str, progress, realtime, folder, block: np.ndar
             signal.signal(s, signal.SIG_IGN)
         with stop.signals_stop(control):  # before and during the loop: a stop lands at the next step
             stop.die_with_parent(parent)
-            result = run(system, driver=driver, realtime=realtime, log_file=log_file, outcome=outcome,
+            result = run(system, driver=driver, realtime=realtime, log_buffer=log, outcome=outcome,
                          control=control)
-        result.signals, result.time = {}, None  # the parent reads the log from the file
-        try:
-            writer.send_bytes(pickle.dumps(result))
-        except OSError:  # the parent is gone: the state and the log stay for rths recover
-            pass
+        result.signals, result.time = {}, None  # the parent reads the shared log
+        if os.getppid() != parent:  # the parent is gone: what was computed goes to the folder, for rths recover
+            recover.save_for_recovery(folder, block, log)
+            os._exit(0)
+        writer.send_bytes(pickle.dumps(result))
         os._exit(0)
 
     process = ctx.Process(target=child, daemon=True)
@@ -61,7 +65,6 @@ def run_isolated(system, driver: str, progress, realtime, folder, block: np.ndar
         if progress:
             progress(int(outcome[0]), system.n_points)
     receive()
-    log = np.load(log_file, mmap_mode="r") if log_file.exists() else None
     if payload is not None:
         result = pickle.loads(payload)
         rebuilt = recover.rebuild_result(system, log, result.completed_points, result.reason)

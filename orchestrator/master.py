@@ -222,7 +222,7 @@ def load_fmus(system: System) -> dict[str, LoadedFMU]:
 
 def run(system: System, driver: str = "numba", progress=None, realtime: dict | None = None,
         log_file: Path | None = None, outcome: np.ndarray | None = None,
-        control: np.ndarray | None = None) -> RunResult:
+        control: np.ndarray | None = None, log_buffer: np.ndarray | None = None) -> RunResult:
     """Run a system to its end or to the first failure; what was computed is always returned.
 
     realtime: options of ``realtime.Pacing`` (max_misses, max_lateness, cpu, priority): paces the steps to the
@@ -232,7 +232,9 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
     outcome: four int64 the loop keeps current at every step (points done, what stopped it, FMU, value
     reference), e.g. in memory shared with a watching process.
     control: the stop path's control block (``stop.py``), e.g. shared with a watching process that may stop
-    the run; signals set its stop flag while the loop runs."""
+    the run; signals set its stop flag while the loop runs.
+    log_buffer: the log array (rows x the FMU signals logged), provided by the caller, e.g. memory shared with
+    a watching process (the signals are then views of it)."""
     timings: dict[str, float] = {}
     t_start = _time.perf_counter()
     fmus = load_fmus(system)
@@ -249,8 +251,8 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
         functions = np.array([f.function_addresses() for f in fmus.values()], dtype=np.int64)
         n_rows = (system.n_points - 1) // system.log_every + 1
         shape = (n_rows, len(log_vars))
-        log = np.lib.format.open_memmap(log_file, mode="w+", dtype=np.float64, shape=shape) if log_file \
-            else np.zeros(shape)
+        log = log_buffer if log_buffer is not None else \
+            np.lib.format.open_memmap(log_file, mode="w+", dtype=np.float64, shape=shape) if log_file else np.zeros(shape)
         values = np.array([system.excitations[n][0] for n in system.excitations]).reshape(-1, system.n_points)
         slopes = np.array([system.excitations[n][1] for n in system.excitations]).reshape(-1, system.n_points)
         previous = np.zeros(len(ops))
@@ -287,7 +289,8 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
     # rows of the communication points that completed (each is logged before its step)
     rows = min(n_rows, (completed + system.log_every - 1) // system.log_every)
     time = np.arange(n_rows)[:rows] * system.log_every * system.tau
-    logged = {ref: log[:rows, j] if log_file else log[:rows, j].copy() for j, ref in enumerate(wiring.fmu_log())}
+    views = log_file or log_buffer is not None
+    logged = {ref: log[:rows, j] if views else log[:rows, j].copy() for j, ref in enumerate(wiring.fmu_log())}
     signals = {ref: logged[ref] if ref in logged else system.excitations[ref][0][::system.log_every][:rows].copy()
                for ref in system.log}
     timings["total_s"] = _time.perf_counter() - t_start

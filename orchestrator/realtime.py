@@ -169,7 +169,8 @@ class Pacing:
         usage = resource.getrusage(resource.RUSAGE_SELF)
         self.counts = {"page_faults": usage.ru_minflt + usage.ru_majflt - self._usage.ru_minflt - self._usage.ru_majflt,
                        "context_switches_voluntary": usage.ru_nvcsw - self._usage.ru_nvcsw,
-                       "context_switches_involuntary": usage.ru_nivcsw - self._usage.ru_nivcsw}
+                       "context_switches_involuntary": usage.ru_nivcsw - self._usage.ru_nivcsw,
+                       "cpu_s": usage.ru_utime + usage.ru_stime - self._usage.ru_utime - self._usage.ru_stime}
         _libc.munlockall()
         if self._restore:
             affinity, policy, param, gc_on = self._restore

@@ -1,10 +1,12 @@
-"""What a run leaves in its folder while it runs, and turning it into results when the rths process was killed.
+"""What a killed run leaves in its folder, and turning it into results.
 
-A run whose log is memory-mapped (the default child process, or a long run) keeps two files in its results
-folder until its results are written: ``log.part.npy`` (the logged signals, row by row) and ``state.part.npy``
-(the loop's outcome and the stop path's control block, current at every step). If the rths process itself is
-killed (SIGKILL, a power cut of the terminal), the FMU process stops within a step and both files stay;
-``rths recover DIR`` turns them into the results of an incomplete run.
+In the default child process, the log and the state (the loop's outcome and the stop path's control block)
+live in memory shared by the rths process and the FMU process: no file is written while the loop runs (a
+file-backed page the kernel has written back faults when the loop writes it again). If the rths process is
+killed (SIGKILL, a closed terminal), the kernel tells the FMU process, which stops at its next step and saves
+both into the results folder, ``log.part.npy`` and ``state.part.npy``; ``rths recover DIR`` (or the next
+``rths run`` on that folder, which says so) turns them into the results of an incomplete run. A log too big
+for memory (``runner.BIG_LOG_BYTES``) is a memory-mapped ``log.part.npy`` from the start.
 """
 
 from __future__ import annotations
@@ -25,15 +27,24 @@ class RecoverError(ValueError):
     """The folder holds nothing to recover; the message says why."""
 
 
-def state_block(folder: Path | None) -> np.ndarray:
-    """Outcome and control block: memory-mapped in the folder (shared with the FMU process, kept if this
-    process dies), or private memory without a folder."""
-    shape = (OUTCOME_SLOTS + stop.CONTROL_SLOTS,)
-    if folder is None:
-        return np.zeros(shape, dtype=np.int64)
-    block = np.lib.format.open_memmap(folder / STATE_FILE, mode="w+", dtype=np.int64, shape=shape)
-    block[:] = 0
-    return block
+def shared_array(shape, dtype=np.float64) -> np.ndarray:
+    """Zeros in anonymous memory shared with the child processes forked afterwards."""
+    import mmap
+    n = int(np.prod(shape)) * np.dtype(dtype).itemsize
+    return np.frombuffer(mmap.mmap(-1, max(n, 1)), dtype=dtype, count=int(np.prod(shape))).reshape(shape)
+
+
+def state_block() -> np.ndarray:
+    """Outcome and control block, shared with the FMU process: a monitor holding it may stop the run
+    (``stop.request_stop(block[OUTCOME_SLOTS:])``)."""
+    return shared_array((OUTCOME_SLOTS + stop.CONTROL_SLOTS,), np.int64)
+
+
+def save_for_recovery(folder: Path, block: np.ndarray, log: np.ndarray) -> None:
+    """In the FMU process whose parent died: what rths recover needs, into the results folder."""
+    if not isinstance(log, np.memmap):
+        np.save(folder / LOG_FILE, log)
+    np.save(folder / STATE_FILE, block)
 
 
 def remove_parts(folder: Path) -> None:
@@ -96,4 +107,6 @@ def reason_from_state(block: np.ndarray, tau: float) -> str:
     k = int(outcome[0])
     if outcome[1] == drivers.STOPPED:
         return stop.describe(int(outcome[2]), k, tau)
+    if outcome[1] == drivers.DONE and k > 0:
+        return f"the run ended at t = {k * tau:.6f} s (step {k}) but its results could not be written then"
     return f"the rths process was killed; the FMU process stopped at t = {k * tau:.6f} s (step {k})"

@@ -44,7 +44,7 @@ def fmus_information(scenario: Scenario) -> dict:
 
 
 def run_scenario(scenario: Scenario, out: Path | None = None, driver: str = "numba", progress=None,
-                 realtime: dict | None = None, isolate: bool = False):
+                 realtime: dict | None = None, isolate: bool = False, state=None):
     """Returns (run record, criteria or None). Raises ScenarioError for input that cannot run.
 
     criteria (criteria.json) holds J1-J9 per displacement choice when evaluation.criteria is on, and the
@@ -52,12 +52,14 @@ def run_scenario(scenario: Scenario, out: Path | None = None, driver: str = "num
 
     isolate: the FMUs run in a child process; if it dies (an FMU crashing the process), the results up to the
     last completed step are kept and the run is marked incomplete.
+    state: a ``recover.state_block()`` the caller holds, e.g. a monitor whose Stop button calls
+    ``stop.request_stop(state[recover.OUTCOME_SLOTS:])``.
 
     Every stop takes one path (``stop.py``): SIGINT, SIGTERM and SIGHUP set the stop flag, the loop stops at
     its next step, the results so far are written, run.json says why (``stopped_by``, ``reason``)."""
     folder = Path(out or scenario.output["folder"]).absolute()  # a relative folder is relative to the cwd
     system = scenario.system
-    file_backed = isolate or system.n_points * (len(system.log) + 1) * 8 > BIG_LOG_BYTES
+    big = system.n_points * (len(system.log) + 1) * 8 > BIG_LOG_BYTES
     problem = recover.leftover(folder)
     if problem:
         raise ScenarioError([problem])
@@ -65,22 +67,22 @@ def run_scenario(scenario: Scenario, out: Path | None = None, driver: str = "num
         fmus_info = fmus_information(scenario)
         try:
             created = results.start(folder, scenario)
-            block = recover.state_block(folder if file_backed else None)
         except OSError as e:
             raise ResultsError(e.errno, f"cannot write the results folder {folder}: {e.strerror}") from None
+        block = recover.state_block() if state is None else state
         outcome, control = block[:recover.OUTCOME_SLOTS], block[recover.OUTCOME_SLOTS:]
         with stop.python_signals_stop(control):
             try:
                 if isolate:
-                    result = run_isolated(system, driver, progress, realtime, folder, block)
+                    result = run_isolated(system, driver, progress, realtime, folder, block, big)
                 else:
                     result = run(system, driver=driver, progress=progress, realtime=realtime, outcome=outcome,
-                                 control=control, log_file=folder / recover.LOG_FILE if file_backed else None)
+                                 control=control, log_file=folder / recover.LOG_FILE if big else None)
             except (WiringError, FMUError) as e:
                 results.discard(folder, created)  # input that cannot run: nothing written
                 raise ScenarioError([f"{scenario.path or '<scenario>'}: {e}"]) from None
             criteria = _criteria(scenario, result)
-            return _write(folder, scenario, result, criteria, fmus_info), criteria
+            return _write(folder, scenario, result, criteria, fmus_info, block), criteria
     except (WiringError, FMUError) as e:
         raise ScenarioError([f"{scenario.path or '<scenario>'}: {e}"]) from None
 
@@ -102,16 +104,16 @@ def _criteria(scenario: Scenario, result) -> dict | None:
     return criteria or None
 
 
-def _write(folder: Path, scenario: Scenario, result, criteria, fmus_info) -> dict:
-    """The results; on a full disk what was computed stays (the memory-mapped log, for rths recover) and
-    run.json says incomplete and why."""
+def _write(folder: Path, scenario: Scenario, result, criteria, fmus_info, block=None) -> dict:
+    """The results; on a full disk run.json says incomplete and why, and a log that is a file already (a long
+    run) stays with the run's state, for rths recover once there is room."""
     try:
         record = results.write(folder, scenario, result, criteria, fmus_info)
         if "realtime" in result.timings and scenario.output.get("plots", True):
             from .realtime import plot_histogram
             plot_histogram(result.timings["realtime"], folder / "realtime.png")
     except OSError as e:
-        kept = (folder / recover.LOG_FILE).exists()
+        kept = (folder / recover.LOG_FILE).exists() and block is not None and _save_state(folder, block)
         results.mark_incomplete(folder, scenario, f"the results could not be written: {e.strerror or e}" +
                                 (f"; the log is kept: free space, then rths recover {folder}" if kept else ""))
         raise ResultsError(e.errno, f"cannot write the results to {folder}: {e.strerror or e}") from None
@@ -120,6 +122,16 @@ def _write(folder: Path, scenario: Scenario, result, criteria, fmus_info) -> dic
     recover.remove_parts(folder)
     record["folder"] = str(folder)
     return record
+
+
+def _save_state(folder: Path, block) -> bool:
+    try:
+        import numpy as np
+        np.save(folder / recover.STATE_FILE, block)
+        return True
+    except OSError:
+        (folder / recover.STATE_FILE).unlink(missing_ok=True)
+        return False
 
 
 def recover_run(folder: Path) -> dict:
@@ -135,6 +147,7 @@ def recover_run(folder: Path) -> dict:
         scenario = load_scenario(record["scenario"])
     scenario.output.update(record.get("output") or {})
     if not ((folder / recover.LOG_FILE).exists() and (folder / recover.STATE_FILE).exists()):
+        recover.remove_parts(folder)
         results.mark_incomplete(folder, scenario, "the rths process was killed; its log was in its memory and is "
                                 "lost (a run in the FMU child process, the default, can be recovered)")
         raise RecoverError(f"{folder}: the killed run kept its log in memory, nothing to recover; run.json now "

@@ -82,11 +82,14 @@ def test_the_child_process_gives_the_same_results_as_in_process(tmp_path, faulty
 
 
 @pytest.mark.parametrize("isolate", [False, True], ids=["in process", "child"])
-def test_a_full_disk_keeps_the_log_and_leaves_no_temporary_file(tmp_path, faulty, monkeypatch, isolate):
-    """The time history cannot be written: run.json says incomplete and why, the writer's .part file goes,
-    the memory-mapped log stays (the child's), and rths recover writes the results once there is room."""
-    from orchestrator import results
+@pytest.mark.parametrize("big", [False, True], ids=["log in memory", "log in a file"])
+def test_a_full_disk_keeps_the_log_and_leaves_no_temporary_file(tmp_path, faulty, monkeypatch, isolate, big):
+    """The time history cannot be written: run.json says incomplete and why, the writer's .part file goes, a
+    log that is a file (a long run) stays, and rths recover writes the results from it once there is room."""
+    from orchestrator import results, runner
     from orchestrator.runner import ResultsError, load_scenario, recover_run, run_scenario
+    if big:
+        monkeypatch.setattr(runner, "BIG_LOG_BYTES", 0)
     write_timeseries = results.write_timeseries
 
     def full(folder, *args, **kwargs):
@@ -100,8 +103,9 @@ def test_a_full_disk_keeps_the_log_and_leaves_no_temporary_file(tmp_path, faulty
     record = json.loads((folder / "run.json").read_text())
     assert record["status"] == "incomplete" and "No space left on device" in record["reason"]
     assert not list(folder.glob("*.part"))
-    assert (folder / "log.part.npy").exists() == isolate
-    if isolate:
+    assert (folder / "log.part.npy").exists() == (folder / "state.part.npy").exists() == big
+    assert ("rths recover" in record["reason"]) == big
+    if big:
         monkeypatch.setattr(results, "write_timeseries", write_timeseries)
         (folder / "run.json").write_text(json.dumps({**record, "status": "running", "pid": 0}))
         n = scenario.system.n_points
@@ -124,21 +128,14 @@ def test_a_full_disk_while_writing_run_json_leaves_no_part_file(tmp_path, monkey
 
 
 def start_run(folder, *args, scenario=REPO / "scenarios" / "default.yaml"):
-    """rths run in its own session; returns once its loop has taken steps (read from the run's state file)."""
-    import numpy as np
+    """rths run --realtime in its own session; returns once its clock has run for half a second."""
     proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(folder),
-                             "--quiet", "--no-plots", *args], cwd=REPO, stdout=subprocess.PIPE,
+                             "--quiet", "--no-plots", "--realtime", *args], cwd=REPO, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
-    state = folder / "state.part.npy"
-    for _ in range(1200):
-        try:
-            if np.load(state, mmap_mode="r")[0] > 0:
-                return proc
-        except (OSError, ValueError):
-            pass
-        assert proc.poll() is None, proc.communicate()
-        time.sleep(0.05)
-    raise AssertionError("the run did not start within a minute")
+    line = proc.stdout.readline()  # said just before the clock starts
+    assert line.startswith("real time: "), proc.communicate()
+    time.sleep(0.5)
+    return proc
 
 
 def children(pid) -> list[int]:
@@ -175,7 +172,7 @@ def test_a_signal_stops_cleanly_with_partial_results(tmp_path, sig, code, reason
     """Ctrl-C at a terminal, or kill of the group, reaches the FMUs' child process too: one stop all the same."""
     import os
     folder = tmp_path / "run"
-    proc = start_run(folder, "--realtime")
+    proc = start_run(folder)
     child = children(proc.pid)
     if whole_group:
         os.killpg(proc.pid, sig)
@@ -250,18 +247,20 @@ def test_the_child_never_outlives_its_parent_and_rths_recover_keeps_the_results(
     assert twice.returncode == 2 and "no run to recover" in twice.stderr
 
 
-def test_a_stop_requested_through_the_state_file_ends_the_run(tmp_path):
-    """What a monitor's Stop button does: stop.request_stop on the shared control block."""
-    import numpy as np
+@pytest.mark.parametrize("isolate", [False, True], ids=["in process", "child"])
+def test_a_stop_requested_on_the_state_block_ends_the_run(tmp_path, isolate):
+    """What a monitor's Stop button does: stop.request_stop on the state block it handed to the run."""
     from orchestrator import recover, stop
-    folder = tmp_path / "run"
-    proc = start_run(folder, "--realtime")
-    block = np.load(folder / recover.STATE_FILE, mmap_mode="r+")
-    stop.request_stop(block[recover.OUTCOME_SLOTS:])
-    out, err = proc.communicate(timeout=120)
-    assert proc.returncode == 1 and "stopped on request" in err
-    record = json.loads((folder / "run.json").read_text())
-    assert record["stopped_by"] == "stop requested" and 0 < record["completed_points"] < record["points"]
+    from orchestrator.runner import load_scenario, run_scenario
+    state = recover.state_block()
+
+    def progress(done, total):  # between chunks in process; every 50 ms from the parent of the child
+        if done >= 1000:
+            stop.request_stop(state[recover.OUTCOME_SLOTS:])
+    scenario = load_scenario(REPO / "scenarios" / "default.yaml", ["stop_time=20"])
+    record, _ = run_scenario(scenario, tmp_path / "run", progress=progress, isolate=isolate, state=state)
+    assert record["status"] == "incomplete" and record["stopped_by"] == "stop requested"
+    assert 1000 <= record["completed_points"] < record["points"] and "stopped on request" in record["reason"]
 
 
 def test_criteria_that_cannot_be_computed_say_why_and_the_results_stay(tmp_path, monkeypatch):
