@@ -100,24 +100,33 @@ _libc.signal.argtypes = [ctypes.c_int, ctypes.c_void_p]
 
 
 @contextlib.contextmanager
-def signals_stop(control: np.ndarray, signals=STOP_SIGNALS):
-    """While inside: these signals set the stop flag of ``control`` (from C, at any moment). On exit the
-    Python-level handlers are back (``signal.signal`` reinstalls Python's own C handler). Outside the main
-    thread (where Python cannot set handlers) it does nothing."""
+def _handlers(signals, install):
+    """install(s) for each signal; on exit the Python-level handlers are back (``signal.signal`` reinstalls
+    Python's own C handler). Outside the main thread, where Python cannot set handlers, it does nothing."""
     import threading
     if threading.current_thread() is not threading.main_thread():
-        yield control
+        yield
         return
-    address = _compile_handler().address
     previous = {s: signal.getsignal(s) for s in signals}
-    _slot.value = control.ctypes.data
     for s in signals:
-        _libc.signal(s, address)
+        install(s)
     try:
-        yield control
+        yield
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler if handler is not None else signal.SIG_DFL)
+
+
+@contextlib.contextmanager
+def signals_stop(control: np.ndarray, signals=STOP_SIGNALS):
+    """While inside: these signals set the stop flag of ``control`` from C, at any moment (the compiled
+    loop sees it at its next step)."""
+    address = _compile_handler().address
+    _slot.value = control.ctypes.data
+    try:
+        with _handlers(signals, lambda s: _libc.signal(s, address)):
+            yield control
+    finally:
         _slot.value = 0
 
 
@@ -134,19 +143,8 @@ def die_with_parent(parent_pid: int) -> None:
 def python_signals_stop(control: np.ndarray, signals=(signal.SIGINT, signal.SIGTERM, signal.SIGHUP)):
     """While inside, outside the compiled loop: these signals set the stop flag too (the loop, when it runs or
     starts, stops at its next communication point), instead of killing the process or raising
-    KeyboardInterrupt. Outside the main thread it does nothing."""
-    import threading
-    if threading.current_thread() is not threading.main_thread():
-        yield control
-        return
-    previous = {s: signal.getsignal(s) for s in signals}
-
+    KeyboardInterrupt."""
     def request(signum, frame):
         request_stop(control, signum)
-    for s in signals:
-        signal.signal(s, request)
-    try:
+    with _handlers(signals, lambda s: signal.signal(s, request)):
         yield control
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler if handler is not None else signal.SIG_DFL)
