@@ -7,8 +7,7 @@ died), lost real time (``LOST_MISSES``, ``LOST_LATENESS``, set by the pacing), o
 sequence follows whatever the cause: ``before_terminate`` (the plant's safe ramp), terminate, write results.
 
 Signals reach the flag through a compiled C signal handler, so a stop lands at the next step even while the
-compiled loop runs (a Python handler would only run when the loop returns). The handler is compiled once
-and cached; it finds the current block through the process-wide slot ``rths_stop_slot``.
+compiled loop runs (a Python handler would only run when the loop returns): ``_stop_handler.py``.
 """
 
 from __future__ import annotations
@@ -28,8 +27,6 @@ LOST = (LOST_MISSES, LOST_LATENESS)
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, PARENT_DIED_SIGNAL)
 EXIT_CODES = {"SIGINT": 130, "SIGTERM": 143, "SIGHUP": 129}  # 128 + the signal, as a shell reports it
 
-_slot = ctypes.c_int64(0)  # address of the control block the handler writes to (0: none)
-_handler = None
 
 
 def new_control(buffer=None) -> np.ndarray:
@@ -75,25 +72,6 @@ def before_terminate(fmus: dict, control: np.ndarray) -> None:
     to rest before fmi2Terminate). Today it does nothing: no built-in plant needs a ramp."""
 
 
-def _compile_handler():
-    """The C signal handler: the signal's number into control[STOP] unless a cause is there already."""
-    global _handler
-    if _handler is None:
-        import llvmlite.binding as ll
-        from numba import cfunc, types
-
-        from ._rt_intrinsics import load_i64, slot_address, store_i64
-        ll.add_symbol("rths_stop_slot", ctypes.addressof(_slot))
-
-        @cfunc(types.void(types.int32), cache=True)
-        def handler(signum):
-            block = slot_address()
-            if block != 0 and load_i64(block) == 0:
-                store_i64(block, signum)
-        _handler = handler
-    return _handler
-
-
 _libc = ctypes.CDLL(None, use_errno=True)
 _libc.signal.restype = ctypes.c_void_p
 _libc.signal.argtypes = [ctypes.c_int, ctypes.c_void_p]
@@ -121,13 +99,13 @@ def _handlers(signals, install):
 def signals_stop(control: np.ndarray, signals=STOP_SIGNALS):
     """While inside: these signals set the stop flag of ``control`` from C, at any moment (the compiled
     loop sees it at its next step)."""
-    address = _compile_handler().address
-    _slot.value = control.ctypes.data
+    from . import _stop_handler
+    _stop_handler.slot.value = control.ctypes.data
     try:
-        with _handlers(signals, lambda s: _libc.signal(s, address)):
+        with _handlers(signals, lambda s: _libc.signal(s, _stop_handler.handler.address)):
             yield control
     finally:
-        _slot.value = 0
+        _stop_handler.slot.value = 0
 
 
 def die_with_parent(parent_pid: int) -> None:
