@@ -17,6 +17,7 @@ import numpy as np
 
 from . import recover, stop
 from .master import RunResult, run
+from .realtime import loop_cpu
 
 
 def run_isolated(system, driver: str, progress, realtime, folder, block: np.ndarray, big: bool) -> RunResult:
@@ -59,11 +60,18 @@ def run_isolated(system, driver: str, progress, realtime, folder, block: np.ndar
         except EOFError:  # the child died before it could say how it ended
             pass
 
-    while process.is_alive():
-        receive()
-        process.join(0.05)
-        if progress:
-            progress(int(outcome[0]), system.n_points)
+    affinity = os.sched_getaffinity(0)
+    others = affinity - {loop_cpu((realtime or {}).get("cpu"))}
+    if realtime is not None and others:  # this process keeps off the paced child's CPU while it watches
+        os.sched_setaffinity(0, others)
+    try:
+        while process.is_alive():
+            receive()
+            process.join(0.05)
+            if progress:
+                progress(int(outcome[0]), system.n_points)
+    finally:
+        os.sched_setaffinity(0, affinity)
     receive()
     if payload is not None:
         result = pickle.loads(payload)

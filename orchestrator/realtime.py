@@ -129,7 +129,7 @@ class Pacing:
         return "real time: " + "; ".join(self.granted)
 
     def _pin(self, cpu) -> str:
-        cpu = max(os.sched_getaffinity(0)) if cpu is None else cpu
+        cpu = loop_cpu(cpu)
         try:
             os.sched_setaffinity(0, {cpu})
             return f"pinned to CPU {cpu}"
@@ -209,6 +209,11 @@ def warm_calls(functions: np.ndarray, components: np.ndarray, ops: np.ndarray, l
         vr[0] = op[4]
         if _call_values(functions[op[3], get], components[op[3]], vr.ctypes.data, 1, value.ctypes.data) < 2:
             _call_values(functions[op[3], put], components[op[3]], vr.ctypes.data, 1, value.ctypes.data)
+
+
+def loop_cpu(cpu: int | None) -> int:
+    """The CPU the stepping process is pinned to: the one asked for, or the last this process may use."""
+    return max(os.sched_getaffinity(0)) if cpu is None else cpu
 
 
 def quantiles(x: np.ndarray) -> dict:

@@ -65,6 +65,7 @@ def run_scenario(scenario: Scenario, out: Path | None = None, driver: str = "num
         raise ScenarioError([problem])
     try:
         fmus_info = fmus_information(scenario)
+        stop.load_handler()
         try:
             created = results.start(folder, scenario)
         except OSError as e:

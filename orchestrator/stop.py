@@ -95,6 +95,11 @@ def _handlers(signals, install):
             signal.signal(s, handler if handler is not None else signal.SIG_DFL)
 
 
+def load_handler() -> None:
+    """Load the compiled handler now (a forked FMU process inherits it: its loop starts sooner)."""
+    from . import _stop_handler  # noqa: F401
+
+
 @contextlib.contextmanager
 def signals_stop(control: np.ndarray, signals=STOP_SIGNALS):
     """While inside: these signals set the stop flag of ``control`` from C, at any moment (the compiled
