@@ -225,16 +225,14 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
         control: np.ndarray | None = None, log_buffer: np.ndarray | None = None) -> RunResult:
     """Run a system to its end or to the first failure; what was computed is always returned.
 
-    realtime: options of ``realtime.Pacing`` (max_misses, max_lateness, cpu, priority): paces the steps to the
-    wall clock, with the process made ready before the clock starts.
+    realtime: options of ``realtime.Pacing`` (max_misses, max_lateness, cpu, priority): paced to the clock.
     log_file: keep the full-rate log in this memory-mapped .npy file instead of memory (long runs; and a
     process watching this one can read what was logged if it dies); the signals are then views of it.
     outcome: four int64 the loop keeps current at every step (points done, what stopped it, FMU, value
     reference), e.g. in memory shared with a watching process.
     control: the stop path's control block (``stop.py``), e.g. shared with a watching process that may stop
     the run; signals set its stop flag while the loop runs.
-    log_buffer: the log array (rows x the FMU signals logged), provided by the caller, e.g. memory shared with
-    a watching process (the signals are then views of it)."""
+    log_buffer: the log (rows x FMU signals logged) in the caller's memory, e.g. shared; signals are views."""
     timings: dict[str, float] = {}
     t_start = _time.perf_counter()
     fmus = load_fmus(system)
@@ -289,8 +287,8 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
     # rows of the communication points that completed (each is logged before its step)
     rows = min(n_rows, (completed + system.log_every - 1) // system.log_every)
     time = np.arange(n_rows)[:rows] * system.log_every * system.tau
-    views = log_file or log_buffer is not None
-    logged = {ref: log[:rows, j] if views else log[:rows, j].copy() for j, ref in enumerate(wiring.fmu_log())}
+    logged = {ref: log[:rows, j] if log_file or log_buffer is not None else log[:rows, j].copy()
+              for j, ref in enumerate(wiring.fmu_log())}
     signals = {ref: logged[ref] if ref in logged else system.excitations[ref][0][::system.log_every][:rows].copy()
                for ref in system.log}
     timings["total_s"] = _time.perf_counter() - t_start
