@@ -4,7 +4,8 @@ its default stop rule, in four modes side by side, interleaved (one run of each 
 * ``child``: the default (the FMUs in a forked child process, pinned to the last CPU, SCHED_FIFO if granted);
 * ``in_process``: ``--in-process``;
 * ``cpu_hog``: the default, with a CPU-bound process spinning on another CPU the whole run;
-* ``rig_bridge``: the plant replaced by the rig bridge, talking UDP to ``rths rig-emulator`` on loopback.
+* ``rig_bridge``: the plant replaced by the rig bridge, talking UDP to ``rths rig-emulator`` on loopback
+  (the emulator on the other CPUs, as a rig controller is hardware of its own).
 
     python benchmarks/realtime_jitter.py [--repeat 5] [--stop-time SECONDS]
 
@@ -40,8 +41,12 @@ def rths(*args, **kwargs):
 
 
 def start(*args) -> subprocess.Popen:
+    """A helper process on the CPUs other than the paced run's (the last): a CPU hog, the rig emulator (the
+    stand-in for a rig controller, which is hardware of its own)."""
+    others = set(os.sched_getaffinity(0)) - {max(os.sched_getaffinity(0))} or None
     return subprocess.Popen([sys.executable, *map(str, args)], cwd=REPO, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=(lambda: os.sched_setaffinity(0, others)) if others else None)
 
 
 def one_run(mode: str, folder: Path, sets: list[str], port: int | None) -> dict:
@@ -49,8 +54,7 @@ def one_run(mode: str, folder: Path, sets: list[str], port: int | None) -> dict:
     if mode == "in_process":
         extra = ["--in-process"]
     if mode == "cpu_hog":
-        other = min(os.sched_getaffinity(0))  # the run is pinned to the last CPU
-        hog = start("-c", f"import os; os.sched_setaffinity(0, {{{other}}})\nwhile True: pass")
+        hog = start("-c", "while True: pass")
     if mode == "rig_bridge":
         import yaml
         excitation = yaml.safe_load(SCENARIO.read_text())["benchmark"]["excitation"]
