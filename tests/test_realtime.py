@@ -15,7 +15,7 @@ import pandas as pd
 import pytest
 
 from conftest import REPO
-from orchestrator import realtime
+from orchestrator import realtime, runner
 
 
 def rths(tmp_path, *args, scenario="default.yaml"):
@@ -157,3 +157,11 @@ def test_the_paced_section_takes_no_page_fault_and_calls_only_the_waits(tmp_path
     if "memory locked" not in out.stdout:  # without the lock an FMU's memory is faulted in as it is first used
         pytest.skip(f"memory could not be locked here ({out.stdout.strip()}); page faults: {out.returncode}")
     assert out.returncode == 0, f"{out.returncode} page faults in the paced section\n{out.stderr}"
+
+
+def test_the_documented_defaults_are_the_defaults():
+    doc = (REPO / "docs" / "realtime.md").read_text()
+    d = realtime.DEFAULTS
+    assert f"(default **{d['max_misses']}**)" in doc and f"(default **{d['max_lateness']:g} s**)" in doc
+    assert f"(default **{d['priority']}**; 0: do not ask)" in doc and f"until {d['spin'] * 1e6:.0f} µs before" in doc
+    assert f"more than {runner.BIG_LOG_BYTES >> 20} MiB of" in doc
