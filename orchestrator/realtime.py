@@ -151,9 +151,11 @@ class Pacing:
         MCL_CURRENT = 1  # what is mapped now: everything the loop touches was allocated and touched above
         if _libc.mlockall(MCL_CURRENT) == 0:
             return "memory locked"
+        why = os.strerror(ctypes.get_errno())
         limit = resource.getrlimit(resource.RLIMIT_MEMLOCK)[0]
         shown = "unlimited" if limit == resource.RLIM_INFINITY else f"{limit >> 10} KiB"
-        return f"memory not locked ({os.strerror(ctypes.get_errno())}; RLIMIT_MEMLOCK {shown})"
+        return f"memory not locked ({why}; RLIMIT_MEMLOCK {shown}), " + \
+            ("its pages faulted in" if _populate() else "nor faulted in")
 
     def start(self) -> None:
         """The clock starts: t = 0 is now."""
@@ -209,6 +211,22 @@ def warm_calls(functions: np.ndarray, components: np.ndarray, ops: np.ndarray, l
         vr[0] = op[4]
         if _call_values(functions[op[3], get], components[op[3]], vr.ctypes.data, 1, value.ctypes.data) < 2:
             _call_values(functions[op[3], put], components[op[3]], vr.ctypes.data, 1, value.ctypes.data)
+
+
+def _populate(largest=256 << 20) -> bool:
+    """Without the lock, what mlockall would have done but the locking: every private writable mapping (up to
+    ``largest`` bytes: a larger one is a reservation the loop does not use) is faulted in now, with
+    madvise(MADV_POPULATE_WRITE) (Linux 5.14). False if the kernel cannot."""
+    MADV_POPULATE_WRITE = 23
+    madvise = _libc.madvise
+    madvise.argtypes, ok = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_int], False
+    with open("/proc/self/maps") as maps:
+        for line in maps:
+            span, permissions = line.split()[:2]
+            low, high = (int(x, 16) for x in span.split("-"))
+            if permissions.startswith("rw") and permissions[3] == "p" and high - low <= largest:
+                ok = madvise(low, high - low, MADV_POPULATE_WRITE) == 0 or ok
+    return ok
 
 
 def loop_cpu(cpu: int | None) -> int:

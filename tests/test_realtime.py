@@ -140,6 +140,8 @@ PACED_SECTION = textwrap.dedent("""
         os._exit(min(faults, 99) if outcome[1] == drivers.DONE and outcome[0] == args[2] else 100)
 
     drivers.DRIVERS["numba"] = paced_section
+    if sys.argv[2] == "without the lock":  # as where mlockall is not permitted
+        realtime._libc.mlockall = lambda flags: -1
     scenario = load_scenario(sys.argv[1], ["stop_time=0.5"])
     master.run(scenario.system, realtime={"max_misses": 10**9, "max_lateness": 1e3})
     os._exit(101)  # not reached: the paced section exits
@@ -147,15 +149,17 @@ PACED_SECTION = textwrap.dedent("""
 
 
 @pytest.mark.skipif(platform.machine() != "x86_64", reason="the seccomp filter names x86-64 system calls")
-def test_the_paced_section_takes_no_page_fault_and_calls_only_the_waits(tmp_path):
+@pytest.mark.parametrize("memory", ["as granted", "without the lock"])
+def test_the_paced_section_takes_no_page_fault_and_calls_only_the_waits(tmp_path, memory):
     script = tmp_path / "paced_section.py"
     script.write_text(PACED_SECTION)
-    out = subprocess.run([sys.executable, str(script), str(REPO / "scenarios" / "default.yaml")],
+    out = subprocess.run([sys.executable, str(script), str(REPO / "scenarios" / "default.yaml"), memory],
                          capture_output=True, text=True, cwd=REPO)
     assert out.returncode != -31, "a system call other than the waits in the paced section (SIGSYS)"
     assert out.returncode != 100, "the paced run did not complete"
-    if "memory locked" not in out.stdout:  # without the lock an FMU's memory is faulted in as it is first used
-        pytest.skip(f"memory could not be locked here ({out.stdout.strip()}); page faults: {out.returncode}")
+    if "nor faulted in" in out.stdout:  # a kernel older than 5.14 without the lock: an FMU's memory faults
+        pytest.skip(f"memory neither locked nor faulted in here ({out.stdout.strip()}); faults: {out.returncode}")
+    assert memory == "as granted" or "memory not locked" in out.stdout and "its pages faulted in" in out.stdout
     assert out.returncode == 0, f"{out.returncode} page faults in the paced section\n{out.stderr}"
 
 
