@@ -230,8 +230,7 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
     process watching this one can read what was logged if it dies); the signals are then views of it.
     outcome: four int64 the loop keeps current at every step (points done, what stopped it, FMU, value
     reference), e.g. in memory shared with a watching process.
-    control: the stop path's control block (``stop.py``), e.g. shared with a watching process that may stop
-    the run; signals set its stop flag while the loop runs.
+    control: the stop path's control block (``stop.py``), e.g. shared; signals set its flag during the loop.
     log_buffer: the log (rows x FMU signals logged) in the caller's memory, e.g. shared; signals are views."""
     timings: dict[str, float] = {}
     t_start = _time.perf_counter()
