@@ -29,6 +29,8 @@ import ctypes
 
 import numpy as np
 
+from .realtime import PACED, pace
+
 HOLD, EXTRAPOLATE, EXACT = 0, 1, 2
 COUPLINGS = {"hold": HOLD, "extrapolate": EXTRAPOLATE, "exact": EXACT}  # scenario name -> code in ops
 EXCITATION, FMU_OUTPUT, GENERAL = 0, 1, 2
@@ -36,7 +38,8 @@ REAL, INTEGER, BOOLEAN = 0, 1, 2
 SET_REAL, GET_REAL, DO_STEP, SET_INPUT_DER, GET_OUTPUT_DER, SET_INTEGER, GET_INTEGER, SET_BOOLEAN, GET_BOOLEAN, \
     GET_BOOLEAN_STATUS = range(10)
 # outcome[0] = communication points done, outcome[1] = what stopped the run, [2] = FMU, [3] = value reference
-DONE, FMI_ERROR, NOT_FINITE, INTERLOCK, TERMINATED, LOOP_DIVERGED = 0, 1, 2, 3, 4, 5
+# STOPPED: [2] = the cause (stop.py)
+DONE, FMI_ERROR, NOT_FINITE, INTERLOCK, TERMINATED, LOOP_DIVERGED, STOPPED = 0, 1, 2, 3, 4, 5, 6
 ABORT, WARN = 0, 1
 FMI_WARNING, FMI_DISCARD = 1, 2  # statuses >= FMI_DISCARD stop the run (a Discard with fmi2Terminated: normally)
 INT32_MIN, INT32_MAX = -2147483648.0, 2147483647.0
@@ -79,7 +82,8 @@ def _set(functions, components, f, vr, kind, value, vr_buf, val_buf, int_buf):
 
 def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_values, src_slopes, log_vars, every,
           log, previous, outcome, vr_buf, val_buf, order_buf, fast, n_inner, poly, interlocks, limits, trips,
-          typed, gains, delayed, delay_values, int_buf, warnings, period, refresh, segments, loop_limits, loop_prev):
+          typed, gains, delayed, delay_values, int_buf, warnings, period, refresh, segments, loop_limits, loop_prev,
+          control, step_times):
     """Communication points k_begin .. k_end-1. Written once: run as Python with ctypes callers, or compiled
     by numba with the same code and intrinsic callers (``_compile_numba``).
 
@@ -105,10 +109,17 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
     communication point, which FMI 2.0 allows: no FMU state is rolled back.
 
     An fmi2Discard of fmi2DoStep with fmi2GetBooleanStatus(fmi2Terminated) true ends the run normally
-    (``outcome[1] = TERMINATED``) after the point k, the last the FMU completed."""
+    (``outcome[1] = TERMINATED``) after the point k, the last the FMU completed.
+
+    The stop path (``stop.py``): a cause in ``control[0]`` stops the run at the next communication point.
+    Real time (``realtime.py``): with ``control[realtime.PACED]`` set, ``pace`` records each point's timing in
+    ``step_times`` and waits for its deadline."""
     p_vr, p_val, p_order = vr_buf.ctypes.data, val_buf.ctypes.data, order_buf.ctypes.data  # once per call
     h_inner = h / n_inner
     for k in range(k_begin, k_end):
+        if control[0] != 0:
+            outcome[0], outcome[1], outcome[2], outcome[3] = k, STOPPED, control[0], -1
+            return
         t = t0 + k * h
         for i in range(n_inner):
             dt = i * h_inner
@@ -259,6 +270,8 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
                         if status != 0 and _step_ended(status, functions, components, f, warnings, outcome, k,
                                                        int_buf):
                             return
+        if control[PACED] != 0:
+            pace(k, control, step_times)
         outcome[0] = k + 1
 
 
@@ -317,8 +330,9 @@ def _compile_numba():
         from numba import njit
 
         from . import _intrinsics
+        from .realtime import compiled_pace
         namespace = dict(globals(), call_set=_intrinsics.call_set, call_der=_intrinsics.call_der,
-                         call_step=_intrinsics.call_step, call_status=_intrinsics.call_status)
+                         call_step=_intrinsics.call_step, call_status=_intrinsics.call_status, pace=compiled_pace())
         # the same code objects, with globals in which the callers are intrinsics (helpers first: the loop
         # calls them through the same globals)
         for helper in (_get, _get_finite, _set, _step_ended):

@@ -7,6 +7,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from .. import recover, stop
 from .feed import LiveFeed, ReplayFeed, groups_for
 from .server import MonitorServer
 
@@ -19,9 +20,11 @@ class LiveMonitor:
     def __init__(self, scenario, host: str = "127.0.0.1", port: int = 8765):
         system = scenario.system
         self.feed = LiveFeed(system, groups_for(list(system.log), scenario.output.get("monitor")))
+        if scenario.wiring is not None:  # the log's columns, in the loop's order
+            self.feed.columns = {ref: j for j, ref in enumerate(scenario.wiring.fmu_log())}
         title = scenario.data.get("description") or (scenario.path.stem if scenario.path else "scenario")
         self.server = MonitorServer(self.feed, title, host, port)
-        self.stopped_by_operator = False
+        self.state = recover.state_block()  # the run's outcome and stop flag, shared with the FMU process
 
     def start(self) -> "LiveMonitor":
         self.server.start()
@@ -29,11 +32,11 @@ class LiveMonitor:
               f"{self.server.url(with_token=False)})", file=sys.stderr, flush=True)
         return self
 
-    def attach(self, log_file: Path, progress, stop) -> None:
-        def operator_stop():
-            self.stopped_by_operator = True
-            stop()
-        self.feed.attach(log_file, progress, operator_stop)
+    def attach(self, log) -> None:
+        """The run's log (rows x logged FMU signals), filled as the run goes; Stop sets the run's stop flag."""
+        control = self.state[recover.OUTCOME_SLOTS:]
+        self.feed.control = control
+        self.feed.attach(log, self.state[:recover.OUTCOME_SLOTS], lambda: stop.request_stop(control, stop.OPERATOR))
 
     def finish(self, status: str, reason: str) -> None:
         self.feed.state, self.feed.reason = status, reason

@@ -111,8 +111,8 @@ class Feed:
 
 
 class LiveFeed(Feed):
-    """A run going on: the stepping process logs into a .npy memory map and keeps the number of communication
-    points done in ``progress[0]``; until the runner attaches them, the run has not started."""
+    """A run going on: the stepping process logs into memory shared with this one and keeps the number of
+    communication points done in ``progress[0]``; until the runner attaches them, the run has not started."""
 
     def __init__(self, system, groups: dict):
         super().__init__(list(system.log), system.tau * system.log_every,
@@ -121,10 +121,10 @@ class LiveFeed(Feed):
                           for il in system.interlocks])
         self.system = system
         self.columns = {ref: j for j, ref in enumerate(r for r in system.log if r not in system.excitations)}
-        self.log_file = self.progress = self.log = None
+        self.progress = self.log = self.control = None
 
-    def attach(self, log_file: Path, progress: np.ndarray, stop) -> None:
-        self.log_file, self.progress, self.stop = Path(log_file), progress, stop
+    def attach(self, log: np.ndarray, progress: np.ndarray, stop) -> None:
+        self.log, self.progress, self.stop = log, progress, stop
 
     def rows_done(self) -> int:
         if self.progress is None:
@@ -132,18 +132,17 @@ class LiveFeed(Feed):
         every = self.system.log_every
         return min(self.n_rows, (int(self.progress[0]) + every - 1) // every)
 
-    def _open(self):
-        if self.log is None and self.log_file is not None and self.log_file.exists():
-            try:
-                self.log = np.load(self.log_file, mmap_mode="r")
-            except (ValueError, OSError):  # the header is being written
-                return None
-        return self.log
+    def realtime(self) -> dict | None:
+        """What the pacing keeps current in the control block: the consecutive misses and the last lateness."""
+        from .. import realtime as rt
+        if self.control is None or not self.control[rt.PACED]:
+            return None
+        return {"consecutive_misses": int(self.control[rt.CONSECUTIVE]),
+                "last_lateness_us": self.control[rt.LAST_LATE_NS] / 1e3}
 
     def column(self, ref: str, start: int, stop: int) -> np.ndarray:
         if ref in self.columns:
-            log = self._open()
-            return np.zeros(stop - start) if log is None else log[start:stop, self.columns[ref]]
+            return np.zeros(stop - start) if self.log is None else self.log[start:stop, self.columns[ref]]
         return self.system.excitations[ref][0][::self.system.log_every][start:stop]
 
 

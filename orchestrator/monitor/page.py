@@ -70,7 +70,10 @@ function show(f) {
             `<td class="num">${fmt(il.limit)}</td><td>${il.action}</td></tr>`;
   }
   $("interlocks").innerHTML = rows;
-  if (f.realtime) {
+  if (f.realtime && f.realtime.consecutive_misses !== undefined) {
+    $("realtime").innerHTML = `<tr><td>paced: consecutive misses now</td><td class="num">${f.realtime.consecutive_misses}</td></tr>` +
+      `<tr><td>last late step</td><td class="num">${fmt(f.realtime.last_lateness_us, 3)} µs late</td></tr>`;
+  } else if (f.realtime) {
     const r = f.realtime;
     $("realtime").innerHTML = `<tr><td>missed deadlines</td><td class="num">${r.missed} of ${r.steps}</td></tr>` +
       `<tr><td>lateness p50</td><td class="num">${fmt(r.lateness_p50_us, 3)} µs</td></tr>` +

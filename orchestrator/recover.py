@@ -1,0 +1,110 @@
+"""What a killed run leaves in its folder, and turning it into results.
+
+In the default child process, the log and the state (the loop's outcome and the stop path's control block)
+live in memory shared by the rths process and the FMU process: no file is written while the loop runs (a
+file-backed page the kernel has written back faults when the loop writes it again). If the rths process is
+killed (SIGKILL, a closed terminal), the kernel tells the FMU process, which stops at its next step and saves
+both into the results folder, ``log.part.npy`` and ``state.part.npy``; ``rths recover DIR`` (or the next
+``rths run`` on that folder, which says so) turns them into the results of an incomplete run. A log too big
+for memory (``runner.BIG_LOG_BYTES``) is a memory-mapped ``log.part.npy`` from the start.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from . import drivers, stop
+
+LOG_FILE, STATE_FILE = "log.part.npy", "state.part.npy"
+OUTCOME_SLOTS = 4  # the state: outcome (drivers.py) then the control block (stop.py)
+
+
+class RecoverError(ValueError):
+    """The folder holds nothing to recover; the message says why."""
+
+
+def shared_array(shape, dtype=np.float64) -> np.ndarray:
+    """Zeros in anonymous memory shared with the child processes forked afterwards."""
+    import mmap
+    n = int(np.prod(shape)) * np.dtype(dtype).itemsize
+    return np.frombuffer(mmap.mmap(-1, max(n, 1)), dtype=dtype, count=int(np.prod(shape))).reshape(shape)
+
+
+def state_block() -> np.ndarray:
+    """Outcome and control block, shared with the FMU process: a monitor holding it may stop the run
+    (``stop.request_stop(block[OUTCOME_SLOTS:])``)."""
+    return shared_array((OUTCOME_SLOTS + stop.CONTROL_SLOTS,), np.int64)
+
+
+def save_for_recovery(folder: Path, block: np.ndarray, log: np.ndarray) -> None:
+    """In the FMU process whose parent died: what rths recover needs, into the results folder."""
+    if not isinstance(log, np.memmap):
+        np.save(folder / LOG_FILE, log)
+    np.save(folder / STATE_FILE, block)
+
+
+def remove_parts(folder: Path) -> None:
+    for name in (LOG_FILE, STATE_FILE):
+        (folder / name).unlink(missing_ok=True)
+
+
+def alive(pid) -> bool:
+    if not isinstance(pid, int) or pid <= 0 or pid == os.getpid():
+        return False
+    try:
+        os.kill(pid, 0)
+        return True
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+
+
+def running_record(folder: Path) -> dict | None:
+    try:
+        record = json.loads((folder / "run.json").read_text())
+    except (OSError, ValueError):
+        return None
+    return record if isinstance(record, dict) and record.get("status") == "running" else None
+
+
+def leftover(folder: Path) -> str | None:
+    """Why a new run must not start in this folder, or None: a run in progress, or a killed run's log."""
+    record = running_record(folder)
+    if record is None:
+        return None
+    if alive(record.get("pid")):
+        return f"{folder}: a run is in progress in this folder (process {record['pid']}); use another --out"
+    if (folder / LOG_FILE).exists() and (folder / STATE_FILE).exists():
+        return (f"{folder}: holds the log of a run whose rths process was killed; `rths recover {folder}` turns it "
+                f"into results (or remove the folder)")
+    return None
+
+
+def rebuild_result(system, log: np.ndarray | None, completed: int, reason: str):
+    """The run's result from its memory-mapped log: the rows of the communication points that completed (each
+    is logged before its step), and the logged excitations (known up front)."""
+    from .master import RunResult, Wiring, load_fmus
+    wiring = Wiring(system, load_fmus(system))
+    log = np.zeros((0, len(wiring.fmu_log()))) if log is None else log  # the loop never started
+    rows = min(len(log), (completed + system.log_every - 1) // system.log_every)
+    columns = wiring.typed_columns(log, rows, copy=False)
+    signals = {ref: columns[ref] if ref in columns else system.excitations[ref][0][::system.log_every][:rows]
+               for ref in system.log}
+    return RunResult(time=np.arange(rows) * system.log_every * system.tau, signals=signals,
+                     completed_points=completed, status="incomplete", reason=reason, coupling=wiring.describe())
+
+
+def reason_from_state(block: np.ndarray, tau: float) -> str:
+    """Why the killed run's loop ended, from its state."""
+    outcome = block[:OUTCOME_SLOTS]
+    k = int(outcome[0])
+    if outcome[1] == drivers.STOPPED:
+        return stop.describe(int(outcome[2]), k, tau)
+    if outcome[1] == drivers.DONE and k > 0:
+        return f"the run ended at t = {k * tau:.6f} s (step {k}) but its results could not be written then"
+    return f"the rths process was killed; the FMU process stopped at t = {k * tau:.6f} s (step {k})"
