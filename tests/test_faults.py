@@ -17,6 +17,7 @@ import pytest
 from conftest import REPO
 from fmus.build import build_model
 from fmus.model import load_model
+from orchestrator import drivers
 
 
 @pytest.fixture(scope="module")
@@ -227,7 +228,7 @@ def test_the_child_never_outlives_its_parent_and_rths_recover_keeps_the_results(
     proc.communicate(timeout=60)
     assert wait_gone(child[0])  # the kernel told the child, which stopped at its next step and left
     state = np.load(folder / "state.part.npy")
-    assert state[1] == 4 and state[2] == signal.SIGUSR2  # drivers.STOPPED by stop.PARENT_DIED_SIGNAL
+    assert state[1] == drivers.STOPPED and state[2] == signal.SIGUSR2  # stopped by stop.PARENT_DIED_SIGNAL
     assert json.loads((folder / "run.json").read_text())["status"] == "running"
     again = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(REPO / "scenarios" / "default.yaml"),
                             "--out", str(folder), "--quiet"], capture_output=True, text=True, cwd=REPO)
@@ -270,7 +271,7 @@ def test_criteria_that_cannot_be_computed_say_why_and_the_results_stay(tmp_path,
     def crash(*args, **kwargs):
         raise IndexError("index 3 is out of bounds")
     monkeypatch.setattr(j_criteria, "evaluate", crash)
-    scenario = load_scenario(REPO / "scenarios" / "default.yaml", ["stop_time=0.05"])
+    scenario = load_scenario(REPO / "scenarios" / "default.yaml", ["stop_time=0.0625"])
     record, criteria = run_scenario(scenario, tmp_path / "run")
     assert criteria is None and record["status"] == "complete"
     saved = json.loads((tmp_path / "run" / "run.json").read_text())
