@@ -56,7 +56,7 @@ def test_a_paced_run_gives_the_same_results_as_an_unpaced_one(tmp_path):
 
 
 def test_losing_real_time_stops_the_run_cleanly(tmp_path):
-    out, record = rths(tmp_path, "--realtime", "--set", "stop_time=0.009765625", "--set", "tau=2e-6", "--max-misses", "5")
+    out, record = rths(tmp_path, "--realtime", "--set", "stop_time=0.01", "--set", "tau=2e-6", "--max-misses", "5")
     assert out.returncode == 1 and "Traceback" not in out.stderr
     assert "real time lost: 5 consecutive deadlines missed" in out.stderr
     # the pacing sets the stop flag after the 5th late step: the loop stops at the next communication point
@@ -66,7 +66,7 @@ def test_losing_real_time_stops_the_run_cleanly(tmp_path):
 
 
 def test_a_step_later_than_max_lateness_stops_the_run(tmp_path):
-    out, record = rths(tmp_path, "--realtime", "--set", "stop_time=0.009765625", "--set", "tau=2e-6",
+    out, record = rths(tmp_path, "--realtime", "--set", "stop_time=0.01", "--set", "tau=2e-6",
                        "--max-lateness", "1e-9", "--in-process")
     assert out.returncode == 1 and "more than --max-lateness 1e-09 s" in out.stderr
     assert record["completed_points"] == 1 and record["timings"]["realtime"]["missed"] == 1
