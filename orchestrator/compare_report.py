@@ -15,19 +15,14 @@ NOT_COMPARED = {"status", "valid", "reason"}
 
 def output_problems(outputs: dict[str, str | None]) -> list[str]:
     """One line per output file (--junit, --markdown, --plot) that cannot be written, checked before anything is."""
-    import os
+    from .cliargs import output_file
+    from .errors import ScenarioError
     problems = []
     for flag, name in outputs.items():
-        path = Path(name) if name else None
-        if path is None:
-            continue
-        parent = path.parent if str(path.parent) else Path(".")
-        if path.is_dir():
-            problems.append(f"{flag} {name}: is a folder, expected a file name")
-        elif not parent.is_dir():
-            problems.append(f"{flag} {name}: the folder {parent} does not exist")
-        elif not os.access(parent, os.W_OK):
-            problems.append(f"{flag} {name}: the folder {parent} is not writable")
+        try:
+            output_file(name, flag)
+        except ScenarioError as e:
+            problems += e.problems
     return problems
 
 

@@ -500,8 +500,8 @@ CASES = [  # id, builder (tmp folder -> argv), exit code, the phrase the message
     ("usage_fmus_command_typo", lambda tmp: ["fmus", "biuld"], 2, "(did you mean 'build'?)"),
     ("usage_driver_typo", lambda tmp: scenario()(tmp) + ["--driver", "numb"], 2, "(did you mean 'numba'?)"),
     ("usage_no_scenario", lambda tmp: ["run"], 2, "the following arguments are required: scenario"),
-    ("run_max_misses_zero", lambda tmp: scenario()(tmp) + ["--max-misses", "0"], 2,
-     "--max-misses: expected a positive integer"),
+    ("run_max_misses_zero", lambda tmp: scenario()(tmp) + ["--realtime", "--max-misses", "0"], 2,
+     "--max-misses 0: must be at least 1"),
     # comparisons
     ("compare_tol_nan", compare("--tol", "J2=nan"), 2, "--tol 'J2=nan'"),
     ("compare_tol_negative", compare("--tol", "all=-1"), 2, "--tol 'all=-1'"),

@@ -17,11 +17,7 @@ from conftest import REPO
 
 # Pages other branches write in parallel; links to them are allowed while they are absent.
 # Remove this list once they are all merged.
-PENDING_FROM_OTHER_BRANCHES = {
-    "docs/installation.md", "docs/data.md", "docs/reference/scenario.md", "docs/extending.md", "docs/any-fmu.md",
-    "docs/realtime.md", "docs/reliability.md", "docs/performance.md", "docs/results.md", "docs/ci-integration.md",
-    "docs/own-plant.md",
-}
+PENDING_FROM_OTHER_BRANCHES: set[str] = set()  # every page has landed
 SKIP_DIRS = {"build", "runs", "node_modules", "__pycache__"}
 FENCE = re.compile(r"^(```|~~~).*?^\1[^\n]*$", re.S | re.M)
 LINK = re.compile(r"(?<!\!)\[[^\]]*\]\(\s*<?([^)\s>]+)>?(?:\s+\"[^\"]*\")?\s*\)|!\[[^\]]*\]\(\s*([^)\s]+)\s*\)")
