@@ -4,7 +4,7 @@
     python benchmarks/monitor_overhead.py [--pairs 3] [--stop-time 41.18]
 
 The run always serves the monitor, so the only difference between A and B is a client being fed 30 frames a
-second (and the browser rendering them on this machine). Writes build/benchmarks/monitor_overhead.json:
+second (and the browser rendering them on this machine). Writes benchmarks/results/monitor_overhead.json:
 per run the missed deadlines and lateness p50/p99/max, and per mode the medians.
 """
 

@@ -12,7 +12,7 @@ its default stop rule, in four modes side by side, interleaved (one run of each 
 For each run: whether it completed, what stopped it, the misses (overall, in the first second, the longest
 run of consecutive misses), lateness and compute time (p50, p99, p99.9, max), what the process was granted,
 page faults and context switches in the paced section, the CPU time the pacing used. Per mode: how many runs
-completed and the worst of each figure. Printed and written to build/benchmarks/realtime_jitter.json. The
+completed and the worst of each figure. Printed and written to benchmarks/results/realtime_jitter.json. The
 machine must be quiet for figures worth quoting (each run takes the record's 41 s).
 """
 
@@ -58,7 +58,8 @@ def one_run(mode: str, folder: Path, sets: list[str], port: int | None) -> dict:
     if mode == "rig_bridge":
         import yaml
         excitation = yaml.safe_load(SCENARIO.read_text())["benchmark"]["excitation"]
-        excitation["file"] = str((SCENARIO.parent / excitation["file"]).resolve())  # extends does not resolve it
+        if isinstance(excitation, dict) and "file" in excitation:  # extends does not resolve a record's file
+            excitation["file"] = str((SCENARIO.parent / excitation["file"]).resolve())
         scenario = folder.with_suffix(".yaml")
         scenario.write_text(json.dumps({"extends": str(SCENARIO),
                                         "benchmark": {"command_coupling": "u_held", "excitation": excitation},

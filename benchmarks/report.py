@@ -110,13 +110,34 @@ def monte_carlo(m) -> list[str]:
 
 def realtime_jitter(r) -> list[str]:
     out = ["## Real-time jitter", ""]
-    if r is None:
+    if r is None or "modes" not in r:
         return out + not_measured("realtime_jitter.py")
-    out += ["`python benchmarks/realtime_jitter.py`: a whole El Centro run paced at 4096 Hz (`rths run --realtime`).", ""]
-    rows = [[name.replace("_us", ""), number(r[name].get("p50")), number(r[name].get("p99")), number(r[name].get("max"))]
-            for name in ("compute_us", "lateness_us") if name in r]
-    out += table(["per step, µs", "p50", "p99", "max"], rows)
-    return out + ["", f"{r.get('missed', 0):,} of {r.get('steps', 0):,} deadlines missed.", ""]
+    runs = r["modes"][next(iter(r["modes"]))]["runs"]
+    length = f"{r['stop_time']} s of El Centro" if r.get("stop_time") else "whole El Centro runs (168,674 steps)"
+    out += [f"`python benchmarks/realtime_jitter.py`: {length} paced at 4096 Hz with `rths run --realtime` and its "
+            f"default stop rule, {runs} per mode, interleaved; per mode the worst of its runs.", ""]
+    rows = [[mode, f"{m['completed']} of {m['runs']}", m["missed_first_second_max"], m["missed_max"],
+             m["longest_miss_run_max"], number(m["lateness_p99_us_max"]), number(m["lateness_p99.9_us_max"]),
+             number(m["lateness_max_us_max"]), number(m["compute_p99.9_us_max"])] for mode, m in r["modes"].items()]
+    out += table(["mode", "completed", "misses in the first second", "misses", "longest run of misses",
+                  "lateness p99 (µs)", "p99.9 (µs)", "max (µs)", "compute p99.9 (µs)"], rows)
+    stopped = sorted({f"{x['mode']}: {x['reason']}" for x in r["runs"] if not x["completed"]})
+    return out + [""] + [f"- stopped: {line}" for line in stopped] + ([""] if stopped else [])
+
+
+def monitor_overhead(m) -> list[str]:
+    out = ["## The live monitor's cost to a real-time run", ""]
+    if m is None:
+        return out + not_measured("monitor_overhead.py")
+    out += [f"`python benchmarks/monitor_overhead.py --pairs {m['pairs']}`: {m['stop_time_s']} s of El Centro paced "
+            "with `rths run --realtime --monitor`, interleaved, without a page open and with a headless Chromium "
+            "showing the live page on the same machine; medians of the runs.", ""]
+    keys = [("missed", "missed deadlines", 0), ("lateness_p50_us", "lateness p50 (µs)", 2),
+            ("lateness_p99_us", "lateness p99 (µs)", 2), ("lateness_max_us", "lateness max (µs)", 1),
+            ("compute_p50_us", "compute p50 (µs)", 2), ("compute_p99_us", "compute p99 (µs)", 2)]
+    rows = [[label] + [number(m["median"][mode][key], digits) for mode in ("no client", "headless client")]
+            for key, label, digits in keys]
+    return out + table(["per run", "no client", "headless client"], rows) + [""]
 
 
 def render(folder: Path = FOLDER) -> str:
@@ -128,6 +149,7 @@ def render(folder: Path = FOLDER) -> str:
     lines += long_run(load(folder, "long_run"))
     lines += monte_carlo(load(folder, "monte_carlo_throughput"))
     lines += realtime_jitter(load(folder, "realtime_jitter"))
+    lines += monitor_overhead(load(folder, "monitor_overhead"))
     return "\n".join(lines).rstrip() + "\n"
 
 

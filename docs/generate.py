@@ -72,7 +72,7 @@ def scenario_markdown() -> str | None:
         from orchestrator.schema import reference_markdown
     except ImportError:
         return None
-    return HEADER.format(source="orchestrator.schema.reference_markdown()") + reference_markdown()
+    return reference_markdown()  # it says itself where it comes from and how to regenerate it
 
 
 def generated() -> dict[Path, str]:

@@ -150,5 +150,5 @@ def test_outputs_that_cannot_be_written_are_bad_input_and_nothing_is_written(tmp
     assert out.returncode == 2 and out.stdout == "" and "Traceback" not in out.stderr
     assert out.stderr.splitlines() == [f"rths: --junit {tmp_path / 'missing' / 'j.xml'}: the folder "
                                        f"{tmp_path / 'missing'} does not exist",
-                                       f"rths: --markdown {tmp_path}: is a folder, expected a file name"]
+                                       f"rths: --markdown {tmp_path}: is a folder, not a file"]
     assert not (tmp_path / "ok.png").exists()

@@ -66,7 +66,7 @@ def test_a_failing_fmu_stops_the_run_cleanly_and_keeps_the_results(tmp_path):
 def test_bad_scenarios_give_one_line_per_problem(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("tau: -1\nfmuss: {}\nbenchmark: {case: 9}\n")
-    with pytest.raises(ScenarioError, match=r"benchmark.case: 9 is not one of \[1, 2, 3, 4\]"):
+    with pytest.raises(ScenarioError, match=r"benchmark.case: expected 1 or 2 or 3 or 4, got 9"):
         load_scenario(bad)
     bad.write_text("tau: -1\nfmus: {x: {model: plnat}}\nfmuss: 1\n")
     with pytest.raises(ScenarioError, match="did you mean 'fmus'") as e:
