@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import difflib
 
+# the command line's exit codes (signals stopping a run: 128 + the signal, see stop.EXIT_CODES)
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_OUTSIDE_TOLERANCE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+
 class ScenarioError(ValueError):
     """Bad input; ``problems`` holds one line per problem."""
 

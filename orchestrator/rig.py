@@ -10,6 +10,9 @@ Protocol (UDP, one datagram each way per communication step, little-endian, mode
 
 Sequence 0 starts a run: the emulator (re)initialises its plant. A command with another sequence than the
 expected one is not answered (the bridge then reports the lost packet when its timeout expires).
+
+The plant of the next run is instantiated ahead, while no run is going (at start, and whenever commands have
+stopped for IDLE seconds), so that the first steps of a real-time run are answered as fast as the others.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ from pathlib import Path
 MAGIC = 0x53485452
 COMMAND = struct.Struct("<IIIddd")
 REPLY = struct.Struct("<IIdddd")
+IDLE = 0.5  # s without a command: the run is over, prepare the next one
 
 
 class Emulator:
@@ -32,13 +36,26 @@ class Emulator:
         self.fmu = None
         self.expected = 0
         self.runs = 0
+        self.kind = 1  # the command the last run sent (the adjusted command u, the bridge's default)
+        self.ready = self._instance(self.kind, 0.0)
+
+    def _instance(self, kind: int, t: float):
+        """(kind, t, a plant instantiated for a run of that command kind starting at t)."""
+        from .fmu import instantiate, read_fmu
+        fmu = read_fmu("rig", self.plant_path)
+        instantiate(fmu, dict(self.parameters, command_input=kind), t, None)
+        return kind, t, fmu
 
     def _start(self, kind: int, t: float) -> None:
-        from .fmu import free, instantiate, read_fmu
+        from .fmu import free
         if self.fmu is not None:
             free(self.fmu)
-        self.fmu = read_fmu("rig", self.plant_path)
-        instantiate(self.fmu, dict(self.parameters, command_input=kind), t, None)
+        ready, self.ready = self.ready, None
+        if ready is not None and ready[:2] != (kind, t):
+            free(ready[2])
+            ready = None
+        self.fmu = (ready or self._instance(kind, t))[2]
+        self.kind = kind
         variables = self.fmu.variables
         self.command_vr = [variables["y_gc"].valueReference, variables["u"].valueReference][kind]
         self.out_vr = [variables[n].valueReference for n in ("x_m", "F_m", "x", "f_a")]
@@ -48,8 +65,14 @@ class Emulator:
     def serve(self, steps: int | None = None) -> None:
         """Answer commands (forever, or for ``steps`` of them)."""
         served = 0
+        self.sock.settimeout(IDLE)
         while steps is None or served < steps:
-            data, peer = self.sock.recvfrom(64)
+            try:
+                data, peer = self.sock.recvfrom(64)
+            except socket.timeout:  # between runs: the next run's plant, ready before its first command
+                if self.ready is None:
+                    self.ready = self._instance(self.kind, 0.0)
+                continue
             if len(data) != COMMAND.size:
                 continue
             magic, sequence, kind, t, h, command = COMMAND.unpack(data)
@@ -69,6 +92,7 @@ class Emulator:
 
     def close(self) -> None:
         from .fmu import free
-        if self.fmu is not None:
-            free(self.fmu)
+        for fmu in (self.fmu, self.ready[2] if self.ready else None):
+            if fmu is not None:
+                free(fmu)
         self.sock.close()

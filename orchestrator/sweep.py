@@ -21,13 +21,11 @@ from __future__ import annotations
 import copy
 import csv
 import itertools
-import json
 import os
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 
 from .benchmark.criteria import NAMES
-from .benchmark.expand import KEYS as BENCHMARK_KEYS
 from .sweep_folders import coordinates_text, finished_criteria, run_id, write_index
 from .errors import ScenarioError
 from .scenario import resolve

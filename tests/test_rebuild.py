@@ -9,7 +9,7 @@ import pytest
 
 from fmus.build import builtin_names
 from fmus.model import find_model
-from fmus.reference import experiment_path, read_reference, run_experiment
+from orchestrator.reference_results import experiment_path, read_reference, run_experiment
 
 
 @pytest.mark.parametrize("name", builtin_names())

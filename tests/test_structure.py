@@ -12,7 +12,6 @@ MAX_FILE_LINES = 350
 MAX_FUNCTION_LINES = 80
 EXEMPT_FUNCTIONS = {("orchestrator.drivers", "_loop")}  # the compiled loop kernel: one numba function
 PACKAGES = ("orchestrator", "fmus")
-REFACTORING = "being refactored by the loader work"
 
 
 def modules(root=REPO):
@@ -132,21 +131,17 @@ def test_the_cycle_finder_finds_a_cycle(tmp_path):
     assert import_cycles(graph=package_graph(tmp_path)) == [["fmus", "orchestrator"]]
 
 
-@pytest.mark.xfail(reason=REFACTORING, strict=False)
 def test_no_file_in_orchestrator_is_over_350_lines():
     assert long_files() == {}
 
 
-@pytest.mark.xfail(reason=REFACTORING, strict=False)
 def test_no_function_is_over_80_lines():
     assert long_functions() == {}
 
 
-@pytest.mark.xfail(reason=REFACTORING, strict=False)
 def test_no_import_cycle():
     assert import_cycles() == []
 
 
-@pytest.mark.xfail(reason=REFACTORING, strict=False)
 def test_fmus_and_orchestrator_do_not_import_each_other():
     assert import_cycles(graph=package_graph()) == []

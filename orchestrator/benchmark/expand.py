@@ -129,6 +129,26 @@ def _tune(spec: dict, controller: str, controller_entry: dict, base_dir: Path | 
     return command_filter, {"tuning": dict(command_filter, **parameters)}
 
 
+def _perturbation_seed(plant) -> int | None:
+    """benchmark.plant: None for the nominal plant, else the seed of the perturbed plant's draw."""
+    if plant == "nominal":
+        return None
+    if isinstance(plant, dict) and set(plant) == {"perturbation_seed"} and isinstance(plant["perturbation_seed"], int):
+        return plant["perturbation_seed"]
+    if isinstance(plant, int) and not isinstance(plant, bool):
+        return plant
+    raise BenchmarkError("benchmark.plant: expected 'nominal', a perturbation seed N or {perturbation_seed: N}")
+
+
+def _evaluation(controller: str) -> dict:
+    """J1-J9 of the three floors against the reference structure, for each experimental displacement."""
+    return {"criteria": True,
+            "designated": ["numerical_substructure.x[1]", "numerical_substructure.x[2]", "numerical_substructure.x[3]"],
+            "reference": ["reference.x[1]", "reference.x[2]", "reference.x[3]"],
+            "experimental": {"estimated": None if controller == "pi_p" else "controller.x_hat", "measured": "plant.x_m",
+                             "true": "plant.x"}}
+
+
 def expand(spec: dict, tau: float = TAU, base_dir: Path | None = None) -> dict:  # base_dir: the scenario's folder (tune)
     unknown = set(spec) - KEYS
     if unknown:
@@ -137,15 +157,7 @@ def expand(spec: dict, tau: float = TAU, base_dir: Path | None = None) -> dict: 
     case = _choice(spec, "case", BUILDING_CASES, 4)
     controller = _choice(spec, "controller", CONTROLLERS, "adaptive_smc")
     configuration = CONFIGURATIONS[_choice(spec, "configuration", CONFIGURATIONS, "paper")]
-    plant = spec.get("plant", "nominal")
-    if plant == "nominal":
-        seed = None
-    elif isinstance(plant, dict) and set(plant) == {"perturbation_seed"} and isinstance(plant["perturbation_seed"], int):
-        seed = plant["perturbation_seed"]
-    elif isinstance(plant, int) and not isinstance(plant, bool):
-        seed = plant
-    else:
-        raise BenchmarkError("benchmark.plant: expected 'nominal', a perturbation seed N or {perturbation_seed: N}")
+    seed = _perturbation_seed(spec.get("plant", "nominal"))
     command = _choice(spec, "command_coupling", COMMAND_COUPLINGS, "y_gc_held" if controller == "pi_p" else "u")
     if controller == "pi_p" and command != "y_gc_held":
         raise BenchmarkError("benchmark.command_coupling: pi_p drives the actuator through its D/A: y_gc_held only")
@@ -211,13 +223,7 @@ def expand(spec: dict, tau: float = TAU, base_dir: Path | None = None) -> dict: 
         "log": {"signals": log, "optional": optional, "monitor": MONITOR},
         # the benchmark's behaviour: the plant clips the actuator force and the run goes on; clips are counted
         "interlocks": [{"signal": "plant.f_a", "limit": 8900.0, "action": "warn", "optional": True}],
-        "evaluation": {
-            "criteria": True,
-            "designated": ["numerical_substructure.x[1]", "numerical_substructure.x[2]", "numerical_substructure.x[3]"],
-            "reference": ["reference.x[1]", "reference.x[2]", "reference.x[3]"],
-            "experimental": {"estimated": None if controller == "pi_p" else "controller.x_hat", "measured": "plant.x_m",
-                             "true": "plant.x"},
-        },
+        "evaluation": _evaluation(controller),
         "provenance": {"benchmark": dict(spec), "perturbation": drawn if seed is not None else "nominal",
                        "reference": dict(structure, structure=spec.get("structure", "damaged_with_damper")), **tuning},
     }

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .model import Model
+from fmus.model import Model
 
 EVERY = 16  # 256 rows per simulated second: small files, every dynamic still visible
 
@@ -27,9 +27,9 @@ def reference_path(model: Model) -> Path:
 def run_experiment(model: Model, fmu: Path | None = None) -> dict[str, np.ndarray]:
     """time and every Real output of the model, sampled every EVERY steps of the experiment (with the
     built-in FMU, or the given .fmu file in its place)."""
-    from orchestrator.master import run
-    from orchestrator.runner import load_scenario
-    from orchestrator.scenario import read_yaml
+    from .master import run
+    from .runner import load_scenario
+    from .yamlio import read_yaml
     data = read_yaml(experiment_path(model))
     outputs = [v.name for v in model.variables if v.causality == "output" and v.type == "Real"]
     data["log"] = {"signals": [f"{model.name}.{name}" for name in outputs]}
