@@ -234,7 +234,7 @@ def measure_loops(seconds: float, repeat: int, lib) -> tuple[int, dict[str, list
     """Seconds of every row, ``repeat`` interleaved repetitions of each (every row in every repetition)."""
     s = system(seconds)
     drivers._compile_numba()
-    time_driver(system(0.01), "numba")  # load the compiled loop from the cache outside the measurement
+    time_driver(system(0.0625), "numba")  # load the compiled loop from the cache outside the measurement
     jacobi = system(seconds, excitation=False, hold=True)
     ns_step = system(seconds, excitation=False, hold=True, h_max=round(s.tau * 1e9) * 1e-9)
     timers = {"fmu_only": lambda: time_driver(s, "fmu_only", lib), "c": lambda: time_driver(s, "c", lib),

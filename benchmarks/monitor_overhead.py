@@ -1,7 +1,7 @@
 """Does watching a run cost it real time? A/B, interleaved: whole El Centro runs in real time
 (rths run --realtime --monitor) with no page open (A) and with a headless Chromium showing the live page (B).
 
-    python benchmarks/monitor_overhead.py [--pairs 3] [--stop-time 41.18]
+    python benchmarks/monitor_overhead.py [--pairs 3] [--stop-time SECONDS]
 
 The run always serves the monitor, so the only difference between A and B is a client being fed 30 frames a
 second (and the browser rendering them on this machine). Writes benchmarks/results/monitor_overhead.json:
@@ -26,7 +26,8 @@ from report import save  # noqa: E402
 def one_run(stop_time: float, with_client: bool, workdir: Path) -> dict:
     out = workdir / ("B" if with_client else "A")
     proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run",
-                             str(REPO / "scenarios" / "elcentro_case4_damaged.yaml"), "--set", f"stop_time={stop_time}",
+                             str(REPO / "scenarios" / "elcentro_case4_damaged.yaml"),
+                             *(["--set", f"stop_time={stop_time}"] if stop_time else []),
                              "--realtime", "--max-misses", "100000000", "--no-plots", "--monitor", "--port", "0",
                              "--out", str(out)], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     driver = None
@@ -47,7 +48,7 @@ def one_run(stop_time: float, with_client: bool, workdir: Path) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--pairs", type=int, default=3)
-    ap.add_argument("--stop-time", type=float, default=41.18)
+    ap.add_argument("--stop-time", type=float, help="shorter runs (a multiple of tau); default: the whole record")
     args = ap.parse_args()
     runs = []
     with tempfile.TemporaryDirectory() as tmp:
@@ -59,7 +60,7 @@ def main() -> None:
     for label, client in (("no client", False), ("headless client", True)):
         mine = [r for r in runs if r["client"] == client]
         modes[label] = {k: statistics.median(r[k] for r in mine) for k in mine[0] if k != "client"}
-    save("monitor_overhead", {"stop_time_s": args.stop_time, "pairs": args.pairs, "runs": runs, "median": modes})
+    save("monitor_overhead", {"stop_time_s": args.stop_time or "the whole record (41.18 s)", "pairs": args.pairs, "runs": runs, "median": modes})
 
 
 if __name__ == "__main__":

@@ -67,7 +67,8 @@ def master_overhead(m) -> list[str]:
     rows = [[label, number(us[key]), number(overhead.get(key)) if key in overhead else "–"]
             for key, label in LOOP_ROWS if key in us]
     out += table(["loop", "µs per coupled step", "of which the master's own work"], rows) + [""]
-    out += [f"- {name}: {value:.3g}" for name, value in m["ratios"].items()]
+    out += [f"- {name}: {value:.3g}" if isinstance(value, float) else
+            f"- {name}: " + ", ".join(f"{k} {v:.3g}" for k, v in value.items()) for name, value in m["ratios"].items()]
     out += [f"- {name}: not measured ({why})" for name, why in m.get("unavailable", {}).items()] + [""]
     fresh = m.get("elcentro_fresh_process")
     if fresh:
@@ -129,7 +130,7 @@ def monitor_overhead(m) -> list[str]:
     out = ["## The live monitor's cost to a real-time run", ""]
     if m is None:
         return out + not_measured("monitor_overhead.py")
-    out += [f"`python benchmarks/monitor_overhead.py --pairs {m['pairs']}`: {m['stop_time_s']} s of El Centro paced "
+    out += [f"`python benchmarks/monitor_overhead.py --pairs {m['pairs']}`: El Centro ({m['stop_time_s']}) paced "
             "with `rths run --realtime --monitor`, interleaved, without a page open and with a headless Chromium "
             "showing the live page on the same machine; medians of the runs.", ""]
     keys = [("missed", "missed deadlines", 0), ("lateness_p50_us", "lateness p50 (µs)", 2),
