@@ -52,8 +52,9 @@ CONTROLLER_LOG = {  # what is stored of each controller (criteria signals are ad
     "pi_p": ["y_p", "y_gc", "error"],
 }
 MONITOR = {  # the live monitor's strip charts (rths run --monitor); signals an FMU lacks are left out
-    "interface displacement (m)": ["numerical_substructure.x_d", "plant.x_m", "controller.x_hat"],
-    "tracking error x_m - x_d (m)": ["plant.x_m - numerical_substructure.x_d"],
+    # x_d is the numerical substructure's first floor, x[1], which the criteria log anyway
+    "interface displacement: x_d = x[1], x_m, x_hat (m)": ["numerical_substructure.x[1]", "plant.x_m", "controller.x_hat"],
+    "tracking error x_m - x_d (m)": ["plant.x_m - numerical_substructure.x[1]"],
     "measured force F_m (N)": ["plant.F_m"],
     "actuator command y_gc (m)": ["controller.y_gc"],
     "estimate alpha_hat1 (1/s^2)": ["controller.alpha_hat1"],
