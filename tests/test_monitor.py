@@ -4,7 +4,6 @@ Chromium, the Stop button through the run's stop path, a stalled client that onl
 from __future__ import annotations
 
 import json
-import shutil
 import socket
 import subprocess
 import sys
@@ -112,7 +111,6 @@ def test_live_page_shows_data_and_stop_ends_the_run_cleanly(tmp_path):
         driver.quit()
         if proc.poll() is None:
             proc.kill()
-    shutil.copy(tmp_path / "monitor.png", REPO / "build" / "monitor-test.png") if (REPO / "build").is_dir() else None
     assert code == 130
     run = json.loads((out / "run.json").read_text())
     assert run["status"] == "incomplete"
