@@ -141,6 +141,7 @@ def instantiate(fmu: LoadedFMU, parameters: dict, start_time: float, stop_time: 
     unzipped = extract(str(fmu.path))
     slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
                       instanceName=fmu.name)
+    fmu.messages.clear()  # a wiring's FMUs may run again (the loader's, reused): this run's messages only
     _MESSAGES[fmu.name] = fmu.messages
     try:
         slave.instantiate(callbacks=_CALLBACKS, loggingOn=logging_on)

@@ -21,13 +21,14 @@ from .realtime import loop_cpu
 
 
 def run_isolated(system, driver: str, progress, realtime, folder, block: np.ndarray, big: bool,
-                 on_log=None) -> RunResult:
+                 on_log=None, wiring=None) -> RunResult:
     """master.run in a forked child; big: the log is the memory-mapped ``folder / recover.LOG_FILE``;
     on_log(log): called with the shared log before the child starts (e.g. a monitor reading it)."""
     import multiprocessing as mp
 
     from .master import Wiring, load_fmus
-    shape = ((system.n_points - 1) // system.log_every + 1, len(Wiring(system, load_fmus(system)).fmu_log()))
+    wiring = wiring or Wiring(system, load_fmus(system))
+    shape = ((system.n_points - 1) // system.log_every + 1, len(wiring.fmu_log()))
     log = np.lib.format.open_memmap(folder / recover.LOG_FILE, mode="w+", dtype=np.float64, shape=shape) if big \
         else recover.shared_array(shape)
     outcome, control = block[:recover.OUTCOME_SLOTS], block[recover.OUTCOME_SLOTS:]
@@ -42,7 +43,7 @@ def run_isolated(system, driver: str, progress, realtime, folder, block: np.ndar
             signal.signal(s, signal.SIG_IGN)
         with stop.signals_stop(control):  # before and during the loop: a stop lands at the next step
             stop.die_with_parent(parent)
-            result = run(system, driver=driver, realtime=realtime, log_buffer=log, outcome=outcome,
+            result = run(system, driver=driver, realtime=realtime, log_buffer=log, outcome=outcome, wiring=wiring,
                          control=control)
         result.signals, result.time = {}, None  # the parent reads the shared log
         if os.getppid() != parent:  # the parent is gone: what was computed goes to the folder, for rths recover
@@ -79,7 +80,7 @@ def run_isolated(system, driver: str, progress, realtime, folder, block: np.ndar
     receive()
     if payload is not None:
         result = pickle.loads(payload)
-        rebuilt = recover.rebuild_result(system, log, result.completed_points, result.reason)
+        rebuilt = recover.rebuild_result(system, log, result.completed_points, result.reason, wiring)
         result.time, result.signals = rebuilt.time, rebuilt.signals
         return result
     completed = int(outcome[0])
@@ -87,4 +88,4 @@ def run_isolated(system, driver: str, progress, realtime, folder, block: np.ndar
              else f"exit code {process.exitcode}")
     return recover.rebuild_result(system, log, completed, f"the FMU process died ({cause}) after t = "
                                   f"{completed * system.tau:.6f} s (step {completed}); the results up to that "
-                                  f"step are kept")
+                                  f"step are kept", wiring)

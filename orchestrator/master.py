@@ -154,7 +154,8 @@ def loop_arrays(system: System, wiring: Wiring, fmus: dict[str, LoadedFMU], log:
 
 def run(system: System, driver: str = "numba", progress=None, realtime: dict | None = None,
         log_file: Path | None = None, outcome: np.ndarray | None = None,
-        control: np.ndarray | None = None, log_buffer: np.ndarray | None = None) -> RunResult:
+        control: np.ndarray | None = None, log_buffer: np.ndarray | None = None,
+        wiring: Wiring | None = None) -> RunResult:
     """Run a system to its end or to the first failure; what was computed is always returned.
 
     realtime: options of ``realtime.Pacing`` (max_misses, max_lateness, cpu, priority): paced to the clock.
@@ -163,11 +164,12 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
     outcome: four int64 the loop keeps current at every step (points done, what stopped it, FMU, value
     reference), e.g. in memory shared with a watching process.
     control: the stop path's control block (``stop.py``), e.g. shared; signals set its flag during the loop.
-    log_buffer: the log (rows x FMU signals logged) in the caller's memory, e.g. shared; signals are views."""
+    log_buffer: the log (rows x FMU signals logged) in the caller's memory, e.g. shared; signals are views.
+    wiring: the system's wiring as the loader built and checked it (``Scenario.wiring``); built here if None."""
     timings: dict[str, float] = {}
     t_start = _time.perf_counter()
-    fmus = load_fmus(system)
-    wiring = Wiring(system, fmus)
+    wiring = wiring or Wiring(system, load_fmus(system))
+    fmus = wiring.fmus
     trips = np.zeros((len(system.interlocks), 3))  # count, first point, value there
     warnings = np.zeros(len(fmus), dtype=np.int64)
     ended_by = None

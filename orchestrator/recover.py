@@ -85,11 +85,11 @@ def leftover(folder: Path) -> str | None:
     return None
 
 
-def rebuild_result(system, log: np.ndarray | None, completed: int, reason: str):
+def rebuild_result(system, log: np.ndarray | None, completed: int, reason: str, wiring=None):
     """The run's result from its memory-mapped log: the rows of the communication points that completed (each
     is logged before its step), and the logged excitations (known up front)."""
     from .master import RunResult, Wiring, load_fmus
-    wiring = Wiring(system, load_fmus(system))
+    wiring = wiring or Wiring(system, load_fmus(system))
     log = np.zeros((0, len(wiring.fmu_log()))) if log is None else log  # the loop never started
     rows = min(len(log), (completed + system.log_every - 1) // system.log_every)
     columns = wiring.typed_columns(log, rows, copy=False)

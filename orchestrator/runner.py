@@ -77,12 +77,13 @@ def run_scenario(scenario: Scenario, out: Path | None = None, driver: str = "num
             try:
                 on_log = monitor.attach if monitor else None
                 if isolate:
-                    result = run_isolated(system, driver, progress, realtime, folder, block, big, on_log)
+                    result = run_isolated(system, driver, progress, realtime, folder, block, big, on_log, scenario.wiring)
                 else:
                     log = _watched_log(scenario) if monitor else None
                     if monitor:
                         monitor.attach(log)
                     result = run(system, driver=driver, progress=progress, realtime=realtime, outcome=outcome,
+                                 wiring=scenario.wiring,
                                  control=control, log_file=folder / recover.LOG_FILE if big else None, log_buffer=log)
             except (WiringError, FMUError) as e:
                 results.discard(folder, created)  # input that cannot run: nothing written
@@ -168,7 +169,7 @@ def recover_run(folder: Path) -> dict:
     import numpy as np
     block = np.array(np.load(folder / recover.STATE_FILE, mmap_mode="r"))
     reason = recover.reason_from_state(block, scenario.system.tau)
-    result = recover.rebuild_result(scenario.system, np.load(folder / recover.LOG_FILE, mmap_mode="r"),
-                                    int(block[0]), f"{reason}; the results up to there were recovered by rths recover")
+    result = recover.rebuild_result(scenario.system, np.load(folder / recover.LOG_FILE, mmap_mode="r"), int(block[0]),
+                                    f"{reason}; the results up to there were recovered by rths recover", scenario.wiring)
     result.stopped_by = stop.cause_name(int(block[2])) if block[1] == drivers.STOPPED else "killed"
     return _write(folder, scenario, result, None, fmus_information(scenario))
