@@ -18,6 +18,15 @@ REPO = Path(__file__).resolve().parents[1]
 DATA = PACKAGE_DATA
 
 
+def load_script(relative: str):
+    """A script of the repository that is not a package module (benchmarks/report.py, docs/generate.py)."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location(Path(relative).stem, REPO / relative)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 @pytest.fixture(scope="session")
 def built():
     """name -> path of every built-in FMU (built once per session, rebuilt only when stale)."""

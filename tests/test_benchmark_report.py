@@ -1,16 +1,12 @@
 """The performance tables in docs/performance.md are what benchmarks/report.py makes of the committed JSON the
 benchmarks wrote (benchmarks/results/): the prose cannot drift from the measurement."""
 
-import importlib.util
 
-from conftest import REPO
+from conftest import load_script
 
 
 def report_module():
-    spec = importlib.util.spec_from_file_location("benchmark_report", REPO / "benchmarks" / "report.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("benchmarks/report.py")
 
 
 def test_performance_doc_is_generated_from_the_committed_json():

@@ -3,7 +3,6 @@ README stays short, and every scenario snippet in the docs loads and runs."""
 
 from __future__ import annotations
 
-import importlib.util
 import re
 import shutil
 import subprocess
@@ -13,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REPO
+from conftest import REPO, load_script
 
 # Pages other branches write in parallel; links to them are allowed while they are absent.
 # Remove this list once they are all merged.
@@ -110,10 +109,7 @@ def test_the_index_links_every_page_of_the_docs():
 
 
 def _generator():
-    spec = importlib.util.spec_from_file_location("docs_generate", REPO / "docs" / "generate.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("docs/generate.py")
 
 
 def test_the_generated_references_are_up_to_date():
