@@ -11,7 +11,8 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
-from fmpy import extract, read_model_description
+from . import extracted
+from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2CallbackAllocateMemoryTYPE, \
     fmi2CallbackFreeMemoryTYPE
 
@@ -34,6 +35,7 @@ class LoadedFMU:
     slave: FMU2Slave | None = None
     messages: list[str] = field(default_factory=list)
     variables: dict = field(default_factory=dict)  # FMI name -> fmpy ScalarVariable
+    unzipped: Path | None = None   # the extracted archive while instantiated (``extracted.py``)
 
     @property
     def guid(self) -> str:
@@ -128,24 +130,27 @@ def read_fmu(name: str, path: Path) -> LoadedFMU:
     except Exception as exc:
         raise FMUError(f"FMU '{name}': {path} is not a readable FMU ({exc})") from None
     fmu = LoadedFMU(name=name, path=Path(path), description=description)
+    extracted.root()  # made here, before a run forks: every forked run then extracts into (and reuses) it
     fmu.variables = {v.name: v for v in description.modelVariables}
     return fmu
 
 
 def instantiate(fmu: LoadedFMU, parameters: dict, start_time: float, stop_time: float | None,
                 logging_on: bool = False, tolerance: float | None = None, initialise: bool = True) -> None:
-    """Extract, instantiate, set up the experiment (the tolerance given, else the DefaultExperiment's), set
-    parameters and start values, enter initialisation mode and, unless ``initialise`` is False (the master
-    then sets the connected inputs' t = 0 values and calls ``exit_initialisation``), leave it."""
+    """Instantiate (from the archive extracted once per file version), set up the experiment (the tolerance
+    given, else the DefaultExperiment's), set parameters and start values, enter initialisation mode and,
+    unless ``initialise`` is False (the master then sets the connected inputs' t = 0 values and calls
+    ``exit_initialisation``), leave it."""
     md = fmu.description
-    unzipped = extract(str(fmu.path))
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
-                      instanceName=fmu.name)
+    fmu.unzipped = extracted.take(fmu.path)
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=str(fmu.unzipped),
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName=fmu.name)
     fmu.messages.clear()  # a wiring's FMUs may run again (the loader's, reused): this run's messages only
     _MESSAGES[fmu.name] = fmu.messages
     try:
         slave.instantiate(callbacks=_CALLBACKS, loggingOn=logging_on)
     except Exception as exc:
+        extracted.release(fmu.unzipped)
         raise FMUError(f"FMU '{fmu.name}' could not be instantiated: {fmu.last_error()} ({exc})") from None
     fmu.slave = slave
     try:
@@ -220,3 +225,5 @@ def free(fmu: LoadedFMU) -> None:
         except Exception:
             pass
         fmu.slave = None
+    extracted.release(fmu.unzipped)
+    fmu.unzipped = None

@@ -579,3 +579,38 @@ def test_connection_and_step_options_that_cannot_work_are_refused(tmp_path, step
     code, _, _ = rths(tmp_path, data)
     err = capsys.readouterr().err
     assert code == 2 and expected in err and not (tmp_path / "out").exists()
+
+
+def test_two_runs_of_one_scenario_extract_the_fmu_once(tmp_path, stepper, monkeypatch):
+    """Each run forks a child that instantiates the FMU; the archive is unzipped by the first only. Counted by
+    a line per extraction in a file (a forked child's calls are not seen by a counter in this process)."""
+    from orchestrator import extracted
+    fmu = tmp_path / "copy.fmu"  # a file version no other test has extracted
+    shutil.copy(stepper, fmu)
+    calls = tmp_path / "extractions.txt"
+
+    def counted(filename, unzipdir=None):
+        with open(calls, "a") as f:
+            f.write(f"{filename}\n")
+        return fmpy.extract(filename, unzipdir)
+
+    monkeypatch.setattr(extracted, "extract", counted)
+    data = scenario({"s": {"fmu": str(fmu), "parameters": {"mode": 1, "enable": True}}},
+                    [{"from": "u", "to": "s.u"}], ["s.y"], excitations=NOISE)
+    tables = []
+    for run_dir in ("first", "second"):
+        (tmp_path / run_dir).mkdir()
+        code, _, table = rths(tmp_path / run_dir, data)
+        assert code == 0
+        tables.append(table)
+    assert calls.read_text().splitlines() == [str(fmu)]
+    pd.testing.assert_frame_equal(tables[0], tables[1])
+
+
+def test_the_extracted_folders_are_removed_when_the_process_exits(tmp_path, stepper):
+    script = ("from orchestrator import extracted; from orchestrator.fmu import read_fmu, instantiate, free\n"
+              f"fmu = read_fmu('s', {str(stepper)!r}); instantiate(fmu, {{}}, 0.0, 1.0); free(fmu)\n"
+              "print(extracted.root()); assert any(extracted.root().iterdir())\n")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
+    root = Path(done.stdout.strip().splitlines()[-1])
+    assert root.name.startswith("rths-fmus-") and not root.exists()
