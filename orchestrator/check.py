@@ -14,9 +14,14 @@ import zipfile
 from functools import lru_cache
 from pathlib import Path
 
-from .errors import suggest
+import fmpy
 
-PLATFORM_DIRS = {"linux64": "so", "darwin64": "dylib", "win64": "dll"}
+from .errors import suggest
+from .fmi3 import is_fmi3, unsupported
+
+# binary file extension per platform folder (FMI 2.0 names, FMI 3.0 platform tuples)
+EXTENSIONS = {"linux64": "so", "darwin64": "dylib", "win64": "dll", "x86_64-linux": "so", "aarch64-linux": "so",
+              "x86_64-darwin": "dylib", "aarch64-darwin": "dylib", "x86_64-windows": "dll"}
 
 
 def describe(path: Path):
@@ -55,13 +60,15 @@ def _describe(file: str, stamp: int):
         first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         return None, (f"{path}: unreadable modelDescription.xml ({first})",), frozenset()
     problems = []
-    if md.fmiVersion != "2.0":
-        problems.append(f"{path}: FMI {md.fmiVersion}, but the master runs FMI 2.0 co-simulation FMUs")
+    if md.fmiVersion != "2.0" and not is_fmi3(md):
+        problems.append(f"{path}: FMI {md.fmiVersion}, but the master runs FMI 2.0 and 3.0 co-simulation FMUs")
     elif md.coSimulation is None:
-        problems.append(f"{path}: supports Model Exchange only; the master needs Co-Simulation")
+        others = " and ".join(k for k, i in (("Model Exchange", md.modelExchange),
+                                             ("Scheduled Execution", getattr(md, "scheduledExecution", None))) if i)
+        problems.append(f"{path}: supports {others or 'no interface'} only; the master needs Co-Simulation")
     else:
-        platform = fmi_platform()
-        binary = f"binaries/{platform}/{md.coSimulation.modelIdentifier}.{PLATFORM_DIRS.get(platform, 'so')}"
+        platform = fmpy.platform_tuple if is_fmi3(md) else fmi_platform()
+        binary = f"binaries/{platform}/{md.coSimulation.modelIdentifier}.{EXTENSIONS.get(platform, 'so')}"
         if binary not in names:
             have = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
             problems.append(f"{path}: no binary for this platform ({binary} missing; has: {', '.join(have) or 'none'})")
@@ -113,7 +120,9 @@ def check_fmu(name: str, path: Path, parameters: dict, uses: dict[str, set], tau
         elif wrong:
             problems.append(f"FMU '{name}': '{var}' is a{'n' if v.causality[0] in 'aeiou' else ''} {v.causality}; "
                             f"the scenario uses it as an {wrong[0]}")
-        elif v.type not in CONNECTABLE:
+        elif is_fmi3(md) and unsupported(v):
+            problems.append(f"FMU '{name}': '{var}' is {unsupported(v)}")
+        elif not is_fmi3(md) and v.type not in CONNECTABLE:
             problems.append(f"FMU '{name}': '{var}' is {v.type}; only {', '.join(CONNECTABLE)} variables are "
                             f"connected, logged and watched")
     for var, value in parameters.items():
@@ -139,26 +148,35 @@ def check_fmu(name: str, path: Path, parameters: dict, uses: dict[str, set], tau
 
 CONNECTABLE = ("Real", "Integer", "Boolean", "Enumeration")
 INT32 = (-2 ** 31, 2 ** 31 - 1)
+# the range of every integer type (an Enumeration, FMI 2.0 or 3.0: 32 bits)
+INTEGERS = {"Integer": INT32, "Enumeration": INT32, "Int32": INT32, "Int8": (-2 ** 7, 2 ** 7 - 1),
+            "UInt8": (0, 2 ** 8 - 1), "Int16": (-2 ** 15, 2 ** 15 - 1), "UInt16": (0, 2 ** 16 - 1),
+            "UInt32": (0, 2 ** 32 - 1), "Int64": (-2 ** 63, 2 ** 63 - 1), "UInt64": (0, 2 ** 64 - 1)}
+REALS = ("Real", "Float64", "Float32")
 
 
 def value_problems(v, value) -> list[str]:
     """What is wrong with setting an FMU variable (fmpy ScalarVariable) to a scenario value: its declared type,
-    finite, within the declared min and max (fmi2Integer: 32 bits)."""
+    finite, within the declared min and max and the range of its integer type."""
     number = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if getattr(v, "dimensions", None) or v.type in ("Binary", "Clock"):
+        return [f"is {'an array' if v.dimensions else v.type}; the master sets scalar Float, Int, Boolean, "
+                f"String and Enumeration parameters only"]
     if v.type == "Boolean":
         return [] if isinstance(value, bool) else [f"is Boolean; got {value!r} (use true or false)"]
     if v.type == "String":
         return [] if isinstance(value, str) else [f"is String; got {value!r} (quote it)"]
-    if v.type in ("Integer", "Enumeration") and not (number and float(value).is_integer()):
+    if v.type in INTEGERS and not (number and float(value).is_integer()):
         return [f"is {v.type}; got {value!r} (an integer)"]
-    if v.type == "Real" and not number:
-        return [f"is Real; got {value!r} (a number)"]
+    if v.type in REALS and not number:
+        return [f"is {v.type}; got {value!r} (a number)"]
     if not math.isfinite(value):
         return [f"is {value!r}; it must be finite"]
     low, high = _limit(v, "min"), _limit(v, "max")
-    if v.type != "Real":
-        low, high = max(low, INT32[0]) if low is not None else INT32[0], min(high, INT32[1]) if high is not None \
-            else INT32[1]
+    if v.type in INTEGERS:
+        lowest, highest = INTEGERS[v.type]
+        low, high = max(low, lowest) if low is not None else lowest, min(high, highest) if high is not None \
+            else highest
     if (low is not None and value < low) or (high is not None and value > high):
         return [f"= {value!r} is outside its declared range [{'-inf' if low is None else f'{low:g}'}, "
                 f"{'inf' if high is None else f'{high:g}'}]"]
@@ -174,6 +192,14 @@ def _limit(v, which: str) -> float | None:
         return None if x is None else float(x)
     except (TypeError, ValueError):
         return None
+
+
+def _shape(v) -> str:
+    """An FMI 3.0 array's dimensions, e.g. [3] or [n] (a dimension given by another variable)."""
+    if not getattr(v, "dimensions", None):
+        return ""
+    return "[" + ",".join(str(d.start) if d.start is not None else getattr(d.variable, "name", "?")
+                          for d in v.dimensions) + "]"
 
 
 def unit_of(path: Path, var: str) -> str | None:
@@ -229,7 +255,7 @@ def info(path: Path, brief: bool = False) -> tuple[list[str], list[str]]:
     lines = [f"{md.modelName}  (FMI {md.fmiVersion} co-simulation, {md.generationTool or 'unknown tool'})",
              f"  GUID {md.guid}",
              f"  variable step: {bool(cs.canHandleVariableCommunicationStepSize)}, interpolates inputs: "
-             f"{bool(cs.canInterpolateInputs)}, output derivatives up to order {cs.maxOutputDerivativeOrder or 0}, "
+             f"{'no (FMI 3.0 has no input derivatives)' if is_fmi3(md) else bool(cs.canInterpolateInputs)}, output derivatives up to order {cs.maxOutputDerivativeOrder or 0}, "
              f"state get/set: {bool(cs.canGetAndSetFMUstate)}"]
     if de is not None:
         lines.append("  default experiment: " + ", ".join(f"{k} {getattr(de, k)}" for k in
@@ -237,7 +263,7 @@ def info(path: Path, brief: bool = False) -> tuple[list[str], list[str]]:
                                                           if getattr(de, k) is not None))
     shown = [v for v in md.modelVariables if not brief or v.causality in ("input", "output")]
     rows = [("name", "causality", "variability", "type", "unit", "start", "description")]
-    rows += [(v.name, v.causality, v.variability, v.type, unit_of(path, v.name) or "",
+    rows += [(v.name, v.causality, v.variability, v.type + _shape(v), unit_of(path, v.name) or "",
               "" if v.start is None else str(v.start), v.description or "") for v in shown]
     widths = [max(len(r[c]) for r in rows) for c in range(len(rows[0]) - 1)]
     lines += [""] + ["  ".join(cell.ljust(w) for cell, w in zip(r, widths)) + "  " + r[-1] for r in rows]

@@ -1,6 +1,7 @@
-"""Loading any FMI 2.0 co-simulation FMU with fmpy: extract, instantiate, set parameters, initialise.
+"""Loading any FMI 2.0 or 3.0 co-simulation FMU with fmpy: instantiate, set parameters, initialise.
 
-Only the per-step calls go through the compiled loop (``drivers.py``); everything else uses fmpy.
+Only the per-step calls go through the compiled loop (``drivers.py``); everything else uses fmpy. An FMI 3.0
+FMU is called through the adapter of ``fmi3.py``, behind the same FMI 2.0 functions.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
-from . import extracted
+from . import extracted, fmi3
 from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2CallbackAllocateMemoryTYPE, \
     fmi2CallbackFreeMemoryTYPE
@@ -32,10 +33,16 @@ class LoadedFMU:
     name: str                      # instance name in the scenario
     path: Path
     description: object            # fmpy ModelDescription
-    slave: FMU2Slave | None = None
+    slave: FMU2Slave | fmi3.FMU3Slave | None = None
     messages: list[str] = field(default_factory=list)
     variables: dict = field(default_factory=dict)  # FMI name -> fmpy ScalarVariable
     unzipped: Path | None = None   # the extracted archive while instantiated (``extracted.py``)
+    adapter: fmi3.Adapter | None = None  # FMI 3.0: the loop's component (``fmi3.py``)
+    logger_key: int = 0                  # FMI 3.0: the instance environment its messages are routed by
+
+    @property
+    def is_fmi3(self) -> bool:
+        return fmi3.is_fmi3(self.description)
 
     @property
     def guid(self) -> str:
@@ -56,7 +63,8 @@ class LoadedFMU:
 
     @property
     def can_interpolate_inputs(self) -> bool:
-        return bool(self.description.coSimulation.canInterpolateInputs)
+        """FMI 3.0 co-simulation has no input derivatives (fmi3SetInputDerivatives does not exist)."""
+        return not self.is_fmi3 and bool(self.description.coSimulation.canInterpolateInputs)
 
     def feedthrough(self) -> dict[str, set[str]]:
         """output name -> names of the inputs it depends on directly (all inputs where undeclared)."""
@@ -70,12 +78,14 @@ class LoadedFMU:
         return result
 
     def function_addresses(self) -> list[int]:
+        if self.is_fmi3:
+            return fmi3.function_addresses(STEP_FUNCTIONS)
         dll = self.slave.dll
         return [ctypes.cast(getattr(dll, f), ctypes.c_void_p).value for f in STEP_FUNCTIONS]
 
     @property
     def component(self) -> int:
-        return int(self.slave.component)
+        return ctypes.addressof(self.adapter) if self.is_fmi3 else int(self.slave.component)
 
     def last_error(self) -> str:
         return self.messages[-1] if self.messages else "no message from the FMU"
@@ -138,27 +148,35 @@ def read_fmu(name: str, path: Path) -> LoadedFMU:
 def instantiate(fmu: LoadedFMU, parameters: dict, start_time: float, stop_time: float | None,
                 logging_on: bool = False, tolerance: float | None = None, initialise: bool = True) -> None:
     """Instantiate (from the archive extracted once per file version), set up the experiment (the tolerance
-    given, else the DefaultExperiment's), set parameters and start values, enter initialisation mode and,
-    unless ``initialise`` is False (the master then sets the connected inputs' t = 0 values and calls
-    ``exit_initialisation``), leave it."""
+    given, else the DefaultExperiment's; FMI 3.0: at fmi3EnterInitializationMode), set parameters and start
+    values, enter initialisation mode and, unless ``initialise`` is False (the master then sets the connected
+    inputs' t = 0 values and calls ``exit_initialisation``), leave it."""
     md = fmu.description
-    fmu.unzipped = extracted.take(fmu.path)
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=str(fmu.unzipped),
-                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName=fmu.name)
     fmu.messages.clear()  # a wiring's FMUs may run again (the loader's, reused): this run's messages only
-    _MESSAGES[fmu.name] = fmu.messages
+    fmu.unzipped = extracted.take(fmu.path)
     try:
-        slave.instantiate(callbacks=_CALLBACKS, loggingOn=logging_on)
+        if fmu.is_fmi3:
+            fmu.slave, fmu.adapter, fmu.logger_key = fmi3.instantiate(fmu.name, md, fmu.unzipped, fmu.messages,
+                                                                      logging_on)
+        else:
+            _MESSAGES[fmu.name] = fmu.messages
+            slave = FMU2Slave(guid=md.guid, unzipDirectory=str(fmu.unzipped),
+                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=fmu.name)
+            slave.instantiate(callbacks=_CALLBACKS, loggingOn=logging_on)
+            fmu.slave = slave
     except Exception as exc:
         extracted.release(fmu.unzipped)
         raise FMUError(f"FMU '{fmu.name}' could not be instantiated: {fmu.last_error()} ({exc})") from None
-    fmu.slave = slave
+    if tolerance is None and md.defaultExperiment is not None and md.defaultExperiment.tolerance:
+        tolerance = float(md.defaultExperiment.tolerance)
     try:
-        if tolerance is None and md.defaultExperiment is not None and md.defaultExperiment.tolerance:
-            tolerance = float(md.defaultExperiment.tolerance)
-        slave.setupExperiment(tolerance=tolerance, startTime=start_time, stopTime=stop_time)
-        set_values(fmu, parameters)
-        slave.enterInitializationMode()
+        if fmu.is_fmi3:  # parameters in the Instantiated state, the experiment with initialisation mode
+            set_values(fmu, parameters)
+            fmu.slave.enterInitializationMode(tolerance=tolerance, startTime=start_time, stopTime=stop_time)
+        else:
+            fmu.slave.setupExperiment(tolerance=tolerance, startTime=start_time, stopTime=stop_time)
+            set_values(fmu, parameters)
+            fmu.slave.enterInitializationMode()
     except Exception as exc:
         free(fmu)
         if isinstance(exc, FMUError):
@@ -176,40 +194,39 @@ def exit_initialisation(fmu: LoadedFMU) -> None:
         raise FMUError(f"FMU '{fmu.name}' failed to initialise: {fmu.last_error()}") from None
 
 
+def _accessor(fmu: LoadedFMU, var, operation: str):
+    """fmpy's get or set method for the variable's type (Enumeration: the Integer functions in FMI 2.0)."""
+    if fmu.is_fmi3:
+        return fmi3.accessor(fmu.slave, var, operation)
+    return getattr(fmu.slave, operation + ("Integer" if var.type == "Enumeration" else var.type))
+
+
 def get_value(fmu: LoadedFMU, var) -> float:
     """One variable of any connectable type, as a float (initialisation; the loop has its own readers)."""
-    vr = [var.valueReference]
-    if var.type == "Real":
-        return fmu.slave.getReal(vr)[0]
-    if var.type == "Boolean":
-        return float(bool(fmu.slave.getBoolean(vr)[0]))
-    return float(fmu.slave.getInteger(vr)[0])
+    value = _accessor(fmu, var, "get")([var.valueReference])[0]
+    return float(bool(value)) if var.type == "Boolean" else float(value)
 
 
 def set_value(fmu: LoadedFMU, var, value: float) -> None:
     """Set one variable of any connectable type from a float, as the loop does (Integer: nearest, clipped to
     32 bits; Boolean: non-zero is true)."""
-    vr = [var.valueReference]
-    if var.type == "Real":
-        fmu.slave.setReal(vr, [value])
+    if var.type in ("Real", "Float64"):
+        converted = value
     elif var.type == "Boolean":
-        fmu.slave.setBoolean(vr, [value != 0])
+        converted = value != 0
     else:
-        fmu.slave.setInteger(vr, [int(round(min(max(value, -2 ** 31), 2 ** 31 - 1)))])
+        converted = int(round(min(max(value, -2 ** 31), 2 ** 31 - 1)))
+    _accessor(fmu, var, "set")([var.valueReference], [converted])
 
 
 def set_values(fmu: LoadedFMU, values: dict) -> None:
+    """Parameters and start values, each by its declared type (checked before: ``check.value_problems``)."""
     for name, value in values.items():
         var = fmu.variable(name)
+        convert = bool if var.type == "Boolean" else str if var.type == "String" else \
+            float if var.type in ("Real", "Float64", "Float32") else int
         try:
-            if var.type == "Real":
-                fmu.slave.setReal([var.valueReference], [float(value)])
-            elif var.type in ("Integer", "Enumeration"):
-                fmu.slave.setInteger([var.valueReference], [int(value)])
-            elif var.type == "Boolean":
-                fmu.slave.setBoolean([var.valueReference], [bool(value)])
-            else:
-                fmu.slave.setString([var.valueReference], [str(value)])
+            _accessor(fmu, var, "set")([var.valueReference], [convert(value)])
         except Exception:
             raise FMUError(f"FMU '{fmu.name}': cannot set {name} = {value!r}: {fmu.last_error()}") from None
 
@@ -225,5 +242,7 @@ def free(fmu: LoadedFMU) -> None:
         except Exception:
             pass
         fmu.slave = None
+    fmi3.forget(fmu.logger_key)
+    fmu.adapter = None
     extracted.release(fmu.unzipped)
     fmu.unzipped = None

@@ -8,13 +8,15 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
-from . import drivers, units
+from . import drivers, fmi3, units
 from .fmu import FMUError, LoadedFMU
 
 COUPLINGS = drivers.COUPLINGS
 # FMI 2.0 types the loop moves; Enumeration values travel through the Integer functions
 TYPES = {"Real": drivers.REAL, "Integer": drivers.INTEGER, "Enumeration": drivers.INTEGER,
          "Boolean": drivers.BOOLEAN}
+# FMI 3.0 types the loop moves, through the adapter's FMI 2.0 functions (``fmi3.py``)
+TYPES3 = {"Float64": drivers.REAL, "Int32": drivers.INTEGER, "Boolean": drivers.BOOLEAN}
 DTYPES = {drivers.REAL: np.float64, drivers.INTEGER: np.int32, drivers.BOOLEAN: np.bool_}
 BREAK_HINT = ("break it with 'delay: true' on one of these connections or 'coupling_scheme: jacobi' for "
               "every connection, or solve it at each point with 'algebraic_loops: {iterations: N, tolerance: x}'")
@@ -111,10 +113,16 @@ class Wiring:
         if causality and v.causality != causality:
             raise WiringError(f"'{ref}' is a{'n' if v.causality[0] in 'aeiou' else ''} {v.causality}, "
                               f"a connection needs an {causality} there")
-        if v.type not in TYPES:
+        if self.fmus[name].is_fmi3 and fmi3.unsupported(v):
+            raise WiringError(f"{what}: '{ref}' is {fmi3.unsupported(v)}")
+        if not self.fmus[name].is_fmi3 and v.type not in TYPES:
             raise WiringError(f"{what}: '{ref}' is {v.type}; only Real, Integer, Boolean and Enumeration "
                               f"variables are {'logged' if what == 'log' else 'connected'}")
         return name, v
+
+    def _type(self, name: str, v) -> int:
+        """The loop's type of an FMU's variable (REAL, INTEGER, BOOLEAN)."""
+        return (TYPES3 if self.fmus[name].is_fmi3 else TYPES)[v.type]
 
     def _resolve(self, c) -> dict:
         where = f"{c.source} -> {c.target}"
@@ -125,9 +133,9 @@ class Wiring:
         else:
             src_fmu, src = self._variable(c.source, "output", "connection")
             kind, order, src_type = drivers.FMU_OUTPUT, min(self.fmus[src_fmu].max_output_derivative_order, 2), \
-                TYPES[src.type]
+                self._type(src_fmu, src)
             best = "exact" if order > 0 else "extrapolate"
-        dst_type = TYPES[dst.type]
+        dst_type = self._type(dst_fmu, dst)
         if c.delay and kind == drivers.EXCITATION:
             raise WiringError(f"{where}: delay: an excitation is known at every point; delay FMU outputs only")
         delay = bool(c.delay or (self.system.coupling_scheme == "jacobi" and kind == drivers.FMU_OUTPUT))
@@ -148,6 +156,9 @@ class Wiring:
         coupling = c.coupling or (best if dst_interpolates and not discrete and not delay else "hold")
         if coupling not in COUPLINGS:
             raise WiringError(f"coupling '{coupling}' of {where} is not one of {list(COUPLINGS)}")
+        if coupling != "hold" and self.fmus[dst_fmu].is_fmi3:
+            raise WiringError(f"{c.target}: FMU '{dst_fmu}' is FMI 3.0, whose co-simulation has no input "
+                              f"derivatives; use coupling: hold")
         if coupling != "hold" and not dst_interpolates:
             raise WiringError(f"{c.target}: FMU '{dst_fmu}' cannot interpolate inputs (canInterpolateInputs is "
                               f"false); use coupling: hold")
@@ -248,7 +259,7 @@ class Wiring:
         for ref in refs:
             try:
                 name, v = self._variable(ref, None, what)
-                table[ref] = (self.index[name], v.valueReference, TYPES[v.type])
+                table[ref] = (self.index[name], v.valueReference, self._type(name, v))
             except (WiringError, FMUError) as e:
                 problems.append(str(e))
         return table

@@ -386,7 +386,7 @@ def test_fmus_info_lists_every_variable_with_names_whole(tmp_path, stepper, caps
     ("text", "not an FMU (not a zip archive)"),
     ("empty_zip", "not an FMU (no modelDescription.xml in the archive)"),
     ("broken_xml", "unreadable modelDescription.xml"),
-    ("fmi3", "FMI 3.0, but the master runs FMI 2.0 co-simulation FMUs"),
+    ("fmi3", "supports Model Exchange only; the master needs Co-Simulation"),
 ])
 def test_fmus_info_refuses_a_broken_or_unsupported_fmu_in_one_line(tmp_path, stepper, capsys, case, expected):
     path = tmp_path / f"{case}.fmu"
@@ -398,7 +398,7 @@ def test_fmus_info_refuses_a_broken_or_unsupported_fmu_in_one_line(tmp_path, ste
         rezip(stepper, path, {"modelDescription.xml": b"<fmiModelDescription fmiVersion='2.0'"})
     else:
         rezip(stepper, path, {"modelDescription.xml": b'<?xml version="1.0"?><fmiModelDescription fmiVersion="3.0" '
-                              b'modelName="m" instantiationToken="{x}"><CoSimulation modelIdentifier="m"/>'
+                              b'modelName="m" instantiationToken="{x}"><ModelExchange modelIdentifier="m"/>'
                               b'<ModelVariables/><ModelStructure/></fmiModelDescription>'})
     assert main(["fmus", "info", str(path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()

@@ -1,0 +1,302 @@
+"""FMI 3.0 co-simulation FMUs from the same scenario syntax: a foreign-style C model written against the FMI 3.0
+headers (tests/data/foreign/stepper3.c, no rths runtime) run by `rths run` and checked against independent
+oracles: fmpy.simulate_fmu alone, hand-written loops over fmpy's FMU3Slave and FMU2Slave coupled. Measure:
+max |error| over the run / the signal's range <= 1e-12."""
+
+import ctypes
+import shutil
+import subprocess
+import zipfile
+from pathlib import Path
+
+import fmpy
+import numpy as np
+import pytest
+from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
+from test_any_fmu import (FOREIGN, NOISE, STOP, TAU, excitation_values, lag, relative_error, rezip,  # noqa: F401
+                          rths, scenario, stepper)
+
+from orchestrator.cli import main
+from orchestrator.fmu import STEP_FUNCTIONS, free, instantiate, read_fmu
+
+HEADERS = Path(fmpy.__file__).parent / "c-code"
+INPUTS = {"mode": 0, "enable": True}  # the discrete inputs not connected: given as start values
+PARAMETERS = {"mode": 1, "enable": True, "gain": 2.0, "shift": 3, "label": "crane"}  # Int32, Boolean, Float64,
+# UInt8, String
+
+
+@pytest.fixture(scope="module")
+def stepper3(tmp_path_factory) -> Path:
+    """stepper3.c compiled against fmpy's copy of the FMI 3.0 headers and zipped with stepper3.xml."""
+    if shutil.which("cc") is None:
+        pytest.skip("no C compiler")
+    root = tmp_path_factory.mktemp("stepper3")
+    binary = root / "binaries" / fmpy.platform_tuple / "stepper3.so"
+    binary.parent.mkdir(parents=True)
+    subprocess.run(["cc", "-O2", "-shared", "-fPIC", f"-I{HEADERS}", "-o", str(binary),
+                    str(FOREIGN / "stepper3.c"), "-lm"], check=True)
+    fmu = root.parent / "stepper3.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.write(FOREIGN / "stepper3.xml", "modelDescription.xml")
+        z.write(binary, binary.relative_to(root).as_posix())
+    return fmu
+
+
+def excitation_input(tmp_path, data):
+    u = excitation_values(tmp_path, data)
+    return u, np.array(list(zip(np.arange(len(u)) * TAU, u)), dtype=[("time", float), ("u", float)])
+
+
+class Slave3:
+    """fmpy's FMU3Slave set up as the master does: parameters, initialisation mode with start and stop."""
+
+    def __init__(self, path, parameters: dict, name="oracle"):
+        md = fmpy.read_model_description(str(path))
+        self.v = {v.name: v for v in md.modelVariables}
+        self.s = FMU3Slave(guid=md.guid, unzipDirectory=fmpy.extract(str(path)),
+                           modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        self.s.instantiate()
+        for key, value in parameters.items():
+            self.set(key, value)
+        self.s.enterInitializationMode(startTime=0.0, stopTime=STOP)
+
+    def set(self, name, value):
+        getattr(self.s, "set" + self.v[name].type)([self.v[name].valueReference], [value])
+
+    def get(self, name):
+        return getattr(self.s, "get" + self.v[name].type)([self.v[name].valueReference])[0]
+
+
+@pytest.mark.parametrize("driver", ["numba", "python"])
+def test_fmi3_alone_equals_fmpy(tmp_path, stepper3, driver):
+    """Float64 in and out driven by an excitation, Int32 and Boolean outputs logged, a parameter of each type."""
+    data = scenario({"s": {"fmu": str(stepper3), "parameters": PARAMETERS}}, [{"from": "u", "to": "s.u"}],
+                    ["s.y", "s.count", "s.rising", "s.bad", "s.label_length"], excitations=NOISE)
+    code, record, table = rths(tmp_path, data, "--driver", driver)
+    assert code == 0 and record["status"] == "complete", record.get("reason")
+    u, signal = excitation_input(tmp_path, data)
+    oracle = fmpy.simulate_fmu(str(stepper3), stop_time=STOP, step_size=TAU, output_interval=TAU, input=signal,
+                               start_values=PARAMETERS, output=["y", "count", "bad", "label_length"])
+    for name in ("y", "count", "bad"):
+        assert relative_error(table[f"s.{name}"], oracle[name]) <= 1e-12, name
+    assert (table["s.label_length"] == len("crane")).all() and (oracle["label_length"] == len("crane")).all()
+    # rising = u > x is direct feedthrough: fmpy records before it sets a point's input, so the oracle is a
+    # loop over FMU3Slave that reads it after the input of the point is set, as the master does
+    s = Slave3(stepper3, PARAMETERS)
+    s.set("u", u[0])
+    s.s.exitInitializationMode()
+    rising = np.zeros(len(u), dtype=bool)
+    for k in range(len(u)):
+        s.set("u", u[k])
+        rising[k] = s.get("rising")
+        if k < len(u) - 1:
+            s.s.doStep(k * TAU, TAU)
+    np.testing.assert_array_equal(table["s.rising"].to_numpy(), rising)
+    assert rising.any() and not rising.all()
+
+
+def test_int32_and_boolean_connected_between_fmi3_and_fmi2(tmp_path, stepper3, stepper):
+    """An FMI 2.0 Integer output into an FMI 3.0 Int32 input, an FMI 3.0 Boolean output into an FMI 2.0 Boolean
+    input, against a loop over FMU2Slave and FMU3Slave in the master's order (rising after its input u)."""
+    fmus = {"a": {"fmu": str(stepper), "parameters": {"mode": 0}}, "b": {"fmu": str(stepper3), "parameters": {"enable": True}}}
+    connections = [{"from": "u", "to": "a.u"}, {"from": "u", "to": "b.u"}, {"from": "a.count", "to": "b.mode"},
+                   {"from": "b.rising", "to": "a.enable"}]
+    data = scenario(fmus, connections, ["a.y", "b.y", "b.rising", "b.count"], excitations=NOISE)
+    code, record, table = rths(tmp_path, data)
+    assert code == 0, record.get("reason")
+    u, _ = excitation_input(tmp_path, data)
+    md2 = fmpy.read_model_description(str(stepper))
+    v2 = {v.name: v.valueReference for v in md2.modelVariables}
+    a = FMU2Slave(guid=md2.guid, unzipDirectory=fmpy.extract(str(stepper)), modelIdentifier="stepper",
+                  instanceName="a")
+    a.instantiate()
+    a.setupExperiment(startTime=0.0, stopTime=STOP)
+    a.setInteger([v2["mode"]], [0])
+    a.enterInitializationMode()
+    b = Slave3(stepper3, {"enable": True})
+    oracle = np.zeros((len(u), 3))
+
+    def exchange(k):
+        a.setReal([v2["u"]], [u[k]])
+        b.set("u", u[k])
+        b.set("mode", a.getInteger([v2["count"]])[0])
+        a.setBoolean([v2["enable"]], [b.get("rising")])
+
+    exchange(0)
+    a.exitInitializationMode()
+    b.s.exitInitializationMode()
+    for k in range(len(u)):
+        exchange(k)  # at t = 0 again after initialisation mode, as the master does
+        oracle[k] = a.getReal([v2["y"]])[0], b.get("y"), b.get("rising")
+        if k < len(u) - 1:
+            a.doStep(k * TAU, TAU)
+            b.s.doStep(k * TAU, TAU)
+    for j, name in enumerate(("a.y", "b.y", "b.rising")):
+        assert relative_error(table[name], oracle[:, j]) <= 1e-12, name
+    assert table["b.rising"].any() and not table["b.rising"].all()
+    assert record["coupling"][2]["from"] == "a.count" and "types" not in record["coupling"][2]
+
+
+def test_feedback_pair_fmi3_fmi2_with_delay_equals_a_jacobi_loop(tmp_path, stepper3, lag, capsys):
+    """Both outputs depend on their inputs without declaring it: delay: true on one connection breaks the loop;
+    the oracle reads the delayed source before any input of the point is set."""
+    lag_parameters = {"T": 0.05, "d": 0.5, "bias": 1.0, "x0": 0.3}
+    s3_parameters = {"gain": -0.5, "feed": 0.3, **INPUTS}
+    fmus = {"g": {"fmu": str(lag), "parameters": lag_parameters}, "s": {"fmu": str(stepper3),
+                                                                        "parameters": s3_parameters}}
+    loop = [{"from": "g.y", "to": "s.u"}, {"from": "s.y", "to": "g.u"}]
+    code, _, _ = rths(tmp_path, scenario(fmus, loop, ["g.y"]))
+    err = capsys.readouterr().err
+    assert code == 2 and "algebraic loop through direct feedthrough: g.y -> s.u, s.y -> g.u" in err, err
+    loop[0]["delay"] = True
+    code, record, table = rths(tmp_path, scenario(fmus, loop, ["g.y", "s.y"]))
+    assert code == 0, record.get("reason")
+    md = fmpy.read_model_description(str(lag))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    g = FMU2Slave(guid=md.guid, unzipDirectory=fmpy.extract(str(lag)), modelIdentifier=md.coSimulation.modelIdentifier,
+                  instanceName="g")
+    g.instantiate()
+    g.setupExperiment(tolerance=float(md.defaultExperiment.tolerance), startTime=0.0, stopTime=STOP)
+    for name, value in lag_parameters.items():
+        g.setReal([vr[name]], [value])
+    g.enterInitializationMode()
+    s = Slave3(stepper3, s3_parameters)
+    n = int(round(STOP / TAU)) + 1
+    oracle = np.zeros((n, 2))
+
+    def exchange():
+        held = g.getReal([vr["y"]])[0]  # the delayed source, before any input of the point is set
+        s.set("u", held)
+        g.setReal([vr["u"]], [s.get("y")])
+
+    exchange()
+    g.exitInitializationMode()
+    s.s.exitInitializationMode()
+    for k in range(n):
+        exchange()  # at t = 0 again after initialisation mode, as the master does
+        oracle[k] = g.getReal([vr["y"]])[0], s.get("y")
+        if k < n - 1:
+            g.doStep(k * TAU, TAU)
+            s.s.doStep(k * TAU, TAU)
+    assert relative_error(table["g.y"], oracle[:, 0]) <= 1e-12
+    assert relative_error(table["s.y"], oracle[:, 1]) <= 1e-12
+    assert np.ptp(oracle[:, 1]) > 0.1
+
+
+def test_terminate_simulation_ends_the_run_normally(tmp_path, stepper3):
+    end = 0.25
+    data = scenario({"s": {"fmu": str(stepper3), "parameters": {"stop_at": end, **INPUTS}}}, [{"from": "u", "to": "s.u"}],
+                    ["s.y", "s.count"], excitations=NOISE)
+    code, record, table = rths(tmp_path, data)
+    assert code == 0 and record["status"] == "complete"
+    assert "FMU 's' ended the simulation at t = 0.250000 s" in record["reason"]
+    _, signal = excitation_input(tmp_path, data)
+    oracle = fmpy.simulate_fmu(str(stepper3), stop_time=STOP, step_size=TAU, output_interval=TAU, input=signal,
+                               start_values={"stop_at": end}, output=["y", "count"])
+    # fmpy records the point after the step that asked to terminate (that step was not done: same values)
+    assert oracle["time"][-1] == pytest.approx(end + TAU) and oracle["count"][-1] == oracle["count"][-2]
+    oracle = oracle[:-1]
+    assert table["time"].iloc[-1] == pytest.approx(end) and len(table) == len(oracle)
+    assert relative_error(table["s.y"], oracle["y"]) <= 1e-12
+    np.testing.assert_array_equal(table["s.count"], oracle["count"])
+
+
+def test_nan_in_a_logged_fmi3_output_stops_the_run_naming_it(tmp_path, stepper3):
+    data = scenario({"s": {"fmu": str(stepper3), "parameters": {"nan_at": 0.125, **INPUTS}}}, [{"from": "u", "to": "s.u"}],
+                    ["s.y", "s.bad"], excitations=NOISE)
+    code, record, _ = rths(tmp_path, data)
+    assert code == 1 and record["status"] == "incomplete"
+    assert "FMU 's' output bad is not finite at t = 0.125000 s" in record["reason"]
+
+
+def without_co_simulation(stepper3, tmp_path) -> Path:
+    xml = (FOREIGN / "stepper3.xml").read_text().replace("<CoSimulation", "<ModelExchange") \
+        .replace(' canHandleVariableCommunicationStepSize="true" maxOutputDerivativeOrder="1"', "") \
+        .replace(' hasEventMode="false" providesIntermediateUpdate="false"', "")
+    return rezip(stepper3, tmp_path / "me.fmu", {"modelDescription.xml": xml.encode()})
+
+
+@pytest.mark.parametrize("case, expected", [
+    ({"log": ["s.vec"]}, "FMU 's': 'vec' is an array (FMI 3.0 arrays are not connected, logged or set)"),
+    ({"log": ["s.blob"]}, "FMU 's': 'blob' is Binary; the FMI 3.0 variables connected, logged and watched are "
+                          "Float64, Int32, Boolean"),
+    ({"coupling": "exact"}, "s.u: FMU 's' is FMI 3.0, whose co-simulation has no input derivatives; use "
+                            "coupling: hold"),
+    ({"coupling": "extrapolate"}, "s.u: FMU 's' is FMI 3.0, whose co-simulation has no input derivatives"),
+    ({"parameters": {"shift": 300}}, "FMU 's': parameter 'shift' = 300 is outside its declared range [0, 255]"),
+    ({"parameters": {"shift": 1.5}}, "FMU 's': parameter 'shift' is UInt8; got 1.5 (an integer)"),
+    ({"parameters": {"label": 3}}, "FMU 's': parameter 'label' is String; got 3 (quote it)"),
+    ({"model_exchange": True}, "supports Model Exchange only; the master needs Co-Simulation"),
+])
+def test_unsupported_fmi3_features_are_refused_in_one_line(tmp_path, stepper3, capsys, case, expected):
+    path = without_co_simulation(stepper3, tmp_path) if case.get("model_exchange") else stepper3
+    connection = {"from": "u", "to": "s.u", **({"coupling": case["coupling"]} if "coupling" in case else {})}
+    data = scenario({"s": {"fmu": str(path), "parameters": {**INPUTS, **case.get("parameters", {})}}}, [connection],
+                    ["s.y", *case.get("log", [])], excitations=NOISE)
+    code, _, _ = rths(tmp_path, data)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and not (tmp_path / "out").exists()
+    assert len(err) == 1 and expected in err[0], err
+
+
+def test_fmus_info_lists_fmi3_variables(stepper3, capsys):
+    assert main(["fmus", "info", str(stepper3)]) == 0
+    out = capsys.readouterr().out
+    assert "(FMI 3.0 co-simulation" in out and "interpolates inputs: no (FMI 3.0 has no input derivatives)" in out
+    md = fmpy.read_model_description(str(stepper3))
+    rows = {line.split()[0]: line.split() for line in out.splitlines()[4:] if line and not line.startswith(" ")}
+    for v in md.modelVariables:
+        assert rows[v.name][1:4] == [v.causality, v.variability, v.type + ("[3]" if v.dimensions else "")], v.name
+    assert main(["fmus", "info", str(without_co_simulation(stepper3, stepper3.parent))]) == 2
+
+
+def test_the_adapter_forwards_each_call_as_fmu3slave_makes_it(stepper3):
+    """The loop's FMI 2.0 calls through the adapter against fmpy's FMU3Slave on a second instance: Float64,
+    Int32, Boolean (65 values: more than one conversion chunk), output derivatives, the step and the
+    terminated flag."""
+    fmu = read_fmu("s", stepper3)
+    instantiate(fmu, {"gain": 2.0, "stop_at": 2 * TAU}, 0.0, STOP)
+    oracle = Slave3(stepper3, {"gain": 2.0, "stop_at": 2 * TAU})
+    oracle.s.exitInitializationMode()
+    functions = dict(zip(STEP_FUNCTIONS, fmu.function_addresses()))
+    c, P = fmu.component, ctypes.c_void_p
+
+    def call(name, restype_args, *args):
+        return ctypes.CFUNCTYPE(ctypes.c_int, P, *restype_args)(functions[name])(c, *args)
+
+    U, Y, MODE, RISING, ENABLE = (fmu.variable(n).valueReference for n in ("u", "y", "mode", "rising", "enable"))
+    vr, real, ints = ctypes.c_uint * 1, ctypes.c_double * 1, ctypes.c_int * 1
+    assert call("fmi2SetReal", (P, ctypes.c_size_t, P), vr(U), 1, real(0.75)) == 0
+    assert call("fmi2SetInteger", (P, ctypes.c_size_t, P), vr(MODE), 1, ints(-2)) == 0
+    many = (ctypes.c_uint * 65)(*[ENABLE] * 65)
+    assert call("fmi2SetBoolean", (P, ctypes.c_size_t, P), many, 65, (ctypes.c_int * 65)(*[7] * 65)) == 0
+    for name, value in (("u", 0.75), ("mode", -2), ("enable", True)):
+        oracle.set(name, value)
+    for k in range(3):
+        got_y, got_dy, got_rising = real(), real(), (ctypes.c_int * 65)()
+        assert call("fmi2GetReal", (P, ctypes.c_size_t, P), vr(Y), 1, got_y) == 0
+        assert call("fmi2GetRealOutputDerivatives", (P, ctypes.c_size_t, P, P), vr(Y), 1, ints(1), got_dy) == 0
+        assert call("fmi2GetBoolean", (P, ctypes.c_size_t, P), (ctypes.c_uint * 65)(*[RISING] * 65), 65,
+                    got_rising) == 0
+        assert got_y[0] == oracle.get("y")
+        assert got_dy[0] == oracle.s.getOutputDerivatives([Y], [1])[0]
+        assert list(got_rising) == [int(oracle.get("rising"))] * 65
+        status = call("fmi2DoStep", (ctypes.c_double, ctypes.c_double, ctypes.c_int), k * TAU, TAU, 1)
+        terminate = oracle.s.doStep(k * TAU, TAU)[1]
+        flag = ints()
+        assert call("fmi2GetBooleanStatus", (ctypes.c_int, P), 3, flag) == 0
+        assert (status, flag[0]) == ((2, 1) if terminate else (0, 0)), k
+    assert terminate
+    assert call("fmi2SetRealInputDerivatives", (P, ctypes.c_size_t, P, P), vr(U), 1, ints(1), real(1.0)) == 3
+    free(fmu)
+
+
+def test_an_fmi3_fmu_reports_its_own_error_message(tmp_path, stepper3):
+    """The FMU's logMessage reaches the run's reason: a step of 1 ms, no multiple of its internal step."""
+    data = scenario({"s": {"fmu": str(stepper3), "parameters": {"u": 0.5, **INPUTS}}}, [], ["s.y"])
+    data["tau"], data["stop_time"] = 0.001, 0.096
+    code, record, _ = rths(tmp_path, data)
+    assert code == 1, record.get("reason")
+    assert "FMU 's' failed in fmi2DoStep at t = 0.000000 s (step 0): [Error] the step is not a multiple of " \
+           "1/4096 s" in record["reason"]
