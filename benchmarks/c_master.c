@@ -87,9 +87,28 @@ void loop(int64_t k_begin, int64_t k_end, int64_t n_points, double t0, double h,
     }
 }
 
-/* Only the FMUs' own work: every FMU steps, nothing is exchanged. */
-void steps_only(int64_t k_begin, int64_t k_end, double t0, double h, const int64_t *components, int64_t n_fmus,
-                const int64_t *functions) {
-    for (int64_t k = k_begin; k < k_end; k++)
-        for (int64_t f = 0; f < n_fmus; f++) ((DoStep)FN(f, DO_STEP))(COMP(f), t0 + k * h, h, 1);
+/* FMI functions that do nothing (getters write zeros): the loops over the same tables calling these instead of
+ * the FMUs' cost the master's own work only. Stepping the real FMUs with nothing exchanged instead would run
+ * them open loop on other trajectories (the adaptive controller's estimator then decays into subnormal numbers,
+ * whose arithmetic is two orders of magnitude slower): not the FMUs' work of the coupled run. */
+int noop_set(void *c, const unsigned *vr, size_t n, const void *v) { (void)c, (void)vr, (void)n, (void)v; return 0; }
+int noop_get_real(void *c, const unsigned *vr, size_t n, double *v) {
+    (void)c, (void)vr;
+    for (size_t i = 0; i < n; i++) v[i] = 0.0;
+    return 0;
 }
+int noop_get_int(void *c, const unsigned *vr, size_t n, int *v) {
+    (void)c, (void)vr;
+    for (size_t i = 0; i < n; i++) v[i] = 0;
+    return 0;
+}
+int noop_set_der(void *c, const unsigned *vr, size_t n, const int *order, const double *v) {
+    (void)c, (void)vr, (void)n, (void)order, (void)v;
+    return 0;
+}
+int noop_get_der(void *c, const unsigned *vr, size_t n, const int *order, double *v) {
+    (void)order;
+    return noop_get_real(c, vr, n, v);
+}
+int noop_step(void *c, double t, double h, int no_set_prior) { (void)c, (void)t, (void)h, (void)no_set_prior; return 0; }
+int noop_status(void *c, int kind, int *v) { (void)c, (void)kind, *v = 0; return 0; }

@@ -10,8 +10,13 @@ adaptive controller, reference structure) over ``--seconds`` of simulated time. 
 * fmpy's ``FMU2Slave`` methods called from a Python loop (the usual way to script FMUs);
 * ecospy and libcosimpy, two C++ co-simulation engines (Jacobi: inputs held, no excitation, so this part
   compares the per-step cost of the same FMUs, not trajectories);
-* "FMU work only": every FMU steps, nothing is exchanged (C), once on the loop as it is and once with inputs
-  held and no excitation; the matching one is subtracted to give the master's own overhead per step.
+* the C master and the compiled loop (as it is, and with inputs held and no excitation) over the same tables
+  with FMI functions that do nothing (``noop_*`` in ``c_master.c``): the master's own work per step. The
+  FMUs' own work of the coupled run is the difference, e.g. C master minus C master over no-ops; a row's
+  master overhead is the row minus the FMUs' work of its loop (held or not). (Stepping the FMUs with nothing
+  exchanged does not measure their work in the coupled run: open loop, the adaptive controller's estimator
+  decays into subnormal numbers, whose arithmetic is two orders of magnitude slower, and that "FMU work"
+  came out above the C master's total.)
 
 Every row is run once to warm up, then timed in each of ``--repeat`` interleaved repetitions; the best (the
 minimum: on a shared machine the least disturbed run) is reported, with every sample. Then a whole El
@@ -59,8 +64,18 @@ def compile_c_master(folder: Path) -> ctypes.CDLL:
     lib = ctypes.CDLL(str(lib_path))
     i64, f64 = ctypes.c_int64, ctypes.c_double
     lib.loop.argtypes = [i64, i64, i64, f64, f64, P, i64, P, P, i64, P, P, P, i64, i64, P, P, P, P]
-    lib.steps_only.argtypes = [i64, i64, f64, f64, P, i64, P]
     return lib
+
+
+# the no-op standing for each of fmu.STEP_FUNCTIONS (same signatures)
+NOOPS = ("noop_set", "noop_get_real", "noop_step", "noop_set_der", "noop_get_der", "noop_set", "noop_get_int",
+         "noop_set", "noop_get_int", "noop_status")
+
+
+def noop_table(lib, functions: np.ndarray) -> np.ndarray:
+    """A function table of the same shape whose every FMI function does nothing."""
+    row = [ctypes.cast(getattr(lib, name), P).value for name in NOOPS]
+    return np.array([row] * functions.shape[0], dtype=np.int64)
 
 
 def system(seconds: float, excitation: bool = True, hold: bool = False, h_max: float | None = None):
@@ -94,9 +109,11 @@ def prepared(s):
             free(fmu)
 
 
-def time_driver(s, name: str, lib=None) -> float:
-    """Seconds for the whole loop of one driver."""
+def time_driver(s, name: str, lib=None, noop: bool = False) -> float:
+    """Seconds for the whole loop of one driver; noop: every FMI function it calls does nothing."""
     with prepared(s) as (fmus, wiring, args):
+        if noop:
+            args = (args[0], noop_table(lib, args[1]), *args[2:])
         components, functions, ops, values, slopes, log_vars, every, log, previous, outcome = args[:10]
         warnings = args[-1]
         t0 = time.perf_counter()
@@ -105,9 +122,6 @@ def time_driver(s, name: str, lib=None) -> float:
                      ops.ctypes.data, len(ops), values.ctypes.data, slopes.ctypes.data, log_vars.ctypes.data,
                      len(log_vars), 1, log.ctypes.data, previous.ctypes.data, outcome.ctypes.data,
                      warnings.ctypes.data)
-        elif name == "fmu_only":
-            lib.steps_only(0, s.n_points - 1, 0.0, s.tau, components.ctypes.data, len(fmus), functions.ctypes.data)
-            outcome[0] = s.n_points
         elif name == "fmpy":
             fmpy_loop(s, fmus, wiring)
             outcome[0] = s.n_points
@@ -224,10 +238,12 @@ def fresh_process_runs(repeat: int) -> dict:
             for mode, row in runs.items()}
 
 
-# name -> (system, how it is timed); the FMU work the master's overhead is measured against
-ROWS = ("fmu_only", "c", "numba", "python", "fmpy", "numba_held", "fmu_only_held", "ecospy", "libcosimpy")
-FMU_WORK = {"c": "fmu_only", "numba": "fmu_only", "python": "fmu_only", "fmpy": "fmu_only",
-            "numba_held": "fmu_only_held", "ecospy": "fmu_only_held", "libcosimpy": "fmu_only_held"}
+ROWS = ("c_noop", "c", "numba_noop", "numba", "python", "fmpy", "numba_held_noop", "numba_held", "ecospy",
+        "libcosimpy")
+# the FMUs' own work of a loop: (the loop, the same loop over no-ops); per row: which loop's FMU work it does
+FMU_WORK = {"fmu_work": ("c", "c_noop"), "fmu_work_held": ("numba_held", "numba_held_noop")}
+WORK_OF = {"c": "fmu_work", "numba": "fmu_work", "python": "fmu_work", "fmpy": "fmu_work",
+           "numba_held": "fmu_work_held", "ecospy": "fmu_work_held", "libcosimpy": "fmu_work_held"}
 
 
 def measure_loops(seconds: float, repeat: int, lib) -> tuple[int, dict[str, list], dict[str, str]]:
@@ -237,10 +253,11 @@ def measure_loops(seconds: float, repeat: int, lib) -> tuple[int, dict[str, list
     time_driver(system(0.0625), "numba")  # load the compiled loop from the cache outside the measurement
     jacobi = system(seconds, excitation=False, hold=True)
     ns_step = system(seconds, excitation=False, hold=True, h_max=round(s.tau * 1e9) * 1e-9)
-    timers = {"fmu_only": lambda: time_driver(s, "fmu_only", lib), "c": lambda: time_driver(s, "c", lib),
-              "numba": lambda: time_driver(s, "numba"), "python": lambda: time_driver(s, "python"),
-              "fmpy": lambda: time_driver(s, "fmpy"), "numba_held": lambda: time_driver(jacobi, "numba"),
-              "fmu_only_held": lambda: time_driver(jacobi, "fmu_only", lib), "ecospy": lambda: time_ecospy(jacobi),
+    timers = {"c_noop": lambda: time_driver(s, "c", lib, noop=True), "c": lambda: time_driver(s, "c", lib),
+              "numba_noop": lambda: time_driver(s, "numba", lib, noop=True), "numba": lambda: time_driver(s, "numba"),
+              "python": lambda: time_driver(s, "python"), "fmpy": lambda: time_driver(s, "fmpy"),
+              "numba_held_noop": lambda: time_driver(jacobi, "numba", lib, noop=True),
+              "numba_held": lambda: time_driver(jacobi, "numba"), "ecospy": lambda: time_ecospy(jacobi),
               "libcosimpy": lambda: time_libcosim(ns_step)}
     samples: dict[str, list] = {name: [] for name in ROWS}
     unavailable: dict[str, str] = {}
@@ -264,16 +281,20 @@ def main() -> None:
         steps, samples, unavailable = measure_loops(args.seconds, args.repeat, compile_c_master(Path(tmp)))
     # the best of the repetitions: on a shared machine the minimum is the least disturbed run
     best_us = {k: 1e6 * min(v) / steps for k, v in samples.items()}
-    overhead = {k: best_us[k] - best_us[w] for k, w in FMU_WORK.items() if k in best_us and w in best_us}
+    best_us.update({work: best_us[loop] - best_us[noop] for work, (loop, noop) in FMU_WORK.items()})
+    # the master's own work: measured over no-ops where the loop can run them, else the row minus the FMUs' work
+    overhead = {k: best_us[f"{k}_noop"] if f"{k}_noop" in best_us else best_us[k] - best_us[w]
+                for k, w in WORK_OF.items() if k in best_us}
     ratios = {"numba / c (total)": best_us["numba"] / best_us["c"],
-              "numba / c (overhead)": overhead["numba"] / overhead["c"],
+              "numba / c (overhead)": best_us["numba_noop"] / best_us["c_noop"],
+              "FMU work / C master's total": best_us["fmu_work"] / best_us["c"],
               "numba / python": best_us["numba"] / best_us["python"], "numba / fmpy": best_us["numba"] / best_us["fmpy"]}
     for engine in ("ecospy", "libcosimpy"):
         if engine in best_us:
             ratios[f"numba (held) / {engine} (total)"] = best_us["numba_held"] / best_us[engine]
             ratios[f"numba (held) / {engine} (overhead)"] = overhead["numba_held"] / overhead[engine]
             ratios[f"{engine}: FMU work / total (lower bound of the total ratio)"] = (
-                best_us["fmu_only_held"] / best_us[engine])
+                best_us["fmu_work_held"] / best_us[engine])
     report = {"seconds": args.seconds, "steps": steps, "repeat": args.repeat, "statistic": "best (minimum)",
               "us_per_step": best_us, "master_overhead_us_per_step": overhead, "ratios": ratios,
               "all_s": samples, "unavailable": unavailable,

@@ -43,12 +43,12 @@ def not_measured(script: str) -> list[str]:
 
 
 LOOP_ROWS = [  # key in us_per_step, what the row is
-    ("fmu_only", "the FMUs' own work only (C, every FMU steps, nothing exchanged)"),
+    ("fmu_work", "the FMUs' own work in the coupled run (C master minus C master over no-op FMI functions)"),
     ("c", "plain C master over the same tables (`benchmarks/c_master.c`)"),
     ("numba", "**compiled loop (numba)**"),
     ("python", "Python fallback driver"),
     ("fmpy", "fmpy `FMU2Slave` methods from a Python loop"),
-    ("fmu_only_held", "the FMUs' own work only, inputs held, no excitation"),
+    ("fmu_work_held", "the FMUs' own work, inputs held, no excitation (compiled loop minus it over no-ops)"),
     ("numba_held", "compiled loop, inputs held, no excitation (what a Jacobi engine does)"),
     ("ecospy", "ecospy, the same FMUs and connections (held)"),
     ("libcosimpy", "libcosimpy, the same (held)"),
@@ -61,8 +61,9 @@ def master_overhead(m) -> list[str]:
         return out + not_measured("master_overhead.py")
     out += [f"`python benchmarks/master_overhead.py --seconds {m['seconds']:g} --repeat {m['repeat']}`: the benchmark "
             f"loop of El Centro, case 4, Intact w/o d (4 FMUs) over {m['steps']:,} steps, every row timed in each of "
-            f"{m['repeat']} interleaved repetitions, the best (minimum) reported; the master's own work is the row "
-            "minus the FMUs' own work of the same loop (held or not).", ""]
+            f"{m['repeat']} interleaved repetitions, the best (minimum) reported. The master's own work is the "
+            "same loop over the same tables calling FMI functions that do nothing (C master, compiled loop), or, "
+            "for the other rows, the row minus the FMUs' own work of the same loop (held or not).", ""]
     us, overhead = m["us_per_step"], m["master_overhead_us_per_step"]
     rows = [[label, number(us[key]), number(overhead.get(key)) if key in overhead else "–"]
             for key, label in LOOP_ROWS if key in us]

@@ -82,7 +82,10 @@ GUID = re.compile(rb"\{[0-9a-fA-F]{8}-[0-9a-fA-F]{4}-[0-9a-fA-F]{4}-[0-9a-fA-F]{
 
 def _guid_mismatch(path: Path, binary: str, guid: str) -> list[str]:
     """A binary that holds GUIDs (most exporters compile theirs in), none of them the XML's, was built for
-    another modelDescription.xml; one that holds none is checked by the FMU itself at instantiation."""
+    another modelDescription.xml; one that holds none is checked by the FMU itself at instantiation, and so is
+    a token that is no GUID (FMI 3.0's instantiationToken may be any string)."""
+    if not GUID.fullmatch(guid.encode()):
+        return []
     with zipfile.ZipFile(path) as z:
         found = {g.decode() for g in GUID.findall(z.read(binary))}
     if found and guid not in found:
