@@ -210,6 +210,25 @@ def test_nan_in_a_logged_fmi3_output_stops_the_run_naming_it(tmp_path, stepper3)
     assert "FMU 's' output bad is not finite at t = 0.125000 s" in record["reason"]
 
 
+@pytest.mark.parametrize("signal, minus", [("s.count", None), ("s.y", "s.bad")])
+def test_interlocks_watch_fmi3_variables(tmp_path, stepper3, signal, minus):
+    """An Int32 output (count = k) and a difference of two Float64 outputs (y - bad, bad = t), tripping where the
+    same signals from fmpy.simulate_fmu first reach the limit."""
+    limit = 10 if minus is None else 0.05
+    data = scenario({"s": {"fmu": str(stepper3), "parameters": INPUTS}}, [{"from": "u", "to": "s.u"}],
+                    ["s.count", "s.y"], excitations=NOISE,
+                    interlocks=[{"signal": signal, "limit": limit, "action": "abort", **({"minus": minus} if minus
+                                                                                         else {})}])
+    code, record, table = rths(tmp_path, data)
+    oracle = fmpy.simulate_fmu(str(stepper3), stop_time=STOP, step_size=TAU, output_interval=TAU,
+                               start_values=INPUTS, input=excitation_input(tmp_path, data)[1],
+                               output=["y", "count", "bad"])
+    watched = oracle["count"].astype(float) if minus is None else oracle["y"] - oracle["bad"]
+    first = int(np.argmax(np.abs(watched) >= limit))
+    assert code == 1 and 0 < first and np.abs(watched[first]) >= limit
+    assert f"reached the limit {limit:g} at t = {first * TAU:.6f} s (step {first})" in record["reason"]
+
+
 def without_co_simulation(stepper3, tmp_path) -> Path:
     xml = (FOREIGN / "stepper3.xml").read_text().replace("<CoSimulation", "<ModelExchange") \
         .replace(' canHandleVariableCommunicationStepSize="true" maxOutputDerivativeOrder="1"', "") \
