@@ -37,7 +37,13 @@ def export_ssp(scenario, out: Path) -> Path:
     """Write the scenario's system as an .ssp file."""
     from fmus.build import fmu_path
     from .check import describe
+    from .errors import ScenarioError
+    from .fmi3 import is_fmi3
     system = scenario.system
+    newer = [f"FMU '{name}' is FMI 3.0; export-ssp writes SSP 1.0 systems of FMI 2.0 FMUs"
+             for name, (path, _) in system.fmus.items() if describe(path)[0] is not None and is_fmi3(describe(path)[0])]
+    if newer:
+        raise ScenarioError(newer)
     excitation_fmu = fmu_path("signal_table")
     out = Path(out)
     components, connections = [], []
@@ -102,9 +108,9 @@ def _ssd(scenario, components, connections, renamed) -> str:
                       "                <ssv:Parameters>"]
             for key, value in parameters.items():
                 kind = types.get(key, "Real")
-                text = str(value).lower() if kind == "Boolean" else repr(int(value)) if kind == "Integer" \
-                    else repr(float(value))
-                lines.append(f"                  <ssv:Parameter name={quoteattr(key)}><ssv:{kind} value=\"{text}\"/>"
+                text = quoteattr(str(value).lower() if kind == "Boolean" else repr(int(value)) if kind == "Integer"
+                                 else str(value) if kind == "String" else repr(float(value)))
+                lines.append(f"                  <ssv:Parameter name={quoteattr(key)}><ssv:{kind} value={text}/>"
                              "</ssv:Parameter>")
             lines += ["                </ssv:Parameters>", "              </ssv:ParameterSet>",
                       "            </ssd:ParameterValues>", "          </ssd:ParameterBinding>",

@@ -614,3 +614,17 @@ def test_the_extracted_folders_are_removed_when_the_process_exits(tmp_path, step
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
     root = Path(done.stdout.strip().splitlines()[-1])
     assert root.name.startswith("rths-fmus-") and not root.exists()
+
+
+def test_export_ssp_writes_a_string_parameter(tmp_path, lag):
+    import xml.etree.ElementTree as ET
+    data = scenario({"g": {"fmu": str(lag), "parameters": {"T": 0.05, "label": "crane & <rig>"}}},
+                    [{"from": "u", "to": "g.u"}], ["g.y"], excitations=NOISE)
+    path = tmp_path / "g.yaml"
+    path.write_text(yaml.safe_dump(data))
+    assert main(["export-ssp", str(path), "--out", str(tmp_path / "g.ssp")]) == 0
+    with zipfile.ZipFile(tmp_path / "g.ssp") as z:
+        root = ET.fromstring(z.read("SystemStructure.ssd"))
+    values = {p.get("name"): (child.tag.split("}")[1], child.get("value"))
+              for p in root.iter() if p.tag.endswith("}Parameter") for child in p}
+    assert values["label"] == ("String", "crane & <rig>") and values["T"] == ("Real", "0.05")

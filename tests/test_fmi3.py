@@ -12,6 +12,7 @@ from pathlib import Path
 import fmpy
 import numpy as np
 import pytest
+import yaml
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 from test_any_fmu import (FOREIGN, NOISE, STOP, TAU, excitation_values, lag, relative_error, rezip,  # noqa: F401
@@ -319,3 +320,13 @@ def test_an_fmi3_fmu_reports_its_own_error_message(tmp_path, stepper3):
     assert code == 1, record.get("reason")
     assert "FMU 's' failed in fmi2DoStep at t = 0.000000 s (step 0): [Error] the step is not a multiple of " \
            "1/4096 s" in record["reason"]
+
+
+def test_export_ssp_refuses_an_fmi3_fmu_in_one_line(tmp_path, stepper3, capsys):
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(scenario({"s": {"fmu": str(stepper3), "parameters": PARAMETERS}},
+                                            [{"from": "u", "to": "s.u"}], ["s.y"], excitations=NOISE)))
+    assert main(["export-ssp", str(path), "--out", str(tmp_path / "s.ssp")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["rths: FMU 's' is FMI 3.0; export-ssp writes SSP 1.0 systems of FMI 2.0 FMUs"]
+    assert not list(tmp_path.glob("s.ssp*"))
