@@ -114,6 +114,10 @@ def check_fmu(name: str, path: Path, parameters: dict, uses: dict[str, set], tau
     md, problems = describe(path)
     if md is None or problems:
         return [f"FMU '{name}': {p}" for p in problems]
+    clocks = [v.name for v in md.modelVariables if v.type == "Clock"]
+    if clocks:  # without event mode its clocked partitions would never run: the whole FMU, in one line
+        return [f"FMU '{name}' has Clock variables ({', '.join(clocks)}); the master runs fixed-step "
+                f"co-simulation without clocks"]
     variables = {v.name: v for v in md.modelVariables}
     for var, roles in uses.items():
         v = variables.get(var)

@@ -237,6 +237,13 @@ def without_co_simulation(stepper3, tmp_path) -> Path:
     return rezip(stepper3, tmp_path / "me.fmu", {"modelDescription.xml": xml.encode()})
 
 
+def with_a_clock(stepper3, tmp_path) -> Path:
+    clock = ('<Clock name="tick" valueReference="17" causality="input" intervalVariability="constant" '
+             'intervalDecimal="0.1"/>\n  </ModelVariables>')
+    xml = (FOREIGN / "stepper3.xml").read_text().replace("</ModelVariables>", clock)
+    return rezip(stepper3, tmp_path / "clocked.fmu", {"modelDescription.xml": xml.encode()})
+
+
 @pytest.mark.parametrize("case, expected", [
     ({"log": ["s.vec"]}, "FMU 's': 'vec' is an array (FMI 3.0 arrays are not connected, logged or set)"),
     ({"log": ["s.blob"]}, "FMU 's': 'blob' is Binary; the FMI 3.0 variables connected, logged and watched are "
@@ -248,9 +255,11 @@ def without_co_simulation(stepper3, tmp_path) -> Path:
     ({"parameters": {"shift": 1.5}}, "FMU 's': parameter 'shift' is UInt8; got 1.5 (an integer)"),
     ({"parameters": {"label": 3}}, "FMU 's': parameter 'label' is String; got 3 (quote it)"),
     ({"model_exchange": True}, "supports Model Exchange only; the master needs Co-Simulation"),
+    ({"clock": True}, "FMU 's' has Clock variables (tick); the master runs fixed-step co-simulation without clocks"),
 ])
 def test_unsupported_fmi3_features_are_refused_in_one_line(tmp_path, stepper3, capsys, case, expected):
-    path = without_co_simulation(stepper3, tmp_path) if case.get("model_exchange") else stepper3
+    path = without_co_simulation(stepper3, tmp_path) if case.get("model_exchange") else \
+        with_a_clock(stepper3, tmp_path) if case.get("clock") else stepper3
     connection = {"from": "u", "to": "s.u", **({"coupling": case["coupling"]} if "coupling" in case else {})}
     data = scenario({"s": {"fmu": str(path), "parameters": {**INPUTS, **case.get("parameters", {})}}}, [connection],
                     ["s.y", *case.get("log", [])], excitations=NOISE)
