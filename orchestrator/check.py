@@ -260,7 +260,7 @@ def info(path: Path, brief: bool = False) -> tuple[list[str], list[str]]:
         return [], problems
     cs, de = md.coSimulation, md.defaultExperiment
     lines = [f"{md.modelName}  (FMI {md.fmiVersion} co-simulation, {md.generationTool or 'unknown tool'})",
-             f"  GUID {md.guid}",
+             f"  {'instantiation token' if is_fmi3(md) else 'GUID'} {md.guid}",
              f"  variable step: {bool(cs.canHandleVariableCommunicationStepSize)}, interpolates inputs: "
              f"{'no (FMI 3.0 has no input derivatives)' if is_fmi3(md) else bool(cs.canInterpolateInputs)}, output derivatives up to order {cs.maxOutputDerivativeOrder or 0}, "
              f"state get/set: {bool(cs.canGetAndSetFMUstate)}"]

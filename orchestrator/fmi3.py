@@ -26,7 +26,7 @@ from fmpy.fmi3 import FMU3Slave, fmi3IntermediateUpdateCallback, fmi3LogMessageC
 
 ADAPTER_SOURCE = Path(__file__).with_name("fmi3_adapter.c")
 HEADERS = Path(fmpy.__file__).parent / "c-code"
-CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra", "-Werror"]
+CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra"]
 # the fields of the Adapter after the instance: the fmi3 functions the adapter forwards to
 FORWARDS = ("fmi3SetFloat64", "fmi3GetFloat64", "fmi3SetInt32", "fmi3GetInt32", "fmi3SetBoolean", "fmi3GetBoolean",
             "fmi3DoStep", "fmi3GetOutputDerivatives")
@@ -64,8 +64,12 @@ def adapter_library() -> ctypes.CDLL:
     if not library.exists():
         library.parent.mkdir(parents=True, exist_ok=True)
         stage = library.with_name(f".{os.getpid()}.so")  # two processes compiling at once: each its own file
-        done = subprocess.run([os.environ.get("CC", "cc"), *CFLAGS, f"-I{HEADERS}", "-o", str(stage),
-                               str(ADAPTER_SOURCE)], capture_output=True, text=True)
+        compiler = os.environ.get("CC", "cc")
+        try:
+            done = subprocess.run([compiler, *CFLAGS, f"-I{HEADERS}", "-o", str(stage), str(ADAPTER_SOURCE)],
+                                  capture_output=True, text=True)
+        except FileNotFoundError:
+            raise RuntimeError(f"no C compiler '{compiler}' to build the FMI 3.0 adapter (set CC)") from None
         if done.returncode != 0:
             raise RuntimeError(f"the FMI 3.0 adapter did not compile: {done.stderr.strip()}")
         stage.replace(library)
@@ -101,6 +105,7 @@ _NO_UPDATE = fmi3IntermediateUpdateCallback()
 def instantiate(name: str, description, unzipped: Path, messages: list[str],
                 logging_on: bool) -> tuple[FMU3Slave, Adapter, int]:
     """(slave, adapter, logger key): fmi3InstantiateCoSimulation without event mode or early return."""
+    adapter_library()  # built (or found) now: a missing compiler is this FMU's instantiation error
     slave = FMU3Slave(guid=description.guid, unzipDirectory=str(unzipped),
                       modelIdentifier=description.coSimulation.modelIdentifier, instanceName=name)
     key = next(_KEYS)

@@ -339,3 +339,22 @@ def test_export_ssp_refuses_an_fmi3_fmu_in_one_line(tmp_path, stepper3, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["rths: FMU 's' is FMI 3.0; export-ssp writes SSP 1.0 systems of FMI 2.0 FMUs"]
     assert not list(tmp_path.glob("s.ssp*"))
+
+
+def test_without_a_c_compiler_an_fmi3_run_fails_in_one_line(tmp_path, stepper3, monkeypatch, capsys):
+    """The adapter is compiled at the first FMI 3.0 run into the FMU cache: here a fresh one, and no compiler.
+    In process: an FMU that cannot be instantiated is refused in one line, exit 2."""
+    from orchestrator import fmi3
+    monkeypatch.setenv("RTHS_FMU_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    fmi3.adapter_library.cache_clear()
+    try:
+        data = scenario({"s": {"fmu": str(stepper3), "parameters": INPUTS}}, [{"from": "u", "to": "s.u"}],
+                        ["s.y"], excitations=NOISE)
+        code, _, _ = rths(tmp_path, data, "--in-process")
+    finally:
+        fmi3.adapter_library.cache_clear()  # the next test finds the adapter in the user's cache again
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1, err
+    assert "FMU 's' could not be instantiated" in err[0]
+    assert f"no C compiler '{tmp_path / 'no-such-cc'}' to build the FMI 3.0 adapter (set CC)" in err[0]
