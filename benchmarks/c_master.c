@@ -110,5 +110,8 @@ int noop_get_der(void *c, const unsigned *vr, size_t n, const int *order, double
     (void)order;
     return noop_get_real(c, vr, n, v);
 }
-int noop_step(void *c, double t, double h, int no_set_prior) { (void)c, (void)t, (void)h, (void)no_set_prior; return 0; }
+int noop_step(void *c, double t, double h, int no_set_prior) {
+    (void)c, (void)t, (void)h, (void)no_set_prior;
+    return 0;
+}
 int noop_status(void *c, int kind, int *v) { (void)c, (void)kind, *v = 0; return 0; }

@@ -262,7 +262,8 @@ def info(path: Path, brief: bool = False) -> tuple[list[str], list[str]]:
     lines = [f"{md.modelName}  (FMI {md.fmiVersion} co-simulation, {md.generationTool or 'unknown tool'})",
              f"  {'instantiation token' if is_fmi3(md) else 'GUID'} {md.guid}",
              f"  variable step: {bool(cs.canHandleVariableCommunicationStepSize)}, interpolates inputs: "
-             f"{'no (FMI 3.0 has no input derivatives)' if is_fmi3(md) else bool(cs.canInterpolateInputs)}, output derivatives up to order {cs.maxOutputDerivativeOrder or 0}, "
+             f"{'no (FMI 3.0 has no input derivatives)' if is_fmi3(md) else bool(cs.canInterpolateInputs)}, "
+             f"output derivatives up to order {cs.maxOutputDerivativeOrder or 0}, "
              f"state get/set: {bool(cs.canGetAndSetFMUstate)}"]
     if de is not None:
         lines.append("  default experiment: " + ", ".join(f"{k} {getattr(de, k)}" for k in

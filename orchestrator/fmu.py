@@ -12,10 +12,11 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
-from . import extracted, fmi3
 from fmpy import read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2CallbackAllocateMemoryTYPE, \
     fmi2CallbackFreeMemoryTYPE
+
+from . import extracted, fmi3
 
 STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 # the per-step functions, in the column order of the driver's function table

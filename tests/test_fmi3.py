@@ -100,7 +100,8 @@ def test_fmi3_alone_equals_fmpy(tmp_path, stepper3, driver):
 def test_int32_and_boolean_connected_between_fmi3_and_fmi2(tmp_path, stepper3, stepper):
     """An FMI 2.0 Integer output into an FMI 3.0 Int32 input, an FMI 3.0 Boolean output into an FMI 2.0 Boolean
     input, against a loop over FMU2Slave and FMU3Slave in the master's order (rising after its input u)."""
-    fmus = {"a": {"fmu": str(stepper), "parameters": {"mode": 0}}, "b": {"fmu": str(stepper3), "parameters": {"enable": True}}}
+    fmus = {"a": {"fmu": str(stepper), "parameters": {"mode": 0}},
+            "b": {"fmu": str(stepper3), "parameters": {"enable": True}}}
     connections = [{"from": "u", "to": "a.u"}, {"from": "u", "to": "b.u"}, {"from": "a.count", "to": "b.mode"},
                    {"from": "b.rising", "to": "a.enable"}]
     data = scenario(fmus, connections, ["a.y", "b.y", "b.rising", "b.count"], excitations=NOISE)
@@ -187,7 +188,8 @@ def test_feedback_pair_fmi3_fmi2_with_delay_equals_a_jacobi_loop(tmp_path, stepp
 
 def test_terminate_simulation_ends_the_run_normally(tmp_path, stepper3):
     end = 0.25
-    data = scenario({"s": {"fmu": str(stepper3), "parameters": {"stop_at": end, **INPUTS}}}, [{"from": "u", "to": "s.u"}],
+    data = scenario({"s": {"fmu": str(stepper3), "parameters": {"stop_at": end, **INPUTS}}},
+                    [{"from": "u", "to": "s.u"}],
                     ["s.y", "s.count"], excitations=NOISE)
     code, record, table = rths(tmp_path, data)
     assert code == 0 and record["status"] == "complete"
@@ -204,7 +206,8 @@ def test_terminate_simulation_ends_the_run_normally(tmp_path, stepper3):
 
 
 def test_nan_in_a_logged_fmi3_output_stops_the_run_naming_it(tmp_path, stepper3):
-    data = scenario({"s": {"fmu": str(stepper3), "parameters": {"nan_at": 0.125, **INPUTS}}}, [{"from": "u", "to": "s.u"}],
+    data = scenario({"s": {"fmu": str(stepper3), "parameters": {"nan_at": 0.125, **INPUTS}}},
+                    [{"from": "u", "to": "s.u"}],
                     ["s.y", "s.bad"], excitations=NOISE)
     code, record, _ = rths(tmp_path, data)
     assert code == 1 and record["status"] == "incomplete"
