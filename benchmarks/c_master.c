@@ -90,7 +90,7 @@ void loop(int64_t k_begin, int64_t k_end, int64_t n_points, double t0, double h,
 /* FMI functions that do nothing (getters write zeros): the loops over the same tables calling these instead of
  * the FMUs' cost the master's own work only. Stepping the real FMUs with nothing exchanged instead would run
  * them open loop on other trajectories (the adaptive controller's estimator then decays into subnormal numbers,
- * whose arithmetic is two orders of magnitude slower): not the FMUs' work of the coupled run. */
+ * whose arithmetic is many times slower): not the FMUs' work of the coupled run. */
 int noop_set(void *c, const unsigned *vr, size_t n, const void *v) { (void)c, (void)vr, (void)n, (void)v; return 0; }
 int noop_get_real(void *c, const unsigned *vr, size_t n, double *v) {
     (void)c, (void)vr;

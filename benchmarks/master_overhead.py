@@ -15,7 +15,7 @@ adaptive controller, reference structure) over ``--seconds`` of simulated time. 
   FMUs' own work of the coupled run is the difference, e.g. C master minus C master over no-ops; a row's
   master overhead is the row minus the FMUs' work of its loop (held or not). (Stepping the FMUs with nothing
   exchanged does not measure their work in the coupled run: open loop, the adaptive controller's estimator
-  decays into subnormal numbers, whose arithmetic is two orders of magnitude slower, and that "FMU work"
+  decays into subnormal numbers, whose arithmetic is many times slower, and that "FMU work"
   came out above the C master's total.)
 
 Every row is run once to warm up, then timed in each of ``--repeat`` interleaved repetitions; the best (the
