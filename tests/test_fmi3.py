@@ -186,6 +186,26 @@ def test_feedback_pair_fmi3_fmi2_with_delay_equals_a_jacobi_loop(tmp_path, stepp
     assert np.ptp(oracle[:, 1]) > 0.1
 
 
+@pytest.mark.parametrize("ratio", [4, 0.5])
+def test_an_fmi3_fmu_at_its_own_step_equals_fmpy(tmp_path, stepper3, ratio):
+    """fmus.NAME.step: 4 tau (input at its own points, outputs held in between) and tau/2 (two steps per tau,
+    the input held over both), against fmpy.simulate_fmu at the FMU's own step with the same inputs."""
+    step = ratio * TAU
+    data = scenario({"s": {"fmu": str(stepper3), "step": step, "parameters": PARAMETERS}},
+                    [{"from": "u", "to": "s.u"}], ["s.y", "s.count"], excitations=NOISE)
+    code, record, table = rths(tmp_path, data)
+    assert code == 0, record.get("reason")
+    u = excitation_values(tmp_path, data)
+    u_own = u[::int(ratio)] if ratio > 1 else np.repeat(u, int(1 / ratio))  # u at the FMU's own points
+    signal = np.array(list(zip(np.arange(len(u_own)) * step, u_own)), dtype=[("time", float), ("u", float)])
+    oracle = fmpy.simulate_fmu(str(stepper3), stop_time=STOP, step_size=step, output_interval=step, input=signal,
+                               start_values=PARAMETERS, output=["y", "count"])
+    for name in ("y", "count"):
+        expected = np.repeat(oracle[name], int(ratio))[:len(table)] if ratio > 1 else oracle[name][::int(1 / ratio)]
+        assert relative_error(table[f"s.{name}"], expected) <= 1e-12, name
+    assert table["s.count"].iloc[-1] == int((len(table) - 1) / ratio)
+
+
 def test_terminate_simulation_ends_the_run_normally(tmp_path, stepper3):
     end = 0.25
     data = scenario({"s": {"fmu": str(stepper3), "parameters": {"stop_at": end, **INPUTS}}},
