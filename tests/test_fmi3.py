@@ -6,6 +6,7 @@ max |error| over the run / the signal's range <= 1e-12."""
 import ctypes
 import shutil
 import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
@@ -42,6 +43,16 @@ def stepper3(tmp_path_factory) -> Path:
         z.write(FOREIGN / "stepper3.xml", "modelDescription.xml")
         z.write(binary, binary.relative_to(root).as_posix())
     return fmu
+
+
+@pytest.fixture(scope="module")
+def lag3(tmp_path_factory) -> Path:
+    """tests/data/foreign/lag3.py exported by pythonfmu3 (an FMI 3.0 exporter other than our C model)."""
+    pytest.importorskip("pythonfmu3", reason="pythonfmu3 is not installed (pip install pythonfmu3)")
+    out = tmp_path_factory.mktemp("lag3")
+    subprocess.run([sys.executable, "-m", "pythonfmu3", "build", "-f", str(FOREIGN / "lag3.py"), "-d", str(out)],
+                   check=True, capture_output=True)
+    return out / "lag3.fmu"
 
 
 def excitation_input(tmp_path, data):
@@ -95,6 +106,38 @@ def test_fmi3_alone_equals_fmpy(tmp_path, stepper3, driver):
             s.s.doStep(k * TAU, TAU)
     np.testing.assert_array_equal(table["s.rising"].to_numpy(), rising)
     assert rising.any() and not rising.all()
+
+
+@pytest.mark.parametrize("stop_at", [None, 0.25])
+def test_a_pythonfmu3_fmu_equals_fmpy(tmp_path, lag3, stop_at):
+    """Direct feedthrough without declared dependencies, the state set from the t = 0 input in initialisation
+    mode, Int32 and Boolean outputs, a String parameter; and (stop_at) an end by terminateSimulation."""
+    params = {"T": 0.05, "d": 0.5, "bias": 0.2, "x0": 0.1, "label": "crane", **({"stop_at": stop_at} if stop_at
+                                                                                 else {})}
+    data = scenario({"g": {"fmu": str(lag3), "parameters": params}}, [{"from": "u", "to": "g.u"}],
+                    ["g.y", "g.steps", "g.above", "g.label_length"], excitations=NOISE)
+    code, record, table = rths(tmp_path, data)
+    assert code == 0 and record["status"] == "complete", record.get("reason")
+    u, signal = excitation_input(tmp_path, data)
+    oracle = fmpy.simulate_fmu(str(lag3), stop_time=STOP, step_size=TAU, output_interval=TAU, input=signal,
+                               start_values=params, output=["steps", "above", "label_length"])
+    if stop_at:  # fmpy records the point after the step that asked to terminate (not done: the same values)
+        assert "FMU 'g' ended the simulation at t = 0.250000 s" in record["reason"]
+        oracle = oracle[:-1]
+    assert len(table) == len(oracle)
+    for name in ("steps", "above", "label_length"):
+        np.testing.assert_array_equal(table[f"g.{name}"], oracle[name], err_msg=name)
+    s = Slave3(lag3, params)  # y = x + d u: read after the point's input is set, as the master does
+    s.set("u", u[0])
+    s.s.exitInitializationMode()
+    y = np.zeros(len(table))
+    for k in range(len(table)):
+        s.set("u", u[k])
+        y[k] = s.get("y")
+        if k < len(table) - 1:
+            s.s.doStep(k * TAU, TAU)
+    assert relative_error(table["g.y"], y) <= 1e-12
+    assert table["g.above"].any() and (table["g.label_length"] == len("crane")).all()
 
 
 def test_int32_and_boolean_connected_between_fmi3_and_fmi2(tmp_path, stepper3, stepper):
