@@ -44,13 +44,17 @@ def stepper(tmp_path_factory) -> Path:
     return fmu
 
 
+def exported(tool: str, script: Path, out: Path) -> Path:
+    """A Python model exported by pythonfmu or pythonfmu3 (skipped where the tool is not installed)."""
+    pytest.importorskip(tool, reason=f"{tool} is not installed (pip install {tool})")
+    subprocess.run([sys.executable, "-m", tool, "build", "-f", str(script), "-d", str(out)], check=True,
+                   capture_output=True)
+    return out / f"{script.stem}.fmu"
+
+
 @pytest.fixture(scope="module")
 def lag(tmp_path_factory) -> Path:
-    pytest.importorskip("pythonfmu", reason="pythonfmu is not installed (pip install pythonfmu)")
-    out = tmp_path_factory.mktemp("lag")
-    subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(FOREIGN / "lag.py"), "-d", str(out)],
-                   check=True, capture_output=True)
-    return out / "lag.fmu"
+    return exported("pythonfmu", FOREIGN / "lag.py", tmp_path_factory.mktemp("lag"))
 
 
 def scenario(fmus: dict, connections=(), log=(), **extra) -> dict:

@@ -6,7 +6,6 @@ max |error| over the run / the signal's range <= 1e-12."""
 import ctypes
 import shutil
 import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
@@ -16,8 +15,8 @@ import pytest
 import yaml
 from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
-from test_any_fmu import (FOREIGN, NOISE, STOP, TAU, excitation_values, lag, relative_error, rezip,  # noqa: F401
-                          rths, scenario, stepper)
+from test_any_fmu import (FOREIGN, NOISE, STOP, TAU, excitation_values, exported, lag, relative_error,  # noqa: F401
+                          rezip, rths, scenario, stepper)
 
 from orchestrator.cli import main
 from orchestrator.fmu import STEP_FUNCTIONS, free, instantiate, read_fmu
@@ -48,11 +47,7 @@ def stepper3(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def lag3(tmp_path_factory) -> Path:
     """tests/data/foreign/lag3.py exported by pythonfmu3 (an FMI 3.0 exporter other than our C model)."""
-    pytest.importorskip("pythonfmu3", reason="pythonfmu3 is not installed (pip install pythonfmu3)")
-    out = tmp_path_factory.mktemp("lag3")
-    subprocess.run([sys.executable, "-m", "pythonfmu3", "build", "-f", str(FOREIGN / "lag3.py"), "-d", str(out)],
-                   check=True, capture_output=True)
-    return out / "lag3.fmu"
+    return exported("pythonfmu3", FOREIGN / "lag3.py", tmp_path_factory.mktemp("lag3"))
 
 
 def excitation_input(tmp_path, data):
