@@ -36,7 +36,7 @@ def draw_maps(out: Path, names: list[str], rows: list[dict], x: dict, y: dict, c
     lines = ["# Robustness maps (J2 and J4 on x_m, %)", ""]
     for controller in controllers:
         mine = {(r[xname], r[yname]): r for r in rows if r["controller"] == controller}
-        fig, axes = plt.subplots(1, 2, figsize=(11, 0.6 * len(y["values"]) + 2.4))
+        fig, axes = plt.subplots(1, 2, figsize=(max(11.0, 1.6 * len(x["values"]) + 3), 0.6 * len(y["values"]) + 2.4))
         for ax, (column, title) in zip(axes, CRITERIA):
             grid = np.full((len(y["values"]), len(x["values"])), np.nan)
             for i, yv in enumerate(y["values"]):
@@ -60,7 +60,8 @@ def draw_maps(out: Path, names: list[str], rows: list[dict], x: dict, y: dict, c
                     else:
                         ax.text(j, i, f"{grid[i, j]:.3g}", ha="center", va="center", fontsize=8,
                                 color="white" if grid[i, j] < 10 else "black")
-            ax.set_xticks(range(len(x["values"])), [f"{v:g}" if isinstance(v, float) else str(v) for v in x["values"]])
+            ax.set_xticks(range(len(x["values"])), [f"{v:g}" if isinstance(v, float) else str(v) for v in x["values"]],
+                          rotation=30 if len(x["values"]) > 5 else 0)
             ax.set_yticks(range(len(y["values"])), [f"{v:g}" if isinstance(v, float) else str(v) for v in y["values"]])
             ax.set_xlabel(x["label"])
             ax.set_ylabel(y["label"])
