@@ -99,8 +99,8 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
     the slope where the coupling gives one).
 
     Interlocks, checked at every communication point: ``interlocks[m] = (fmu, vr, fmu2, vr2, action, type,
-    type2)`` trips when |value (minus the second signal, if vr2 >= 0)| >= ``limits[m]``; ``trips[m]`` counts the
-    points, keeps the first and the value there; ``action`` ABORT stops the run at that point.
+    type2)`` trips once |value (- the second signal if vr2 >= 0)| >= ``limits[m, 0]`` held at ``limits[m, 1]``
+    points in a row (``trips[m]`` = tripped points, the first, the value there, the row); ABORT stops there.
 
     Algebraic loops (``algebraic_loops``): ``segments[s] = (first op, last op + 1, iterate)`` cover the ops in
     order; an iterated segment (its connections form a loop through direct feedthrough) is run again until no
@@ -233,7 +233,8 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
                         if not ok:
                             return
                         value = value + read if side == 0 else value - read
-                    if abs(value) >= limits[m]:
+                    trips[m, 3] = trips[m, 3] + 1 if abs(value) >= limits[m, 0] else 0  # points in a row
+                    if trips[m, 3] >= limits[m, 1]:
                         if trips[m, 0] == 0:
                             trips[m, 1], trips[m, 2] = k, value
                         trips[m, 0] += 1

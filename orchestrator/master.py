@@ -56,11 +56,14 @@ class System:
 
 @dataclass
 class Interlock:
-    """|signal (- minus)| >= limit at a communication point: abort the run there, or warn (count)."""
+    """|signal (- minus)| >= limit at a communication point (held for ``window`` s, if given): abort the run
+    there, or warn (count)."""
     signal: str
     limit: float
     action: str = "abort"          # abort | warn
     minus: str | None = None       # a tracking error: signal - minus
+    window: float = 0.0            # s the condition must hold (at window / tau + 1 points in a row)
+    label: str = ""                # what it guards (run.json, the summary)
 
 
 @dataclass
@@ -170,7 +173,7 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
     t_start = _time.perf_counter()
     wiring = wiring or Wiring(system, load_fmus(system))
     fmus = wiring.fmus
-    trips = np.zeros((len(system.interlocks), 3))  # count, first point, value there
+    trips = np.zeros((len(system.interlocks), 4))  # count, first point, value there, points in a row
     warnings = np.zeros(len(fmus), dtype=np.int64)
     ended_by = None
     try:
@@ -263,7 +266,8 @@ def _ended(outcome: np.ndarray, fmus: dict, system: System) -> tuple[dict, str]:
 
 def _tripped(system: System, trips: np.ndarray) -> list[dict]:
     return [{"signal": il.signal if il.minus is None else f"{il.signal} - {il.minus}", "limit": il.limit,
-             "action": il.action, "count": int(trips[m, 0]),
+             "action": il.action, "count": int(trips[m, 0]), **({"for": il.window} if il.window else {}),
+             **({"label": il.label} if il.label else {}),
              "first_time": None if trips[m, 0] == 0 else float(trips[m, 1] * system.tau),
              "first_value": None if trips[m, 0] == 0 else float(trips[m, 2])}
             for m, il in enumerate(system.interlocks)]
@@ -278,7 +282,8 @@ def _describe_failure(outcome: np.ndarray, fmus: dict[str, LoadedFMU], system: S
     if kind == drivers.INTERLOCK:
         il = system.interlocks[f]
         what = il.signal if il.minus is None else f"{il.signal} - {il.minus}"
-        return f"interlock tripped: |{what}| = {abs(trips[f, 2]):.6g} reached the limit {il.limit:g} {where}"
+        held = f" for {il.window:g} s" if il.window else ""
+        return f"interlock tripped: |{what}| = {abs(trips[f, 2]):.6g} reached the limit {il.limit:g}{held} {where}"
     fmu = list(fmus.values())[f] if 0 <= f < len(fmus) else None
     if fmu is None:
         return f"stopped {where}"

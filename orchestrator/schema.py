@@ -72,6 +72,9 @@ INTERLOCK = Mapping(description="|signal (- minus)| >= limit at a communication 
                         "limit": Number(description="the threshold, in the signal's unit", **POSITIVE),
                         "action": Choice(description="abort: stop the run there; warn: count", options=("abort", "warn"),
                                          default="abort"),
+                        "for": Number(description="trip only once the condition has held this long (s, rounded to "
+                                      "whole steps of tau; 0: at the first point)", minimum=0, default=0.0),
+                        "label": Text(description="what the interlock guards, shown in run.json and the summary"),
                         "optional": Flag(description="drop it where an FMU lacks the signal (a drop-in plant)",
                                          default=False)})
 SIGNALS = ListOf(item=SIGNAL)

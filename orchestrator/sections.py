@@ -254,8 +254,8 @@ def interlocks(ctx: Context) -> list[tuple[Interlock, bool]]:
         for key in unknown if "fmus" not in ctx.bad and fmu_names else ():
             ctx.problem(f"interlocks[{m}].{key}", f"expected fmu.variable of a known FMU, got {il[key]!r}")
         if not unknown:
-            out.append((Interlock(refs["signal"], float(il["limit"]), il.get("action", "abort"), refs["minus"]),
-                        bool(il.get("optional", False))))
+            out.append((Interlock(refs["signal"], float(il["limit"]), il.get("action", "abort"), refs["minus"],
+                                  float(il.get("for", 0.0)), il.get("label", "")), bool(il.get("optional", False))))
     return out
 
 

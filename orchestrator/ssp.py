@@ -80,7 +80,8 @@ def _ssd(scenario, components, connections, renamed) -> str:
     settings = {"tau": system.tau, "stop_time": (system.n_points - 1) * system.tau,
                 "log": {"signals": [rename(x) for x in system.log], "every": scenario.output["every"]},
                 "evaluation": evaluation, "output": {k: v for k, v in scenario.output.items() if k in OUTPUT_KEYS},
-                "interlocks": [{"signal": i.signal, "minus": i.minus, "limit": i.limit, "action": i.action}
+                "interlocks": [{"signal": i.signal, "minus": i.minus, "limit": i.limit, "action": i.action,
+                                "for": i.window or None, "label": i.label or None}
                                for i in system.interlocks]}
     lines = ['<?xml version="1.0" encoding="UTF-8"?>',
              f'<ssd:SystemStructureDescription xmlns:ssd="{SSD}" xmlns:ssc="{SSC}" xmlns:ssv="{SSV}" version="1.0" '

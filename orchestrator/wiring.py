@@ -254,14 +254,14 @@ class Wiring:
         return table
 
     def interlock_table(self) -> tuple[np.ndarray, np.ndarray]:
-        """(fmu, vr, fmu2, vr2, action, type, type2) per interlock, and the limits."""
+        """(fmu, vr, fmu2, vr2, action, type, type2) per interlock, and (limit, points in a row) per interlock."""
         table = np.zeros((len(self.system.interlocks), 7), dtype=np.int64)
-        limits = np.zeros(len(self.system.interlocks))
+        limits = np.zeros((len(self.system.interlocks), 2))
         for m, il in enumerate(self.system.interlocks):
             a = self.interlock_refs[il.signal]
             b = (0, -1, 0) if il.minus is None else self.interlock_refs[il.minus]
             table[m] = (a[0], a[1], b[0], b[1], drivers.ABORT if il.action == "abort" else drivers.WARN, a[2], b[2])
-            limits[m] = il.limit
+            limits[m] = il.limit, round(il.window / self.system.tau) + 1
         return table, limits
 
     def fmu_log(self) -> list[str]:

@@ -74,3 +74,23 @@ def test_bad_interlocks_are_refused(tmp_path):
     text = out.stderr
     assert "interlocks[0].limit" in text and "interlocks[1].signal" in text and "interlocks[2].action" in text
     assert "did you mean 'limit'" in text
+
+
+def test_a_windowed_interlock_trips_once_the_condition_has_held_that_long(tmp_path):
+    """``for: W``: the tracking error counts only where it has stayed at or above the limit for W seconds
+    (round(W / tau) + 1 points in a row); oracle: the same streaks computed with numpy from the logged x_m, x[1]."""
+    import numpy as np
+    import pandas as pd
+    tracking = {"signal": "plant.x_m", "minus": "numerical_substructure.x[1]", "limit": 4e-5, "action": "warn"}
+    out, record = run(tmp_path, [tracking, dict(tracking, **{"for": 0.005})])
+    assert out.returncode == 0, out.stderr
+    log = pd.read_parquet(tmp_path / "run" / "timeseries.parquet")
+    above = np.abs(log["plant.x_m"].to_numpy() - log["numerical_substructure.x[1]"].to_numpy()) >= 4e-5
+    streak = np.zeros(len(above), dtype=int)  # points in a row at or above the limit, ending at each point
+    for k in np.flatnonzero(above):
+        streak[k] = streak[k - 1] + 1 if k > 0 else 1
+    needed = round(0.005 / record["tau"]) + 1
+    instant, held = record["interlocks"][-2:]
+    assert instant["count"] == int(above.sum()) and held["count"] == int((streak >= needed).sum())
+    assert 0 < held["count"] < instant["count"] and held["for"] == 0.005
+    assert held["first_time"] == pytest.approx(np.flatnonzero(streak >= needed)[0] * record["tau"], abs=1e-12)
