@@ -92,7 +92,7 @@ def cmd_rig_emulator(args) -> int:
     path, parameters = scenario.system.fmus["plant"]
     parameters = {k: v for k, v in parameters.items() if k != "command_input"}  # each run's first command says
     try:
-        emulator = Emulator(path, parameters, args.port, args.host)
+        emulator = Emulator(path, parameters, args.port, args.host, args.heartbeat, args.ramp_time)
     except OSError as e:
         print(f"rths: cannot listen on udp {args.host}:{args.port} ({e.strerror})", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -202,6 +202,21 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: {message}{hint} (usage: {self.prog} -h)\n")
 
 
+def add_rig_emulator(sub) -> None:
+    from .cliargs import positive_seconds
+    rig = sub.add_parser("rig-emulator", help="serve a virtual plant behind the rig_bridge UDP protocol")
+    rig.add_argument("--port", type=int, default=47000, help="UDP port (default 47000; 0 picks a free one)")
+    rig.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
+    rig.add_argument("--scenario", type=file_or_builtin, default="default",
+                     help="the scenario whose plant entry is served (default: the built-in default)")
+    rig.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", help="override a scenario scalar")
+    rig.add_argument("--heartbeat", type=positive_seconds, default=0.5, metavar="SECONDS",
+                     help="no command for this long during a run: ramp the command to zero alone (default 0.5)")
+    rig.add_argument("--ramp-time", type=positive_seconds, default=1.0, metavar="SECONDS",
+                     help="length of that ramp (default 1.0)")
+    rig.set_defaults(func=cmd_rig_emulator)
+
+
 def parser() -> argparse.ArgumentParser:
     from .cliargs import positive_int
     p = _Parser(prog="rths", description="Real-time hybrid simulation from FMI 2.0 co-simulation "
@@ -247,13 +262,7 @@ def parser() -> argparse.ArgumentParser:
     sc.add_argument("kind", nargs="?", choices=("scenario", "sweep"), default="scenario")
     sc.add_argument("--markdown", action="store_true", help="print the reference of both as Markdown instead")
     sc.set_defaults(func=cmd_schema)
-    rig = sub.add_parser("rig-emulator", help="serve a virtual plant behind the rig_bridge UDP protocol")
-    rig.add_argument("--port", type=int, default=47000, help="UDP port (default 47000; 0 picks a free one)")
-    rig.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
-    rig.add_argument("--scenario", type=file_or_builtin, default="default",
-                     help="the scenario whose plant entry is served (default: the built-in default)")
-    rig.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", help="override a scenario scalar")
-    rig.set_defaults(func=cmd_rig_emulator)
+    add_rig_emulator(sub)
     sc = sub.add_parser("scenarios", help="list the built-in scenarios, sweeps and baselines, or --copy them")
     sc.add_argument("--copy", metavar="FOLDER", help="copy them into a new FOLDER, to edit")
     sc.set_defaults(func=cmd_scenarios)

@@ -48,8 +48,12 @@ def cmd_run(args) -> int:
         print(tracking.table(criteria["tracking"]))
     for il in record.get("interlocks", []):
         if il["count"]:
-            print(f"rths: interlock {il['signal']} reached {il['limit']:g} at {il['count']} communication points "
+            what = f"{il['signal']} ({il['label']})" if il.get("label") else il["signal"]
+            print(f"rths: interlock {what} reached {il['limit']:g} at {il['count']} communication points "
                   f"(first at t = {il['first_time']:.4f} s, {il['action']})", file=sys.stderr)
+    if record.get("safe_stop"):
+        from .safe_stop import summary
+        print(summary(record["safe_stop"]))
     print(f"results: {record['folder']}")
     return _exit_code(record)
 

@@ -17,8 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import drivers, realtime as rt, stop
+from . import drivers, realtime as rt, safe_stop, stop
 from .fmu import FMUError, LoadedFMU, exit_initialisation, free, get_value, instantiate, read_fmu, set_value
+from .safe_stop import SafeStop
 from .wiring import LOOP_DEFAULTS, Wiring, WiringError  # noqa: F401  (WiringError: the master's public name)
 
 CHUNK = 4096  # communication points per call of the compiled loop (progress and Ctrl-C in between)
@@ -52,6 +53,7 @@ class System:
     tolerances: dict[str, float] = field(default_factory=dict)  # FMU -> fmi2SetupExperiment tolerance
     coupling_scheme: str = "gauss_seidel"                       # gauss_seidel (ordered by feedthrough) | jacobi
     loop_solver: dict | None = None                             # {iterations, tolerance}: fixed point per step
+    safe_stop: SafeStop | None = None                           # the plant's ramp after a stop (safe_stop.py)
 
 
 @dataclass
@@ -79,6 +81,7 @@ class RunResult:
     ended_by: dict | None = None   # {"fmu", "time"} when an FMU ended the run (fmi2Discard + fmi2Terminated)
     warnings: dict = field(default_factory=dict)  # FMU -> {"count": fmi2Warning returns of fmi2DoStep, "last"}
     stopped_by: str = ""                         # what set the stop flag (stop.cause_name), if anything did
+    safe_stop: dict | None = None                # the ramp after the stop (safe_stop.ramp), with its log
 
 
 def load_fmus(system: System) -> dict[str, LoadedFMU]:
@@ -204,8 +207,8 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
             status, (ended_by, reason) = "complete", _ended(outcome, fmus, system)
         elif status == "failed":
             status, reason = "incomplete", _describe_failure(outcome, fmus, system, trips)
-        stop.before_terminate(fmus, control)
         timings["loop_s"] = _time.perf_counter() - t_loop
+        safe = safe_stop.ramp(system, wiring, args, outcome, pacing is not None)  # the stop sequence's ramp
         if pacing:
             timings["realtime"] = pacing.summary(int(outcome[0]))
         completed = int(outcome[0])
@@ -223,7 +226,7 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
     timings["total_s"] = _time.perf_counter() - t_start
     return RunResult(time=time, signals=signals, completed_points=completed, status=status, reason=reason,
                      timings=timings, coupling=wiring.describe(), interlocks=_tripped(system, trips),
-                     ended_by=ended_by, warnings=fmu_warnings, stopped_by=stopped_by)
+                     ended_by=ended_by, warnings=fmu_warnings, stopped_by=stopped_by, safe_stop=safe)
 
 
 def _step_all(step, args, system: System, outcome, control, pacing, progress) -> tuple[str, str, str]:

@@ -51,10 +51,14 @@ def _criteria_blocks(criteria: dict | None) -> list[tuple]:
 def _settings_blocks(run: dict) -> list[tuple]:
     blocks = []
     if run.get("interlocks"):
-        rows = [[i["signal"], f"{i['limit']:g}", i["action"], i["count"],
-                 "–" if i["first_time"] is None else f"{i['first_time']:.4f}"] for i in run["interlocks"]]
-        blocks += [("heading", "Interlocks"), ("table", ["signal", "limit", "action", "points reached",
+        rows = [[i["signal"], f"{i['limit']:g}" + (f" for {i['for']:g} s" if i.get("for") else ""), i["action"],
+                 i.get("label", ""), i["count"], "–" if i["first_time"] is None else f"{i['first_time']:.4f}"]
+                for i in run["interlocks"]]
+        blocks += [("heading", "Interlocks"), ("table", ["signal", "limit", "action", "guards", "points reached",
                                                          "first at (s)"], rows)]
+    if run.get("safe_stop"):
+        from .safe_stop import summary
+        blocks += [("heading", "Safe stop"), ("text", summary(run["safe_stop"]) + ".")]
     rows = [[c["from"], c["to"], c["coupling"] + (f" (order {c['order']})" if c["order"] else "")]
             for c in run["coupling"]]
     blocks += [("heading", "Coupling"), ("table", ["from", "to", "coupling"], rows)]

@@ -150,6 +150,7 @@ def write(folder: Path, scenario, result, criteria: dict | None, fmus_info: dict
     name = write_timeseries(folder, columns, scenario.output["format"], scenario.output.get("precision", "float64"))
     if criteria is not None:
         _write_json(folder / "criteria.json", criteria)
+    safe_stop = _write_safe_stop(folder, result.safe_stop)
     plots = plot_run(folder, result, scenario) if scenario.output.get("plots", True) else []
     run = {
         "status": result.status,
@@ -164,6 +165,7 @@ def write(folder: Path, scenario, result, criteria: dict | None, fmus_info: dict
         "scenario": scenario.data,
         "coupling": result.coupling,
         "interlocks": result.interlocks,
+        **({"safe_stop": safe_stop} if safe_stop else {}),
         "fmus": fmus_info,
         "packages": _versions(),
         "python": sys.version.split()[0],
@@ -174,3 +176,11 @@ def write(folder: Path, scenario, result, criteria: dict | None, fmus_info: dict
     write_report(folder, run, criteria)
     _write_json(folder / "run.json", run)
     return run
+
+
+def _write_safe_stop(folder: Path, record: dict | None) -> dict | None:
+    """The plant's ramp after a stop (safe_stop.py): its steps in safe_stop.csv, the rest for run.json."""
+    if not record or "signals" not in record:
+        return record
+    _write_csv(folder / "safe_stop.csv", {k: np.asarray(v, dtype=np.float64) for k, v in record["signals"].items()})
+    return dict({k: v for k, v in record.items() if k != "signals"}, file="safe_stop.csv")

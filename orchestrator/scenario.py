@@ -21,10 +21,12 @@ from fmus.model import TAU
 from . import excitation as exc, sections
 from .benchmark.expand import BenchmarkError, expand
 from .benchmark.reference import mismatch as reference_mismatch
+from .benchmark.safety import apply as safe_defaults
 from .benchmark.schema import BENCHMARK
 from .check import check_system, variables_of
 from .errors import ScenarioError, suggest
 from .master import System, Wiring, WiringError, load_fmus
+from .safe_stop import problems as ramp_problems
 from .schema import SCENARIO, upgrade
 from .yamlio import apply_set, merge, parse, read_yaml
 
@@ -59,6 +61,7 @@ def resolve(data: dict, sets=(), path=None) -> dict:
     for s in sets:
         if s.startswith("benchmark."):
             apply_set(data, s)
+    spec = data.get("benchmark")
     if "benchmark" in data:
         problems: list[str] = []
         BENCHMARK.check(data["benchmark"], "benchmark", problems)
@@ -81,6 +84,8 @@ def resolve(data: dict, sets=(), path=None) -> dict:
     for s in sets:
         if not s.startswith("benchmark."):
             apply_set(data, s)
+    if spec is not None:  # after every override: a plant swapped with --set is a drop-in plant too
+        data = safe_defaults(data, spec, path.parent if path else None)
     return data
 
 
@@ -174,7 +179,7 @@ def load(source: Path | str | dict, sets=(), builtin_fmu=None) -> Scenario:
     connections = sections.connections(ctx)
     signals, optional, evaluation = sections.log_and_evaluation(ctx)
     interlocks = sections.interlocks(ctx)
-    options = sections.system_options(ctx, tau)
+    options = dict(sections.system_options(ctx, tau), safe_stop=sections.safe_stop(ctx))
     output = {"folder": "runs/latest", "format": "parquet", "precision": "float64", "plots": True,
               **ctx.section("output", {}), "monitor": sections.monitor(ctx)}
     every = ctx.section("log", {}).get("every", 1)
@@ -209,5 +214,8 @@ def load(source: Path | str | dict, sets=(), builtin_fmu=None) -> Scenario:
         wiring = Wiring(system, load_fmus(system))
     except WiringError as e:
         refuse(e.problems or [str(e)])
+    unsafe = ramp_problems(system, wiring.fmus)  # the plant's ramp after a stop must be possible
+    if unsafe:
+        refuse(unsafe)
     return Scenario(path=path, data=data, system=system, evaluation=evaluation, output=dict(output, every=every),
                     wiring=wiring)

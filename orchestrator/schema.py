@@ -15,6 +15,7 @@ from fmus.model import TAU
 
 from .benchmark.schema import BENCHMARK, MATRIX_BLOCK
 from .errors import ScenarioError
+from .safe_stop import RAMPS
 from .excitation import KINDS
 from .drivers import COUPLINGS
 from .schema_types import MISSING, Choice, Flag, ListOf, Mapping, Null, Number, NumberArray, OneOf, Tagged, Text, Type
@@ -122,6 +123,17 @@ SECTIONS = {
         "tracking": Mapping(description="label: [response signal, desired signal]; peak tracking errors",
                             values=ListOf(item=SIGNAL, exact=2), key_meaning="label")}),
     "interlocks": ListOf(description="limits watched at every communication point", item=INTERLOCK),
+    "safe_stop": Mapping(description="after a stop of any cause (but a failure of the command's own FMU), that FMU "
+                         "keeps stepping alone while its command is ramped or held, then the run terminates; the "
+                         "benchmark layer sets it for a drop-in plant", required=("command",), fields={
+                             "command": Text(description="the FMU input ramped or held (fmu.variable, a Real input of "
+                                             "an FMU stepping at tau)", meaning="fmu.variable",
+                                             pattern=r"^[^\s.]+\.\S+$"),
+                             "ramp": Choice(description="zero: linearly from the last command to 0 over time; hold: "
+                                            "the last command held for time; none: no ramp", options=RAMPS,
+                                            default="zero"),
+                             "time": Number(description="length of the ramp (s, rounded to whole steps of tau)",
+                                            default=0.5, **POSITIVE)}),
     "output": Mapping(description="where and how results are written", fields={
         "folder": Text(description="results folder, relative to the working directory", default="runs/latest"),
         "format": Choice(description="time-history file format", options=("parquet", "csv", "mat"), default="parquet"),

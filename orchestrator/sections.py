@@ -15,6 +15,7 @@ import numpy as np
 from . import excitation as exc
 from .errors import suggest
 from .master import Connection, Interlock
+from .safe_stop import SafeStop
 
 
 COLLECTIONS = ("fmus", "excitations", "connections", "interlocks")  # an entry with problems spoils only itself
@@ -257,6 +258,20 @@ def interlocks(ctx: Context) -> list[tuple[Interlock, bool]]:
             out.append((Interlock(refs["signal"], float(il["limit"]), il.get("action", "abort"), refs["minus"],
                                   float(il.get("for", 0.0)), il.get("label", "")), bool(il.get("optional", False))))
     return out
+
+
+def safe_stop(ctx: Context) -> SafeStop | None:
+    """The plant's ramp after a stop, its command in the FMU's own name."""
+    entry = ctx.section("safe_stop", None)
+    if entry is None:
+        return None
+    fmu_names = ctx.names("fmus")
+    if entry["command"].partition(".")[0] not in fmu_names:
+        if "fmus" not in ctx.bad and fmu_names:
+            ctx.problem("safe_stop.command", f"expected fmu.input of a known FMU, got {entry['command']!r}"
+                                             f"{suggest(entry['command'], fmu_names)}")
+        return None
+    return SafeStop(ctx.rename(entry["command"]), entry.get("ramp", "zero"), float(entry.get("time", 0.5)))
 
 
 def system_options(ctx: Context, tau: float) -> dict:

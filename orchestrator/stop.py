@@ -4,7 +4,8 @@ Every cause of a stop writes its code into ``control[STOP]`` (the first cause wi
 SIGINT, SIGTERM, SIGHUP, and ``PARENT_DIED_SIGNAL``, which the kernel sends a child process whose parent
 died), lost real time (``LOST_MISSES``, ``LOST_LATENESS``, set by the pacing), or anyone holding the block
 (``request_stop``: a monitor's Stop button). The loop then stops at the next communication point and the same
-sequence follows whatever the cause: ``before_terminate`` (the plant's safe ramp), terminate, write results.
+sequence follows whatever the cause: the plant's safe ramp (``safe_stop.ramp``, called by the master after the
+loop: bring the actuator to rest before fmi2Terminate), terminate, write results.
 
 Signals reach the flag through a compiled C signal handler, so a stop lands at the next step even while the
 compiled loop runs (a Python handler would only run when the loop returns): ``_stop_handler.py``.
@@ -67,12 +68,6 @@ def describe(code: int, k: int, tau: float) -> str:
     if code == REQUESTED:
         return f"stopped on request {where}"
     return f"stopped ({cause_name(code)}) {where}"
-
-
-def before_terminate(fmus: dict, control: np.ndarray) -> None:
-    """Extension point of the stop sequence: runs after the loop stopped and before the FMUs are terminated,
-    whatever stopped it. The bringing-your-own-plant work puts the plant's safe ramp here (bring the actuator
-    to rest before fmi2Terminate). Today it does nothing: no built-in plant needs a ramp."""
 
 
 _libc = ctypes.CDLL(None, use_errno=True)

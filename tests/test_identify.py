@@ -186,7 +186,9 @@ def test_robustness_map_marks_the_untuned_divergence_and_the_tuned_controller_ru
     done = rths("map", tmp_path / "map.yaml", "--out", tmp_path / "map", "--jobs", 1, "--quiet")
     assert done.returncode == 0, done.stderr
     rows = {(r["controller"], r["frequency"]): r for r in csv.DictReader(open(tmp_path / "map" / "criteria.csv"))}
-    assert rows["paper", "40"]["status"] == "incomplete" and "became -nan" in rows["paper", "40"]["reason"]
+    # a drop-in plant has abort interlocks by default (benchmark/safety.py): the divergence trips the command's
+    assert rows["paper", "40"]["status"] == "incomplete" and "interlock tripped: |controller.y_gc|" in \
+        rows["paper", "40"]["reason"]
     assert all(rows[c, f]["status"] == "complete" for c, f in [("paper", "10"), ("tuned", "10"), ("tuned", "40")])
     tuned = json.loads((tmp_path / "map" / "identify" / run_id({"frequency": 40, "damping": 0.7}) / "identification.json").read_text())
     assert tuned["parameters"]["alpha1"]["value"] == pytest.approx((2 * np.pi * 40) ** 2, rel=0.03)

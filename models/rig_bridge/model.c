@@ -17,6 +17,7 @@
 
 #define MAGIC 0x53485452u /* "RTHS" little-endian */
 enum { COMMAND_SIZE = 36, REPLY_SIZE = 40 };
+enum { KIND_END = 2 }; /* a command of this kind ends the run (not answered): the rig comes to rest */
 
 typedef struct {
     bool open;
@@ -42,8 +43,26 @@ static double get_f64(const unsigned char *p) {
     return v;
 }
 
+static void put_command(unsigned char *out, uint32_t sequence, uint32_t kind, double t, double h, double command) {
+    put_u32(out, MAGIC);
+    put_u32(out + 4, sequence);
+    put_u32(out + 8, kind);
+    put_f64(out + 12, t);
+    put_f64(out + 20, h);
+    put_f64(out + 28, command);
+}
+
+static double command_of(Instance *c) { return INT(command_input) == 1 ? R(u) : R(y_gc); }
+
+/* Freed (or initialised again) after a run: tell the rig the run is over, so that it does not wait for a
+ * heartbeat that will not come; a rig that misses this datagram ramps down on the heartbeat all the same. */
 void model_free(Instance *c) {
     Link *link = MODEL(Link);
+    if (link->open && link->sequence > 0) {
+        unsigned char out[COMMAND_SIZE];
+        put_command(out, link->sequence, KIND_END, c->s.time, 0.0, command_of(c));
+        (void)send(link->socket, out, sizeof out, 0);
+    }
     if (link->open) close(link->socket);
     link->open = false;
 }
@@ -83,12 +102,8 @@ void model_event(Instance *c, bool end_of_step) {
     if (!end_of_step || !link->open) return;
     unsigned char out[COMMAND_SIZE], in[REPLY_SIZE + 1];
     double start = c->s.step_start, h = c->s.time - c->s.step_start;
-    put_u32(out, MAGIC);
-    put_u32(out + 4, link->sequence);
-    put_u32(out + 8, (uint32_t)INT(command_input));
-    put_f64(out + 12, start);
-    put_f64(out + 20, h);
-    put_f64(out + 28, INT(command_input) == 1 ? R(u) : R(y_gc)); /* the value set at the step's start, held */
+    /* the value set at the step's start, held over the step */
+    put_command(out, link->sequence, (uint32_t)INT(command_input), start, h, command_of(c));
     if (send(link->socket, out, sizeof out, 0) != (ssize_t)sizeof out) {
         rt_fail(c, "cannot send the command of step %u to the rig (%s)", link->sequence, strerror(errno));
         return;

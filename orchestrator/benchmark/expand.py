@@ -13,6 +13,7 @@
       inner_rate: 1                    # controller and plant exchange N times per step of tau (multi-rate)
       damper_voltage: 1.0              # the MR damper's voltage (V), in the plant and the reference alike
       tune: identification.json        # the controller tuned from rths identify (benchmark/tune.py)
+      limits: {command: 0.02}          # abort interlocks, on by default for a drop-in plant (benchmark/safety.py)
 
 The result is an ordinary explicit scenario (the master does not know it came from here). The coupling
 defaults are the ones that reproduce the benchmark's continuous-time semantics (Silva et al. (2020), Benchmark
@@ -68,7 +69,7 @@ CONFIGURATIONS = {
 }
 SCALE = 0.4
 KEYS = {"structure", "case", "excitation", "plant", "controller", "configuration", "noise_seeds", "command_coupling",
-        "inner_rate", "damper_voltage", "tune"}
+        "inner_rate", "damper_voltage", "tune", "limits"}  # limits: benchmark/safety.py
 # the values the reference structure shares with the plant: the criteria compare like with like only if equal
 SHARED_GROUPS = ("damper", "damage", "specimen")
 

@@ -5,9 +5,10 @@ scenario, and every block of a sweep's ``matrix`` against ``MATRIX_BLOCK`` befor
 from __future__ import annotations
 
 from ..excitation import KINDS
-from ..schema_types import Choice, ListOf, Mapping, Number, OneOf, Tagged, Text
+from ..schema_types import Choice, Flag, ListOf, Mapping, Number, OneOf, Tagged, Text
 from .building_cases import BUILDING_CASES
 from .expand import CHIRPS, COMMAND_COUPLINGS, CONFIGURATIONS, CONTROLLERS, RECORDS, STRUCTURES
+from .safety import LIMIT_TEXTS, TRACKING_FOR
 
 SEED = Number(description="perturbation seed: the plant's parameters drawn from the benchmark's distributions",
               integer=True, minimum=0)
@@ -40,6 +41,12 @@ FIELDS = {
                              minimum=0, default=1.0, meaning="a number of volts >= 0"),
     "tune": Text(description="an identification result (rths identify) whose parameters the controller uses; "
                              "relative to the scenario file", meaning="a path to an identification .json"),
+    "limits": Mapping(description="abort interlocks, on by default when the plant is not the built-in one (given here: "
+                      "on for any plant); a limit, true (the default) or false (off)", fields={
+                          **{key: OneOf(description=text, alternatives=(Number(exclusive_minimum=0), Flag()),
+                                        meaning="a limit > 0, true or false") for key, text in LIMIT_TEXTS.items()},
+                          "tracking_for": Number(description="s the tracking error must hold to trip", minimum=0,
+                                                 default=TRACKING_FOR)}),
 }
 BENCHMARK = Mapping(description="the compact benchmark block: expanded into FMUs, values, excitation and wiring "
                     "(explicit sections of the file are merged over the expansion)", fields=FIELDS)

@@ -1,0 +1,141 @@
+"""The safe stop: after the loop stopped, the plant keeps running for a while before it is terminated.
+
+A hybrid test on a real rig must not end with the actuator left wherever the last command put it. With
+``safe_stop: {command: FMU.input, ramp: zero | hold, time: T}`` in a scenario, every stop (a signal, lost real
+time, an operator's Stop, an abort interlock, a non-finite value, an FMU error elsewhere) is followed by a ramp:
+the master steps that one FMU alone for T seconds at its step, its command input ramped linearly from the last
+value it was given to zero (``zero``), or held at it (``hold``), paced to the clock when the run was; then the
+usual sequence goes on (terminate, write the results). The ramp is skipped when the run completed or was
+ended by an FMU (fmi2Terminated), and when the command's own FMU failed (an FMU that returned fmi2Error may
+only be freed). The ramp's steps are logged (the command and the FMU's logged signals) and returned for
+run.json and ``safe_stop.csv``.
+
+Which input is the plant's command is the scenario's word (the benchmark layer sets it for a drop-in plant,
+``benchmark/safety.py``): the master knows no model.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import drivers
+
+RAMPS = ("zero", "hold", "none")
+LOG, PREVIOUS, POLY = 7, 8, 15  # in the loop's arguments (master.loop_arrays): the log, last values set, polynomials
+
+
+@dataclass
+class SafeStop:
+    command: str            # "fmu.input"
+    ramp: str = "zero"      # zero | hold | none
+    time: float = 0.5       # s
+
+
+def problems(system, fmus: dict) -> list[str]:
+    """'safe_stop.command: ...' lines: the command must be a Real input of an FMU that steps at tau."""
+    config = system.safe_stop
+    if config is None or config.ramp == "none":
+        return []
+    name, _, variable = config.command.partition(".")
+    var = fmus[name].variables.get(variable) if name in fmus else None
+    if var is None or var.causality != "input" or var.type != "Real":
+        return [f"safe_stop.command: '{config.command}' is not a Real input of FMU '{name}'"]
+    if system.rates.get(name, 1) > 1 or abs(system.steps.get(name, system.tau) - system.tau) > 1e-12:
+        return [f"safe_stop.command: the ramp steps '{name}' at tau; it has its own step or rate"]
+    return []
+
+
+def _command_op(wiring, ref: str) -> int | None:
+    return next((j for j, r in enumerate(wiring.order) if r["target"] == ref), None)
+
+
+def _last_applied(wiring, loop_args: tuple, j: int, k: int, before_point: bool) -> float:
+    """The command the plant last stepped with: the value set last (``before_point``: the stop came before
+    point k set it, or the plant stepped with it), else point k - 1's, from the log where its source is logged
+    (a command that tripped an interlock at k never reaches the plant)."""
+    r, log = wiring.order[j], loop_args[LOG]
+    column = list(wiring.log_table).index(r["source"]) if r["source"] in wiring.log_table else None
+    if before_point or k == 0 or column is None:
+        return float(loop_args[PREVIOUS][j])
+    return float(log[k - 1, column]) * r["scale"] + r["offset"]
+
+
+def applies(kind: int, failed_fmu: int, plant: int) -> bool:
+    """A ramp follows every stop but a complete run, one an FMU ended, and a failure of the plant itself."""
+    return kind not in (drivers.DONE, drivers.TERMINATED) and not (kind == drivers.FMI_ERROR and failed_fmu == plant)
+
+
+def law(c0: float, ramp: str, elapsed: np.ndarray, duration: float) -> np.ndarray:
+    """The command at ``elapsed`` seconds into the ramp."""
+    return np.full_like(elapsed, c0) if ramp == "hold" else c0 * np.clip(1.0 - elapsed / duration, 0.0, 1.0) + 0.0
+
+
+def ramp(system, wiring, loop_args: tuple, outcome: np.ndarray, paced: bool) -> dict | None:
+    """Step the command's FMU alone through the ramp; the record for run.json (with the logged ``signals``)."""
+    config = system.safe_stop
+    if config is None or config.ramp == "none":
+        return None
+    name, _, variable = config.command.partition(".")
+    plant, fmu = wiring.index[name], wiring.fmus[name]
+    kind, k, failed = int(outcome[1]), int(outcome[0]), int(outcome[2])
+    if not applies(kind, failed, plant):
+        return None if kind in (drivers.DONE, drivers.TERMINATED) else \
+            {"command": config.command, "skipped": f"FMU '{name}' itself failed: it is not stepped again"}
+    # a failure in the step phase of another FMU comes after the plant stepped (FMUs step in index order)
+    stepped = kind == drivers.FMI_ERROR and outcome[3] == -1 and (failed > plant or wiring.fast[failed] == 1)
+    h = system.tau
+    start = (k + stepped) * h
+    j = _command_op(wiring, config.command)
+    var = fmu.variable(variable)
+    c0 = _last_applied(wiring, loop_args, j, k, kind == drivers.STOPPED or stepped) if j is not None \
+        else fmu.slave.getReal([var.valueReference])[0]
+    derivatives = int(loop_args[POLY][j, 3]) if j is not None else 0  # what the loop set with the command
+    steps = max(1, round(config.time / h))
+    commands = law(c0, config.ramp, np.arange(steps + 1) * h, steps * h)
+    slope = 0.0 if config.ramp == "hold" else -c0 / (steps * h)
+    logged = [ref for ref, (f, _, _) in wiring.log_table.items() if f == plant]
+    rows = np.full((steps + 1, len(logged)), np.nan)
+    record = {"command": config.command, "ramp": config.ramp, "time": steps * h, "from_time": start,
+              "from_value": c0, "steps": steps, "paced": paced}
+    began = _time.perf_counter()
+    for i in range(steps + 1):
+        try:
+            fmu.slave.setReal([var.valueReference], [float(commands[i])])
+            if derivatives:  # the input between the points: the ramp's own slope, not the loop's last one
+                fmu.slave.setRealInputDerivatives([var.valueReference], [1], [slope if i < steps else 0.0])
+            rows[i] = [fmu.slave.getReal([fmu.variable(ref.partition(".")[2]).valueReference])[0] for ref in logged]
+            if i < steps:
+                if paced:
+                    _wait_until(began + (i + 1) * h)
+                fmu.slave.doStep(start + i * h, h)
+        except Exception:
+            record.update(failed=f"FMU '{name}' failed at t = {start + i * h:.6f} s of the ramp: {fmu.last_error()}",
+                          steps=i)
+            commands, rows = commands[:i + 1], rows[:i + 1]
+            break
+    record["signals"] = {"time": start + np.arange(len(commands)) * h, config.command: commands,
+                         **{ref: rows[:, m] for m, ref in enumerate(logged) if ref != config.command}}
+    return record
+
+
+def _wait_until(deadline: float) -> None:
+    """Sleep while the deadline is far, then spin (a real-time ramp keeps the step's pace)."""
+    while (left := deadline - _time.perf_counter()) > 0:
+        if left > 2e-3:
+            _time.sleep(left - 1e-3)
+
+
+def summary(record: dict | None) -> str:
+    """One line for the run's output."""
+    if not record:
+        return ""
+    if "skipped" in record:
+        return f"safe stop skipped: {record['skipped']}"
+    to = "0" if record["ramp"] == "zero" else f"{record['from_value']:.6g} (held)"
+    line = (f"safe stop: {record['command']} from {record['from_value']:.6g} to {to} over {record['time']:g} s "
+            f"(t = {record['from_time']:.6f} s, {record['steps']} steps{', paced' if record['paced'] else ''}), "
+            f"logged in safe_stop.csv")
+    return line + (f"; {record['failed']}" if "failed" in record else "")
