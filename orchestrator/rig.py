@@ -96,6 +96,7 @@ class Emulator:
             if kind == END:
                 if self.active:
                     self.ramp_down(f"the run ended after {self.expected} steps", quiet=True)
+                    print(f"rig emulator: run {self.runs} ended by the bridge after {self.expected} steps", flush=True)
                 continue
             if sequence == 0:
                 self._start(kind, t)

@@ -82,7 +82,8 @@ def _ssd(scenario, components, connections, renamed) -> str:
                 "evaluation": evaluation, "output": {k: v for k, v in scenario.output.items() if k in OUTPUT_KEYS},
                 "interlocks": [{"signal": i.signal, "minus": i.minus, "limit": i.limit, "action": i.action,
                                 "for": i.window or None, "label": i.label or None}
-                               for i in system.interlocks]}
+                               for i in system.interlocks],
+                "safe_stop": vars(system.safe_stop) if system.safe_stop else None}
     lines = ['<?xml version="1.0" encoding="UTF-8"?>',
              f'<ssd:SystemStructureDescription xmlns:ssd="{SSD}" xmlns:ssc="{SSC}" xmlns:ssv="{SSV}" version="1.0" '
              f'name={quoteattr(scenario.data.get("description") or "rths system")} generationTool="rths">',
@@ -202,7 +203,7 @@ def import_ssp(path: Path) -> dict:
             from None
     scenario = {"description": root.get("name", ""), "fmus": fmus, "connections": connections,
                 "stop_time": settings.get("stop_time", stop), "provenance": {"ssp": str(path)}}
-    for key in ("tau", "log", "evaluation", "interlocks", "output"):
+    for key in ("tau", "log", "evaluation", "interlocks", "output", "safe_stop"):
         if settings.get(key) is not None:
             scenario[key] = settings[key]
     if not scenario.get("log"):  # a package from another tool: log every connected output

@@ -1,5 +1,6 @@
 """The safe stop of a drop-in plant: default abort interlocks, the ramp after a stop, the rig's heartbeat."""
 
+import contextlib
 import json
 import os
 import select
@@ -15,6 +16,7 @@ import pandas as pd
 import pytest
 
 from conftest import REPO
+from test_rig_bridge import bridge_scenario
 
 DEFAULT = str(REPO / "scenarios" / "default.yaml")
 DIVERGING = {  # the generic plant at 40 Hz under the untuned seed controller diverges at about 1.56 s
@@ -167,6 +169,24 @@ def test_the_emulator_ramps_down_alone_when_the_commands_stop(tmp_path):
     link.close()
 
 
+@contextlib.contextmanager
+def rig_emulator(*options):
+    """``rths rig-emulator`` on a free port: (process, port)."""
+    emulator = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "rig-emulator", "--port", "0", *options],
+                                cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        yield emulator, int(emulator.stdout.readline().split("udp 127.0.0.1:")[1].split(";")[0])
+    finally:
+        emulator.kill()
+        emulator.wait()
+
+
+def bridged_run(tmp_path, port, **popen):
+    """``rths run`` of the default chirp (90 s) through the rig bridge, started in the background."""
+    return subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", str(bridge_scenario(tmp_path, port, 5.0, 90.0)),
+                             "--out", str(tmp_path / "run"), "--no-plots", "--quiet"], cwd=REPO, **popen)
+
+
 def _lines_until(stream, text, seconds):
     """Lines of a child's stdout until one containing text (or the time is up)."""
     lines, deadline = [], time.monotonic() + seconds
@@ -181,18 +201,8 @@ def _lines_until(stream, text, seconds):
 
 
 def test_a_killed_rths_leaves_the_emulator_to_ramp_down_and_say_so(tmp_path):
-    emulator = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "rig-emulator", "--port", "0",
-                                 "--heartbeat", "1.0", "--ramp-time", "0.25"], cwd=REPO, stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE, text=True)
-    try:
-        port = int(emulator.stdout.readline().split("udp 127.0.0.1:")[1].split(";")[0])
-        scenario = tmp_path / "bridge.yaml"
-        scenario.write_text(json.dumps({"extends": DEFAULT, "stop_time": 90.0, "benchmark": {"command_coupling": "u_held"},
-                                        "fmus": {"plant": {"model": "rig_bridge", "parameters": {
-                                            "port": port, "command_input": 1, "timeout": 5.0}}}}))
-        test = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out",
-                                 str(tmp_path / "run"), "--no-plots", "--quiet"], cwd=REPO, start_new_session=True,
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    with rig_emulator("--heartbeat", "1.0", "--ramp-time", "0.25") as (emulator, port):
+        test = bridged_run(tmp_path, port, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         started = _lines_until(emulator.stdout, "run 1 started", 120)
         assert "run 1 started (command u)" in started[-1], started
         time.sleep(1.0)  # a second of steps
@@ -202,6 +212,33 @@ def test_a_killed_rths_leaves_the_emulator_to_ramp_down_and_say_so(tmp_path):
         assert said and "no command for 1 s after step" in said[-1], said
         assert int(said[-1].split("after step ")[1].split(" ")[0]) > 0
         assert "to 0 over 0.25 s (1024 steps)" in said[-1], said[-1]
-    finally:
-        emulator.kill()
-        emulator.wait()
+
+
+def test_the_safe_stop_and_the_default_interlocks_survive_an_ssp_round_trip(tmp_path):
+    from orchestrator.runner import load_scenario
+    from orchestrator.ssp import export_ssp
+    (tmp_path / "s.yaml").write_text(json.dumps(DIVERGING))
+    original = load_scenario(tmp_path / "s.yaml")
+    imported = load_scenario(export_ssp(original, tmp_path / "s.ssp"))
+    assert imported.system.safe_stop == original.system.safe_stop and original.system.safe_stop.command == "plant.y_gc"
+    assert imported.system.interlocks == original.system.interlocks
+    assert [il.window for il in original.system.interlocks if il.minus] == [0.05]
+
+
+def test_sigterm_ramps_a_bridged_rig_down_through_the_master_then_ends_the_run(tmp_path):
+    """rths stopped by SIGTERM mid-run: the master ramps the rig's command through the bridge (the rig answers
+    every ramp step: completed points + ramp steps commands in all), then the bridge says the run is over."""
+    with rig_emulator("--heartbeat", "5") as (emulator, port):
+        test = bridged_run(tmp_path, port, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        assert "run 1 started" in _lines_until(emulator.stdout, "run 1 started", 120)[-1]
+        time.sleep(1.0)
+        test.send_signal(signal.SIGTERM)
+        out, err = test.communicate(timeout=120)
+        ended = _lines_until(emulator.stdout, "ended by the bridge", 60)
+        record = json.loads((tmp_path / "run" / "run.json").read_text())
+        assert test.returncode == 143 and record["stopped_by"] == "SIGTERM", err
+        meta, ramp = record["safe_stop"], pd.read_csv(tmp_path / "run" / "safe_stop.csv")
+        assert meta["command"] == "plant.u" and meta["steps"] == 2048 and "failed" not in meta, meta
+        assert ramp["plant.u"].iloc[-1] == 0.0 and np.isfinite(ramp["plant.x_m"]).all()
+        answered = record["completed_points"] + meta["steps"]
+        assert f"run 1 ended by the bridge after {answered} steps" in ended[-1], ended
