@@ -3,12 +3,12 @@
 A hybrid test on a real rig must not end with the actuator left wherever the last command put it. With
 ``safe_stop: {command: FMU.input, ramp: zero | hold, time: T}`` in a scenario, every stop (a signal, lost real
 time, an operator's Stop, an abort interlock, a non-finite value, an FMU error elsewhere) is followed by a ramp:
-the master steps that one FMU alone for T seconds at its step, its command input ramped linearly from the last
-value it was given to zero (``zero``), or held at it (``hold``), paced to the clock when the run was; then the
-usual sequence goes on (terminate, write the results). The ramp is skipped when the run completed or was
-ended by an FMU (fmi2Terminated), and when the command's own FMU failed (an FMU that returned fmi2Error may
-only be freed). The ramp's steps are logged (the command and the FMU's logged signals) and returned for
-run.json and ``safe_stop.csv``.
+the master steps that one FMU alone for T seconds at its step (tau, or tau / rate), its command input ramped
+linearly from the last value it stepped with to zero (``zero``), or held at it (``hold``), paced to the clock
+when the run was; then the usual sequence goes on (terminate, write the results). The ramp is skipped when the
+run completed or was ended by an FMU (fmi2Terminated), and when the command's own FMU failed (an FMU that
+returned fmi2Error may only be freed). The ramp's steps are logged (the command and the FMU's logged signals)
+and returned for run.json and ``safe_stop.csv``.
 
 Which input is the plant's command is the scenario's word (the benchmark layer sets it for a drop-in plant,
 ``benchmark/safety.py``): the master knows no model.
@@ -35,7 +35,7 @@ class SafeStop:
 
 
 def problems(system, fmus: dict) -> list[str]:
-    """'safe_stop.command: ...' lines: the command must be a Real input of an FMU that steps at tau."""
+    """'safe_stop.command: ...' lines: the command must be a Real input of an FMU without a step of its own."""
     config = system.safe_stop
     if config is None or config.ramp == "none":
         return []
@@ -43,8 +43,8 @@ def problems(system, fmus: dict) -> list[str]:
     var = fmus[name].variables.get(variable) if name in fmus else None
     if var is None or var.causality != "input" or var.type != "Real":
         return [f"safe_stop.command: '{config.command}' is not a Real input of FMU '{name}'"]
-    if system.rates.get(name, 1) > 1 or abs(system.steps.get(name, system.tau) - system.tau) > 1e-12:
-        return [f"safe_stop.command: the ramp steps '{name}' at tau; it has its own step or rate"]
+    if abs(system.steps.get(name, system.tau) - system.tau) > 1e-12:
+        return [f"safe_stop.command: the ramp steps '{name}' at tau (or tau / rate); it has its own step"]
     return []
 
 
@@ -84,10 +84,15 @@ def ramp(system, wiring, loop_args: tuple, outcome: np.ndarray, paced: bool) -> 
     if not applies(kind, failed, plant):
         return None if kind in (drivers.DONE, drivers.TERMINATED) else \
             {"command": config.command, "skipped": f"FMU '{name}' itself failed: it is not stepped again"}
-    # a failure in the step phase of another FMU comes after the plant stepped (FMUs step in index order)
-    stepped = kind == drivers.FMI_ERROR and outcome[3] == -1 and (failed > plant or wiring.fast[failed] == 1)
-    h = system.tau
-    start = (k + stepped) * h
+    # a failure in the step phase of another FMU comes after the plant stepped (FMUs step in index order, the
+    # multi-rate group after the others)
+    in_step = kind == drivers.FMI_ERROR and outcome[3] == -1
+    if in_step and wiring.fast[plant] == 1 and wiring.fast[failed] == 1:
+        return {"command": config.command, "skipped": f"FMU '{list(wiring.fmus)[failed]}' failed within a "
+                f"multi-rate step: the time of '{name}' is not known"}
+    stepped = in_step and wiring.fast[plant] == 0 and (failed > plant or wiring.fast[failed] == 1)
+    h = system.tau / system.rates.get(name, 1)
+    start = (k + stepped) * system.tau
     j = _command_op(wiring, config.command)
     var = fmu.variable(variable)
     c0 = _last_applied(wiring, loop_args, j, k, kind == drivers.STOPPED or stepped) if j is not None \

@@ -67,6 +67,13 @@ def test_default_interlocks_stop_a_diverging_foreign_plant_while_the_command_is_
     assert abs(ramp["plant.y_gc"].iloc[0]) == pytest.approx(0.048, abs=5e-4) and record["safe_stop"]["steps"] == 2048
 
 
+def test_a_real_time_run_paces_its_ramp(tmp_path):
+    (tmp_path / "rt.yaml").write_text(json.dumps(DIVERGING))
+    out = rths("run", tmp_path / "rt.yaml", "--out", tmp_path / "rt", "--no-plots", "--quiet", "--realtime")
+    record = json.loads((tmp_path / "rt" / "run.json").read_text())
+    assert out.returncode != 0 and record["safe_stop"]["paced"] is True and ", paced)" in out.stdout
+
+
 @pytest.mark.parametrize("law", ["zero", "hold"])
 def test_the_ramp_after_an_abort_follows_its_law(tmp_path, law):
     """The built-in plant stopped by an abort interlock, then stepped alone for 0.25 s: the logged command is
@@ -242,3 +249,30 @@ def test_sigterm_ramps_a_bridged_rig_down_through_the_master_then_ends_the_run(t
         assert ramp["plant.u"].iloc[-1] == 0.0 and np.isfinite(ramp["plant.x_m"]).all()
         answered = record["completed_points"] + meta["steps"]
         assert f"run 1 ended by the bridge after {answered} steps" in ended[-1], ended
+
+
+def test_the_default_limits_come_from_the_plants_declared_range(tmp_path):
+    """A drop-in FMU that declares its stroke (y_gc in [-0.03, 0.04] m) and capacity (|F_m| <= 5 kN): the command
+    and force interlocks take the smaller magnitude of each range; x_m declares none: the 0.05 m fallback."""
+    import zipfile
+    from fmus.build import fmu_path
+    from orchestrator.runner import load_scenario
+    declared = tmp_path / "declared_plant.fmu"
+    with zipfile.ZipFile(fmu_path("generic_plant")) as src, zipfile.ZipFile(declared, "w") as out:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "modelDescription.xml":
+                data = data.decode().replace('description="actuator command"><Real unit="m" start="0.0"/>',
+                                             'description="actuator command"><Real unit="m" start="0.0" min="-0.03" '
+                                             'max="0.04"/>').replace(
+                    'description="measured force (load cell)"><Real unit="N"/>',
+                    'description="measured force (load cell)"><Real unit="N" min="-5000" max="5000"/>').encode()
+            out.writestr(item, data)
+
+    def limits(*sets):
+        scenario = load_scenario(dict(DIVERGING, fmus={"plant": {"fmu": str(declared)}}), sets)
+        return {il.label.rsplit(".", 1)[1]: il.limit for il in scenario.system.interlocks if il.label}
+
+    assert limits() == {"command": 0.03, "displacement": 0.05, "force": 5000.0, "tracking": 2e-3}
+    assert limits("benchmark.limits.command=0.01", "benchmark.limits.tracking=false") == \
+        {"command": 0.01, "displacement": 0.05, "force": 5000.0}

@@ -81,8 +81,8 @@ def apply(data: dict, spec: dict, base_dir: Path | None) -> dict:
             continue
         limit = value if value is not True else (variable and declared_range(plant, base_dir, variable)) \
             or FALLBACK[key]
-        entry = {"signal": signal, "limit": float(limit), "action": "abort", "label": f"{LABELS[key]} "
-                 f"(benchmark.limits.{key})"}
+        entry = {"signal": signal, "limit": float(limit), "action": "abort",
+                 "label": f"{LABELS[key]}: benchmark.limits.{key}"}
         if minus:
             entry.update(minus=minus, **{"for": float(given.get("tracking_for", TRACKING_FOR))})
         interlocks.append(entry)
