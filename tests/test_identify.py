@@ -236,7 +236,8 @@ def test_identify_refuses_a_scenario_it_cannot_identify_in_one_line(tmp_path, sc
 @pytest.mark.slow
 def test_tuned_controller_on_the_delay_and_stiffness_map(tmp_path):
     """scenarios/maps/generic_delay_stiffness.yaml (docs/own-plant.md): tuned, every cell with a delay up to 2 ms
-    tracks with J2 on x_m below 2x the reference run's 3.15 %; 5 ms with the x4 specimen is unstable."""
+    tracks with J2 on x_m below 2x the reference run's 3.15 %; 5 ms with the x4 specimen grows until the default
+    command interlock of a drop-in plant stops it."""
     import csv
     done = rths("map", REPO / "scenarios" / "maps" / "generic_delay_stiffness.yaml", "--out", tmp_path / "map",
                 "--quiet")
@@ -245,4 +246,12 @@ def test_tuned_controller_on_the_delay_and_stiffness_map(tmp_path):
              if r["controller"] == "tuned"}
     assert all(r["status"] == "complete" and float(r["J2_measured"]) < 6.3 for (delay, _), r in tuned.items()
                if delay <= 2e-3), tuned
-    assert float(tuned[5e-3, 4.76e6]["J2_measured"]) >= 100.0
+    assert tuned[5e-3, 4.76e6]["reason"].startswith("interlock tripped: |controller.y_gc|"), tuned[5e-3, 4.76e6]
+    assert "at t = 7.46" in tuned[5e-3, 4.76e6]["reason"] or "at t = 7.47" in tuned[5e-3, 4.76e6]["reason"]
+    calibrated = {(float(r["delay"]), float(r["k_e"])): r for r in csv.DictReader(open(tmp_path / "map" / "criteria.csv"))
+                  if r["controller"] == "paper_calibrated"}
+    tracked = {cell: float(r["J2_measured"]) for cell, r in calibrated.items() if r["status"] == "complete"}
+    assert set(tracked) == {(d, 4.76e6) for d in (0.0, 1e-3, 2e-3)} and 3.26 < min(tracked.values()) < max(tracked.values()) < 3.35
+    stopped = [float(r["reason"].split("at t = ")[1].split(" ")[0]) for r in calibrated.values() if r["status"] != "complete"]
+    assert all(r["reason"].startswith("interlock tripped: |controller.y_gc|") for r in calibrated.values()
+               if r["status"] != "complete") and 0.2 < min(stopped) and max(stopped) < 2.63
