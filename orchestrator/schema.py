@@ -127,7 +127,7 @@ SECTIONS = {
                          "keeps stepping alone while its command is ramped or held, then the run terminates; the "
                          "benchmark layer sets it for a drop-in plant", required=("command",), fields={
                              "command": Text(description="the FMU input ramped or held (fmu.variable, a Real input of "
-                                             "an FMU stepping at tau)", meaning="fmu.variable",
+                                             "an FMU without a step of its own)", meaning="fmu.variable",
                                              pattern=r"^[^\s.]+\.\S+$"),
                              "ramp": Choice(description="zero: linearly from the last command to 0 over time; hold: "
                                             "the last command held for time; none: no ramp", options=RAMPS,

@@ -37,10 +37,12 @@ WATCHED = {  # key -> (signal, minus, the plant variable whose declared range gi
     "tracking": ("plant.x_m", "numerical_substructure.x_d", None),
 }
 LIMIT_TEXTS = {  # the schema's description of each benchmark.limits key
-    "command": "|controller.y_gc| (m); default: the plant's declared range of y_gc, else 0.05",
-    "displacement": "|plant.x_m| (m); default: the plant's declared range of x_m, else 0.05",
-    "force": "|plant.F_m| (N); default: the plant's declared range of F_m, else 8900 (the benchmark actuator's)",
-    "tracking": "|plant.x_m - numerical_substructure.x_d| (m), held for tracking_for; default 2e-3",
+    "command": "limit of the magnitude of controller.y_gc (m); default: the plant's declared range of y_gc, else 0.05",
+    "displacement": "limit of the magnitude of plant.x_m (m); default: the plant's declared range of x_m, else 0.05",
+    "force": "limit of the magnitude of plant.F_m (N); default: the plant's declared range of F_m, else 8900 (the "
+             "benchmark actuator's)",
+    "tracking": "limit of the magnitude of plant.x_m - numerical_substructure.x_d (m), held for tracking_for; "
+                "default 2e-3",
 }
 LABELS = {"command": "actuator command beyond the plant's range", "displacement": "displacement beyond the plant's "
           "range", "force": "force beyond the plant's capacity", "tracking": "tracking error x_m - x_d held"}
