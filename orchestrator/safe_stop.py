@@ -111,6 +111,8 @@ def ramp(system, wiring, loop_args: tuple, outcome: np.ndarray, paced: bool) -> 
             fmu.slave.setReal([var.valueReference], [float(commands[i])])
             if derivatives:  # the input between the points: the ramp's own slope, not the loop's last one
                 fmu.slave.setRealInputDerivatives([var.valueReference], [1], [slope if i < steps else 0.0])
+            if derivatives > 1 and i == 0:
+                fmu.slave.setRealInputDerivatives([var.valueReference], [2], [0.0])
             rows[i] = [fmu.slave.getReal([fmu.variable(ref.partition(".")[2]).valueReference])[0] for ref in logged]
             if i < steps:
                 if paced:
