@@ -21,15 +21,25 @@ def test_the_monte_carlo_map_reproduces_where_paper_diverges(tmp_path):
                            str(REPO / "scenarios" / "maps" / "monte_carlo_perturbation.yaml"), "--out",
                            str(tmp_path / "map"), "--quiet"], capture_output=True, text=True, cwd=REPO)
     assert done.returncode == 0, done.stderr
-    rows = list(csv.DictReader(open(tmp_path / "map" / "criteria.csv")))
+    check_verdicts(list(csv.DictReader(open(tmp_path / "map" / "criteria.csv"))))
+
+
+def check_verdicts(rows):
+    """The verdicts and ranges that docs/reproduction.md states, cell by cell."""
     assert len(rows) == 90
+    stopped = []
     for row in rows:
         z, a3 = (float(row["beta2"]) - 9.9976e4) / SIGMA_BETA2, float(row["a3"])
-        mark = cell_mark(row)
+        mark, j2, j4 = cell_mark(row), row["J2_measured"], row["J4_measured"]
         if row["controller"] == "paper_calibrated":
-            assert mark is None and 8.1 < float(row["J2_measured"]) < 9.6, row
+            assert mark is None and 8.16 < float(j2) < 9.53 and 7.88 < float(j4) < 8.88 and 3.17 < float(row["J4"]) < 4.04
         elif z <= -1.5 or (z == pytest.approx(-1.0) and a3 > 0):
-            expected = "unstable" if (z == pytest.approx(-2.0) and a3 == 3.3) else "diverged"
-            assert mark == expected, row
+            unstable = z == pytest.approx(-2.0) and a3 == 3.3
+            assert mark == ("unstable" if unstable else "diverged"), row
+            if unstable:
+                assert round(float(j2)) == 293
+            else:
+                stopped.append(float(row["reason"].split("at t = ")[1].split(" ")[0]))
         else:
-            assert mark is None and 3.36 < float(row["J2_measured"]) < 3.64, row
+            assert mark is None and 3.36 < float(j2) < 3.64 and 3.41 < float(j4) < 3.73, row
+    assert len(stopped) == 23 and 22.8 <= min(stopped) and max(stopped) < 40.7
