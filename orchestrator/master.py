@@ -17,8 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import drivers, realtime as rt, stop
+from . import drivers, realtime as rt, safe_stop, stop
 from .fmu import FMUError, LoadedFMU, exit_initialisation, free, get_value, instantiate, read_fmu, set_value
+from .safe_stop import SafeStop
 from .wiring import LOOP_DEFAULTS, Wiring, WiringError  # noqa: F401  (WiringError: the master's public name)
 
 CHUNK = 4096  # communication points per call of the compiled loop (progress and Ctrl-C in between)
@@ -52,15 +53,19 @@ class System:
     tolerances: dict[str, float] = field(default_factory=dict)  # FMU -> fmi2SetupExperiment tolerance
     coupling_scheme: str = "gauss_seidel"                       # gauss_seidel (ordered by feedthrough) | jacobi
     loop_solver: dict | None = None                             # {iterations, tolerance}: fixed point per step
+    safe_stop: SafeStop | None = None                           # the plant's ramp after a stop (safe_stop.py)
 
 
 @dataclass
 class Interlock:
-    """|signal (- minus)| >= limit at a communication point: abort the run there, or warn (count)."""
+    """|signal (- minus)| >= limit at a communication point (held for ``window`` s, if given): abort the run
+    there, or warn (count)."""
     signal: str
     limit: float
     action: str = "abort"          # abort | warn
     minus: str | None = None       # a tracking error: signal - minus
+    window: float = 0.0            # s the condition must hold (at window / tau + 1 points in a row)
+    label: str = ""                # what it guards (run.json, the summary)
 
 
 @dataclass
@@ -76,6 +81,7 @@ class RunResult:
     ended_by: dict | None = None   # {"fmu", "time"} when an FMU ended the run (fmi2Discard + fmi2Terminated)
     warnings: dict = field(default_factory=dict)  # FMU -> {"count": fmi2Warning returns of fmi2DoStep, "last"}
     stopped_by: str = ""                         # what set the stop flag (stop.cause_name), if anything did
+    safe_stop: dict | None = None                # the ramp after the stop (safe_stop.ramp), with its log
 
 
 def load_fmus(system: System) -> dict[str, LoadedFMU]:
@@ -170,7 +176,7 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
     t_start = _time.perf_counter()
     wiring = wiring or Wiring(system, load_fmus(system))
     fmus = wiring.fmus
-    trips = np.zeros((len(system.interlocks), 3))  # count, first point, value there
+    trips = np.zeros((len(system.interlocks), 4))  # count, first point, value there, points in a row
     warnings = np.zeros(len(fmus), dtype=np.int64)
     ended_by = None
     try:
@@ -201,8 +207,8 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
             status, (ended_by, reason) = "complete", _ended(outcome, fmus, system)
         elif status == "failed":
             status, reason = "incomplete", _describe_failure(outcome, fmus, system, trips)
-        stop.before_terminate(fmus, control)
         timings["loop_s"] = _time.perf_counter() - t_loop
+        safe = safe_stop.ramp(system, wiring, args, outcome, pacing is not None)  # the stop sequence's ramp
         if pacing:
             timings["realtime"] = pacing.summary(int(outcome[0]))
         completed = int(outcome[0])
@@ -220,7 +226,7 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
     timings["total_s"] = _time.perf_counter() - t_start
     return RunResult(time=time, signals=signals, completed_points=completed, status=status, reason=reason,
                      timings=timings, coupling=wiring.describe(), interlocks=_tripped(system, trips),
-                     ended_by=ended_by, warnings=fmu_warnings, stopped_by=stopped_by)
+                     ended_by=ended_by, warnings=fmu_warnings, stopped_by=stopped_by, safe_stop=safe)
 
 
 def _step_all(step, args, system: System, outcome, control, pacing, progress) -> tuple[str, str, str]:
@@ -263,7 +269,8 @@ def _ended(outcome: np.ndarray, fmus: dict, system: System) -> tuple[dict, str]:
 
 def _tripped(system: System, trips: np.ndarray) -> list[dict]:
     return [{"signal": il.signal if il.minus is None else f"{il.signal} - {il.minus}", "limit": il.limit,
-             "action": il.action, "count": int(trips[m, 0]),
+             "action": il.action, "count": int(trips[m, 0]), **({"for": il.window} if il.window else {}),
+             **({"label": il.label} if il.label else {}),
              "first_time": None if trips[m, 0] == 0 else float(trips[m, 1] * system.tau),
              "first_value": None if trips[m, 0] == 0 else float(trips[m, 2])}
             for m, il in enumerate(system.interlocks)]
@@ -278,7 +285,8 @@ def _describe_failure(outcome: np.ndarray, fmus: dict[str, LoadedFMU], system: S
     if kind == drivers.INTERLOCK:
         il = system.interlocks[f]
         what = il.signal if il.minus is None else f"{il.signal} - {il.minus}"
-        return f"interlock tripped: |{what}| = {abs(trips[f, 2]):.6g} reached the limit {il.limit:g} {where}"
+        held = f" for {il.window:g} s" if il.window else ""
+        return f"interlock tripped: |{what}| = {abs(trips[f, 2]):.6g} reached the limit {il.limit:g}{held} {where}"
     fmu = list(fmus.values())[f] if 0 <= f < len(fmus) else None
     if fmu is None:
         return f"stopped {where}"

@@ -86,8 +86,10 @@ def _ssd(scenario, components, connections, renamed) -> str:
     settings = {"tau": system.tau, "stop_time": (system.n_points - 1) * system.tau,
                 "log": {"signals": [rename(x) for x in system.log], "every": scenario.output["every"]},
                 "evaluation": evaluation, "output": {k: v for k, v in scenario.output.items() if k in OUTPUT_KEYS},
-                "interlocks": [{"signal": i.signal, "minus": i.minus, "limit": i.limit, "action": i.action}
-                               for i in system.interlocks]}
+                "interlocks": [{"signal": i.signal, "minus": i.minus, "limit": i.limit, "action": i.action,
+                                "for": i.window or None, "label": i.label or None}
+                               for i in system.interlocks],
+                "safe_stop": vars(system.safe_stop) if system.safe_stop else None}
     lines = ['<?xml version="1.0" encoding="UTF-8"?>',
              f'<ssd:SystemStructureDescription xmlns:ssd="{SSD}" xmlns:ssc="{SSC}" xmlns:ssv="{SSV}" version="1.0" '
              f'name={quoteattr(scenario.data.get("description") or "rths system")} generationTool="rths">',
@@ -207,7 +209,7 @@ def import_ssp(path: Path) -> dict:
             from None
     scenario = {"description": root.get("name", ""), "fmus": fmus, "connections": connections,
                 "stop_time": settings.get("stop_time", stop), "provenance": {"ssp": str(path)}}
-    for key in ("tau", "log", "evaluation", "interlocks", "output"):
+    for key in ("tau", "log", "evaluation", "interlocks", "output", "safe_stop"):
         if settings.get(key) is not None:
             scenario[key] = settings[key]
     if not scenario.get("log"):  # a package from another tool: log every connected output
