@@ -214,20 +214,48 @@ def warm_calls(functions: np.ndarray, components: np.ndarray, ops: np.ndarray, l
             _call_values(functions[op[3], put], components[op[3]], vr.ctypes.data, 1, value.ctypes.data)
 
 
-def _populate(largest=256 << 20) -> bool:
-    """Without the lock, what mlockall would have done but the locking: every private writable mapping (up to
-    ``largest`` bytes: a larger one is a reservation the loop does not use) is faulted in now, with
-    madvise(MADV_POPULATE_WRITE) (Linux 5.14). False if the kernel cannot."""
-    MADV_POPULATE_WRITE = 23
+def _populate() -> bool:
+    """Without the lock, what mlockall would have done but the locking: every mapping the process uses
+    (``_mappings``) is faulted in now (Linux 5.14), a writable one with madvise(MADV_POPULATE_WRITE) (a private
+    page becomes the process's own copy), the others, the code and constants of every library and FMU, with
+    MADV_POPULATE_READ: a code path the warm-up did not run would otherwise fault the first time the loop runs
+    it. False if the kernel cannot."""
+    MADV_POPULATE_READ, MADV_POPULATE_WRITE = 22, 23
     madvise = _libc.madvise
     madvise.argtypes, ok = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_int], False
+    for low, high, permissions in _mappings():
+        advice = MADV_POPULATE_WRITE if permissions[1] == "w" else MADV_POPULATE_READ
+        ok = madvise(low, high - low, advice) == 0 or ok
+    return ok
+
+
+_KERNEL_PAGES = {"[vvar]", "[vvar_vclock]", "[vsyscall]"}
+
+
+def _mappings(largest=256 << 20) -> list[tuple[int, int, str]]:
+    """(start, end, permissions) of the mappings of this process (/proc/self/maps) that it can read or write,
+    up to ``largest`` bytes (a larger one is a reservation the loop does not use), but the kernel's clock and
+    system call pages (mapped when used, and no madvise can)."""
+    found = []
     with open("/proc/self/maps") as maps:
         for line in maps:
-            span, permissions = line.split()[:2]
+            span, permissions, *rest = line.split()
             low, high = (int(x, 16) for x in span.split("-"))
-            if permissions.startswith("rw") and permissions[3] == "p" and high - low <= largest:
-                ok = madvise(low, high - low, MADV_POPULATE_WRITE) == 0 or ok
-    return ok
+            if permissions[:2] != "--" and high - low <= largest and rest[-1] not in _KERNEL_PAGES:
+                found.append((low, high, permissions))
+    return found
+
+
+def absent_pages() -> int:
+    """Pages of the mappings ``_populate`` faults in that are not in the page tables (/proc/self/pagemap, bit
+    63: present): each is a page fault when the loop first touches it."""
+    absent = 0
+    with open("/proc/self/pagemap", "rb") as pagemap:
+        for low, high, _ in _mappings():
+            pagemap.seek(low // 4096 * 8)
+            entries = np.frombuffer(pagemap.read((high - low) // 4096 * 8), dtype=np.uint64)
+            absent += int(np.count_nonzero(entries >> np.uint64(63) == 0))
+    return absent
 
 
 def loop_cpu(cpu: int | None) -> int:

@@ -132,6 +132,7 @@ PACED_SECTION = textwrap.dedent("""
         control, outcome = args[-2], args[14]
         if not control[realtime.PACED]:
             return compiled(*args)
+        print(f"absent pages: {realtime.absent_pages()}", flush=True)  # what the loop would fault on
         seccomp_only(ALLOWED)
         before = resource.getrusage(resource.RUSAGE_SELF)
         compiled(*args)
@@ -160,6 +161,9 @@ def test_the_paced_section_takes_no_page_fault_and_calls_only_the_waits(tmp_path
     if "nor faulted in" in out.stdout:  # a kernel older than 5.14 without the lock: an FMU's memory faults
         pytest.skip(f"memory neither locked nor faulted in here ({out.stdout.strip()}); faults: {out.returncode}")
     assert memory == "as granted" or "memory not locked" in out.stdout and "its pages faulted in" in out.stdout
+    # every page the process can touch is in its page tables before the clock (read from /proc/self/pagemap):
+    # the loop cannot fault on a page the warm-up did not touch, e.g. a library's code it runs first in a step
+    assert "absent pages: 0\n" in out.stdout, out.stdout
     assert out.returncode == 0, f"{out.returncode} page faults in the paced section\n{out.stderr}"
 
 
