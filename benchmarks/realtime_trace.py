@@ -94,13 +94,13 @@ def attribute(text: str, steps: np.ndarray, start_ns: int, tau: float, pid: int,
     per-step (compute, lateness) in ns."""
     parsed = [(float(m[3]), int(m[1]), int(m[2]), m[4], m[5]) for m in map(LINE.match, text.splitlines()) if m]
     times = np.array([p[0] for p in parsed])
-    start, late, compute = start_ns / 1e9, steps[:, 1] / 1e9, steps[:, 0] / 1e9
+    start, late = start_ns / 1e9, steps[:, 1] / 1e9
     misses, count, longest = Counter(), Counter(), {}
     traced_from = times[0] if len(times) else np.inf  # an overwritten buffer keeps the end of the run
     for first, end in episodes(late):
         worst = first + int(np.argmax(late[first:end]))
         stop = start + (worst + 1) * tau + late[worst]
-        begin = stop - late[worst] - tau - compute[worst]
+        begin = stop - late[worst] - 2 * tau  # from the wake-up before the worst step (its timer), to its end
         if begin < traced_from:
             cause = "not traced"
         else:

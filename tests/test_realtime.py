@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import REPO
+from conftest import REPO, load_script
 from orchestrator import realtime, runner
 
 
@@ -173,3 +173,52 @@ def test_the_documented_defaults_are_the_defaults():
     assert f"(default **{d['max_misses']}**)" in doc and f"(default **{d['max_lateness']:g} s**)" in doc
     assert f"(default **{d['priority']}**; 0: do not ask)" in doc and f"until {d['spin'] * 1e6:.0f} µs before" in doc
     assert f"more than {runner.BIG_LOG_BYTES >> 20} MiB of" in doc
+
+
+def _trace_line(t: float, pid: int, cpu: int, event: str, detail: str) -> str:
+    return f"          python-{pid}     [{cpu:03d}] d.... {t:.6f}: {event}: {detail}"
+
+
+@pytest.mark.parametrize("case, cause", [("silent", "vCPU not running"), ("kept", "woken, the CPU kept by another task"),
+                                         ("fault", "page fault"), ("idle", "idle until woken by another CPU")])
+def test_the_trace_attributes_a_missed_deadline_to_what_the_loop_cpu_did(case, cause):
+    """benchmarks/realtime_trace.py on a made-up trace of CPU 1: a loop (pid 7) paced every tau, one step of it
+    late by 2 ms; around it, the CPU records nothing (the hypervisor did not run it), or the loop is woken and
+    another task (pid 9) runs until its switch-in, or the loop takes a page fault, or the CPU is idle until
+    another CPU's interrupt wakes the loop."""
+    trace = load_script("benchmarks/realtime_trace.py")
+    tau, start, late_step, late = 1 / 4096, 100.0, 40, 0.002
+    steps = np.zeros((80, 2), dtype=np.int64)
+    steps[:, 0] = 5_000
+    steps[late_step, 1] = late * 1e9
+    lines, end = [], start + (late_step + 1) * tau + late  # the late step ends there
+    for k in range(80):  # each step: the timer wakes the loop 60 µs before its deadline, it runs, sleeps
+        wake = start + k * tau - 60e-6
+        if start + late_step * tau - 61e-6 < wake < end + 1e-4:  # the late step and its catching up
+            continue
+        lines += [_trace_line(wake, 0, 1, "local_timer_entry", "vector=236"),
+                  _trace_line(wake, 0, 1, "sched_wakeup", "comm=python pid=7 prio=19 target_cpu=001"),
+                  _trace_line(wake + 1e-6, 0, 1, "sched_switch", "prev_comm=swapper/1 prev_pid=0 prev_prio=120 "
+                              "prev_state=R ==> next_comm=python next_pid=7 next_prio=19"),
+                  _trace_line(wake + 7e-5, 7, 1, "sched_switch", "prev_comm=python prev_pid=7 prev_prio=19 "
+                              "prev_state=S ==> next_comm=swapper/1 next_pid=0 next_prio=120")]
+    woken = start + late_step * tau - 60e-6
+    if case == "kept":
+        lines += [_trace_line(woken - 2e-5, 0, 1, "sched_switch", "prev_comm=swapper/1 prev_pid=0 prev_prio=120 "
+                              "prev_state=R ==> next_comm=other next_pid=9 next_prio=120"),
+                  _trace_line(woken, 9, 1, "sched_wakeup", "comm=python pid=7 prio=19 target_cpu=001")]
+        lines += [_trace_line(woken + i * 2e-4, 9, 1, "local_timer_entry", "vector=236") for i in range(1, 11)]
+        lines.append(_trace_line(end - 5e-6, 9, 1, "sched_switch", "prev_comm=other prev_pid=9 prev_prio=120 "
+                                 "prev_state=R ==> next_comm=python next_pid=7 next_prio=19"))
+    if case == "fault":
+        lines += [_trace_line(woken + i * 2e-4, 7, 1, "page_fault_user", "address=0x1000 ip=0x2000 error_code=0x6")
+                  for i in range(11)]
+    if case == "idle":
+        lines += [_trace_line(woken - 2e-5, 7, 1, "sched_switch", "prev_comm=python prev_pid=7 prev_prio=19 "
+                              "prev_state=S ==> next_comm=swapper/1 next_pid=0 next_prio=120"),
+                  _trace_line(end - 5e-6, 0, 1, "reschedule_entry", "vector=253"),
+                  _trace_line(end - 4e-6, 3, 0, "sched_wakeup", "comm=python pid=7 prio=19 target_cpu=001")]
+    lines.sort(key=lambda line: float(line.split()[3].rstrip(":")))
+    result = trace.attribute("\n".join(lines), steps, int(start * 1e9), tau, 7, 1)
+    assert result["missed_by_cause"] == {cause: 1} and result["episodes_by_cause"] == {cause: 1}
+    assert result["worst_lateness_ms_by_cause"] == {cause: pytest.approx(2.0)}
