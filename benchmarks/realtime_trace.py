@@ -95,7 +95,7 @@ def attribute(text: str, steps: np.ndarray, start_ns: int, tau: float, pid: int,
     parsed = [(float(m[3]), int(m[1]), int(m[2]), m[4], m[5]) for m in map(LINE.match, text.splitlines()) if m]
     times = np.array([p[0] for p in parsed])
     start, late = start_ns / 1e9, steps[:, 1] / 1e9
-    misses, count, longest = Counter(), Counter(), {}
+    misses, count, longest, kept_by = Counter(), Counter(), {}, Counter()
     traced_from = times[0] if len(times) else np.inf  # an overwritten buffer keeps the end of the run
     for first, end in episodes(late):
         worst = first + int(np.argmax(late[first:end]))
@@ -107,8 +107,11 @@ def attribute(text: str, steps: np.ndarray, start_ns: int, tau: float, pid: int,
             cause = _cause(parsed, times, begin, stop, late[worst], pid, cpu)
         misses[cause] += end - first
         count[cause] += 1
+        if cause == "woken, the CPU kept by another task":
+            kept_by.update(_tasks_run(parsed, times, begin, stop, pid, cpu))
         longest[cause] = max(longest.get(cause, 0.0), round(float(late[worst]) * 1e3, 3))
-    return {"missed_by_cause": dict(misses), "episodes_by_cause": dict(count), "worst_lateness_ms_by_cause": longest}
+    return {"missed_by_cause": dict(misses), "episodes_by_cause": dict(count), "worst_lateness_ms_by_cause": longest,
+            "cpu_kept_by": dict(kept_by)}  # episodes in which each task ran while the loop waited for the CPU
 
 
 def _cause(parsed, times, begin: float, stop: float, worst: float, pid: int, cpu: int) -> str:
@@ -134,6 +137,17 @@ def _cause(parsed, times, begin: float, stop: float, worst: float, pid: int, cpu
     if max(delay, stop - woken if woken is not None else 0.0) >= 0.5 * worst:
         return "woken, the CPU kept by another task"
     return "other"
+
+
+def _tasks_run(parsed, times, begin: float, stop: float, pid: int, cpu: int) -> set[str]:
+    """The other tasks switched in on the CPU in [begin, stop], as "comm (kernel priority)": < 100 real-time."""
+    a, b = np.searchsorted(times, begin), np.searchsorted(times, stop)
+    found = set()
+    for _, _, on, event, detail in parsed[a:b]:
+        task = re.search(r"next_comm=(.*) next_pid=(\d+) next_prio=(\d+)", detail) if event == "sched_switch" else None
+        if on == cpu and task and int(task[2]) not in (0, pid):
+            found.add(f"{task[1]} (priority {task[3]})")
+    return found
 
 
 def traced_run(run_args: list[str], out: Path, cpu: int, tau: float, cwd: Path):

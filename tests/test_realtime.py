@@ -222,3 +222,4 @@ def test_the_trace_attributes_a_missed_deadline_to_what_the_loop_cpu_did(case, c
     result = trace.attribute("\n".join(lines), steps, int(start * 1e9), tau, 7, 1)
     assert result["missed_by_cause"] == {cause: 1} and result["episodes_by_cause"] == {cause: 1}
     assert result["worst_lateness_ms_by_cause"] == {cause: pytest.approx(2.0)}
+    assert result["cpu_kept_by"] == ({"other (priority 120)": 1} if case == "kept" else {})
