@@ -123,7 +123,11 @@ def realtime_jitter(r) -> list[str]:
     out += table(["mode", "completed", "misses in the first second", "misses", "longest run of misses",
                   "lateness p99 (µs)", "p99.9 (µs)", "max (µs)", "compute p99.9 (µs)"], rows)
     stopped = sorted({f"{x['mode']}: {x['reason']}" for x in r["runs"] if not x["completed"]})
-    return out + [""] + [f"- stopped: {line}" for line in stopped] + ([""] if stopped else [])
+    causes = [f"- missed deadlines by cause (`--trace`), {mode}: " +
+              ", ".join(f"{n:,} {cause}" for cause, n in m["missed_by_cause"].items())
+              for mode, m in r["modes"].items() if m.get("missed_by_cause")]
+    lines = [f"- stopped: {line}" for line in stopped] + causes
+    return out + [""] + lines + ([""] if lines else [])
 
 
 def monitor_overhead(m) -> list[str]:

@@ -223,3 +223,14 @@ def test_the_trace_attributes_a_missed_deadline_to_what_the_loop_cpu_did(case, c
     assert result["missed_by_cause"] == {cause: 1} and result["episodes_by_cause"] == {cause: 1}
     assert result["worst_lateness_ms_by_cause"] == {cause: pytest.approx(2.0)}
     assert result["cpu_kept_by"] == ({"other (priority 120)": 1} if case == "kept" else {})
+
+
+def test_the_report_lists_the_causes_the_trace_found():
+    report = load_script("benchmarks/report.py")
+    mode = {"runs": 1, "completed": 1, "missed_first_second_max": 2, "missed_max": 5, "longest_miss_run_max": 3,
+            "lateness_p99_us_max": 0.0, "lateness_p99.9_us_max": 10.0, "lateness_max_us_max": 900.0,
+            "compute_p99.9_us_max": 20.0, "missed_by_cause": {"vCPU not running": 4, "page fault": 1}}
+    lines = report.realtime_jitter({"stop_time": None, "modes": {"child": mode}, "runs": [{"completed": True}]})
+    assert "- missed deadlines by cause (`--trace`), child: 4 vCPU not running, 1 page fault" in lines
+    assert not report.realtime_jitter({"stop_time": None, "modes": {"child": {**mode, "missed_by_cause": {}}},
+                                       "runs": [{"completed": True}]})[-1].startswith("- missed")
