@@ -18,6 +18,17 @@ REPO = Path(__file__).resolve().parents[1]
 DATA = PACKAGE_DATA
 
 
+def export_python_fmu(tool: str, script: Path, out: Path) -> Path:
+    """A Python model exported by pythonfmu or pythonfmu3, another tool's FMU (skipped where the tool is not
+    installed); run as this interpreter's module, so an environment that is not activated works too."""
+    import subprocess
+    import sys
+    pytest.importorskip(tool, reason=f"{tool} is not installed (pip install {tool})")
+    subprocess.run([sys.executable, "-m", tool, "build", "-f", str(script), "-d", str(out)], check=True,
+                   capture_output=True)
+    return out / f"{Path(script).stem}.fmu"
+
+
 def load_script(relative: str):
     """A script of the repository that is not a package module (benchmarks/report.py, docs/generate.py)."""
     import importlib.util

@@ -15,6 +15,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from conftest import export_python_fmu
 from fmpy.fmi2 import FMU2Slave
 
 from orchestrator.cli import main
@@ -44,17 +45,9 @@ def stepper(tmp_path_factory) -> Path:
     return fmu
 
 
-def exported(tool: str, script: Path, out: Path) -> Path:
-    """A Python model exported by pythonfmu or pythonfmu3 (skipped where the tool is not installed)."""
-    pytest.importorskip(tool, reason=f"{tool} is not installed (pip install {tool})")
-    subprocess.run([sys.executable, "-m", tool, "build", "-f", str(script), "-d", str(out)], check=True,
-                   capture_output=True)
-    return out / f"{script.stem}.fmu"
-
-
 @pytest.fixture(scope="module")
 def lag(tmp_path_factory) -> Path:
-    return exported("pythonfmu", FOREIGN / "lag.py", tmp_path_factory.mktemp("lag"))
+    return export_python_fmu("pythonfmu", FOREIGN / "lag.py", tmp_path_factory.mktemp("lag"))
 
 
 def scenario(fmus: dict, connections=(), log=(), **extra) -> dict:

@@ -5,14 +5,12 @@ from __future__ import annotations
 
 import re
 import shutil
-import subprocess
-import sys
 import unicodedata
 from pathlib import Path
 
 import pytest
 
-from conftest import REPO, load_script
+from conftest import REPO, export_python_fmu, load_script
 
 # Pages other branches write in parallel; links to them are allowed while they are absent.
 # Remove this list once they are all merged.
@@ -170,11 +168,7 @@ def write_at2(path: Path):
 
 
 def python_plant(path: Path):
-    if shutil.which("pythonfmu") is None:
-        pytest.skip("pythonfmu is not installed (pip install pythonfmu): the plant snippet needs a foreign FMU")
-    subprocess.run(["pythonfmu", "build", "-f", str(REPO / "tests" / "data" / "python_plant.py"), "-d",
-                    str(path.parent)], check=True, capture_output=True)
-    (path.parent / "python_plant.fmu").rename(path)
+    export_python_fmu("pythonfmu", REPO / "tests" / "data" / "python_plant.py", path.parent).rename(path)
 
 
 def copy_builtin(name):

@@ -14,8 +14,9 @@ import numpy as np
 import pytest
 import yaml
 from fmpy.fmi2 import FMU2Slave
+from conftest import export_python_fmu
 from fmpy.fmi3 import FMU3Slave
-from test_any_fmu import (FOREIGN, NOISE, STOP, TAU, excitation_values, exported, lag, relative_error,  # noqa: F401
+from test_any_fmu import (FOREIGN, NOISE, STOP, TAU, excitation_values, lag, relative_error,  # noqa: F401
                           rezip, rths, scenario, stepper)
 
 from orchestrator.cli import main
@@ -47,7 +48,7 @@ def stepper3(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def lag3(tmp_path_factory) -> Path:
     """tests/data/foreign/lag3.py exported by pythonfmu3 (an FMI 3.0 exporter other than our C model)."""
-    return exported("pythonfmu3", FOREIGN / "lag3.py", tmp_path_factory.mktemp("lag3"))
+    return export_python_fmu("pythonfmu3", FOREIGN / "lag3.py", tmp_path_factory.mktemp("lag3"))
 
 
 def excitation_input(tmp_path, data):

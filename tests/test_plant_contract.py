@@ -1,15 +1,12 @@
 """The plant contract: a foreign plant FMU dropped in through a variable map, and the pre-run check of FMUs."""
 
-import os
-import shutil
 import subprocess
 import sys
 import zipfile
-from pathlib import Path
 
 import pytest
 
-from conftest import REPO
+from conftest import REPO, export_python_fmu
 from orchestrator.benchmark.criteria import NAMES
 from orchestrator.runner import load_scenario, run_scenario
 
@@ -22,15 +19,7 @@ QUIET = {"noise_power_x": 0.0, "noise_power_F": 0.0}
 @pytest.fixture(scope="module")
 def python_plant(tmp_path_factory):
     """A plant FMU built at test time by another tool: pythonfmu, the equations in tests/data/python_plant.py."""
-    # beside this interpreter first: a virtual environment's tools are there even when it is not activated
-    pythonfmu = shutil.which("pythonfmu", path=os.pathsep.join([str(Path(sys.executable).parent),
-                                                                os.environ.get("PATH", "")]))
-    if pythonfmu is None:
-        pytest.skip("pythonfmu is not installed (pip install pythonfmu)")
-    out = tmp_path_factory.mktemp("pythonfmu")
-    subprocess.run([pythonfmu, "build", "-f", str(HERE / "data" / "python_plant.py"), "-d", str(out)], check=True,
-                   capture_output=True)
-    return out / "python_plant.fmu"
+    return export_python_fmu("pythonfmu", HERE / "data" / "python_plant.py", tmp_path_factory.mktemp("pythonfmu"))
 
 
 def run(tmp_path, name, benchmark, fmus=None, stop_time=10.0):
