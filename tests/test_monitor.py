@@ -95,7 +95,8 @@ def test_live_page_shows_data_and_stop_ends_the_run_cleanly(tmp_path):
     driver = _browser(tmp_path)
     out = tmp_path / "run"
     proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", str(ELCENTRO), "--out", str(out),
-                             "--monitor", "--port", "0", "--realtime", "--max-misses", "100000000", "--no-plots"],
+                             "--monitor", "--port", "0", "--realtime", "--max-misses", "100000000", "--max-lateness", "1000",
+                             "--no-plots"],  # the page and its Stop are tested, not the machine's real time
                             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         url = _monitor_url(proc)
