@@ -85,7 +85,7 @@ def prepared(s):
     fmus = load_fmus(s)
     wiring = Wiring(s, fmus)
     log = np.full((s.n_points, len(wiring.fmu_log())), np.nan)
-    outcome, warnings = np.zeros(4, dtype=np.int64), np.zeros(len(fmus), dtype=np.int64)
+    outcome, warnings = np.zeros(drivers.OUTCOME_SLOTS, dtype=np.int64), np.zeros(len(fmus), dtype=np.int64)
     start_fmus(s, fmus, wiring)
     try:
         yield fmus, wiring, loop_arrays(s, wiring, fmus, log, outcome, np.zeros((0, 3)), warnings)

@@ -18,18 +18,20 @@ not touch these tables.
 coupling 0 = hold, 1 = extrapolate linearly from the last two values, 2 = the source's output derivatives up to
 ``order`` (for excitations: their exact slope); inner 0 = the target steps at h, 1 = the target is in the fast
 group and the source is not, 2 = both are in the fast group (multi-rate).
-``log_vars[j] = (fmu, vr, type)`` read every ``every``-th point (stored as float64). ``functions[f]`` holds the
+``log_vars[j] = (fmu, vr, type)`` read every ``every``-th point (stored as float64) into row
+(k // every) % R of the ring ``log`` of R rows (``log_ring.py``). ``functions[f]`` holds the
 addresses of ``STEP_FUNCTIONS`` of FMU f and ``components[f]`` its instance. Every Real value read is checked
 finite. ``warnings[f]`` counts the fmi2Warning returns of FMU f's fmi2DoStep.
 """
 
 from __future__ import annotations
 
-import ctypes
-
 import numpy as np
 
+from ._ctypes_callers import call_der, call_set, call_status, call_step
+
 from .realtime import PACED, pace
+from .stop import LOG_BEHIND
 
 HOLD, EXTRAPOLATE, EXACT = 0, 1, 2
 COUPLINGS = {"hold": HOLD, "extrapolate": EXTRAPOLATE, "exact": EXACT}  # scenario name -> code in ops
@@ -38,8 +40,9 @@ REAL, INTEGER, BOOLEAN = 0, 1, 2
 SET_REAL, GET_REAL, DO_STEP, SET_INPUT_DER, GET_OUTPUT_DER, SET_INTEGER, GET_INTEGER, SET_BOOLEAN, GET_BOOLEAN, \
     GET_BOOLEAN_STATUS = range(10)
 # outcome[0] = communication points done, outcome[1] = what stopped the run, [2] = FMU, [3] = value reference
-# STOPPED: [2] = the cause (stop.py)
-DONE, FMI_ERROR, NOT_FINITE, INTERLOCK, TERMINATED, LOOP_DIVERGED, STOPPED = 0, 1, 2, 3, 4, 5, 6
+# STOPPED: [2] = the cause (stop.py); outcome[DRAINED] = log rows the writer has drained (log_ring.py)
+DONE, FMI_ERROR, NOT_FINITE, INTERLOCK, TERMINATED, LOOP_DIVERGED, STOPPED, LOG_FULL = 0, 1, 2, 3, 4, 5, 6, 7
+DRAINED, OUTCOME_SLOTS = 4, 5
 ABORT, WARN = 0, 1
 FMI_WARNING, FMI_DISCARD = 1, 2  # statuses >= FMI_DISCARD stop the run (a Discard with fmi2Terminated: normally)
 INT32_MIN, INT32_MAX = -2147483648.0, 2147483647.0
@@ -111,12 +114,22 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
     An fmi2Discard of fmi2DoStep with fmi2GetBooleanStatus(fmi2Terminated) true ends the run normally
     (``outcome[1] = TERMINATED``) after the point k, the last the FMU completed.
 
+    The log ring (``log_ring.py``): a row is never written before the writer drained the one R rows back
+    (``outcome[DRAINED]``); at a full ring an unpaced loop returns at k before anything of k ran
+    (``outcome[1] = LOG_FULL``: the master waits for the writer and calls again at k), a paced one stops.
+
     The stop path (``stop.py``): a cause in ``control[0]`` stops the run at the next communication point.
     Real time (``realtime.py``): with ``control[realtime.PACED]`` set, ``pace`` records each point's timing in
     ``step_times`` and waits for its deadline."""
     p_vr, p_val, p_order = vr_buf.ctypes.data, val_buf.ctypes.data, order_buf.ctypes.data  # once per call
     h_inner = h / n_inner
     for k in range(k_begin, k_end):
+        if k % every == 0 and k // every - outcome[DRAINED] >= log.shape[0]:  # the ring is full
+            if control[PACED] == 0:
+                outcome[0], outcome[1] = k, LOG_FULL
+                return
+            if control[0] == 0:
+                control[0] = LOG_BEHIND
         if control[0] != 0:
             outcome[0], outcome[1], outcome[2], outcome[3] = k, STOPPED, control[0], -1
             return
@@ -241,7 +254,7 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
                             outcome[0], outcome[1], outcome[2], outcome[3] = k, INTERLOCK, m, -1
                             return
                 if k % every == 0:
-                    row = k // every
+                    row = (k // every) % log.shape[0]
                     for j in range(log_vars.shape[0]):
                         f, vr = log_vars[j, 0], log_vars[j, 1]
                         ok, log[row, j] = _get_finite(functions, components, f, vr, log_vars[j, 2], vr_buf, val_buf,
@@ -291,31 +304,7 @@ def _step_ended(status, functions, components, f, warnings, outcome, k, int_buf)
     return True
 
 
-# ---- python driver: ctypes callers -------------------------------------------------------------------
-
-_SET = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p)
-_DER = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p,
-                        ctypes.c_void_p)
-_STEP = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)
-_STATUS = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p)
-
-
-class _CtypesCaller:
-    """Calls a C function given its address, with one ctypes prototype per address."""
-
-    def __init__(self, prototype):
-        self.prototype, self.cache = prototype, {}
-
-    def __call__(self, address, component, *args):
-        fn = self.cache.get(address)
-        if fn is None:
-            fn = self.cache[address] = self.prototype(int(address))
-        return fn(int(component), *args)  # ctypes takes no numpy integers as pointers
-
-
-call_set, call_der, call_step = _CtypesCaller(_SET), _CtypesCaller(_DER), _CtypesCaller(_STEP)
-call_status = _CtypesCaller(_STATUS)
-
+# ---- python driver: ctypes callers (``_ctypes_callers.py``); numba driver: intrinsics (``_intrinsics.py``) ----
 
 # ---- numba driver: the same loop, compiled, with intrinsics that call an address ---------------------
 
@@ -338,7 +327,8 @@ def _compile_numba():
         for helper in (_get, _get_finite, _set, _step_ended):
             namespace[helper.__name__] = njit(cache=True)(pytypes.FunctionType(helper.__code__, namespace,
                                                                                 helper.__name__))
-        _numba_loop = njit(cache=True)(pytypes.FunctionType(_loop.__code__, namespace, "_loop"))
+        # nogil: a writer thread drains the log while a paced in-process loop runs (one call for the whole run)
+        _numba_loop = njit(cache=True, nogil=True)(pytypes.FunctionType(_loop.__code__, namespace, "_loop"))
     return _numba_loop
 
 

@@ -11,13 +11,14 @@ initialisation mode, before fmi2ExitInitializationMode. The master knows nothing
 
 from __future__ import annotations
 
+import contextlib
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from . import drivers, realtime as rt, stop
+from . import drivers, log_ring, realtime as rt, stop
 from .fmu import FMUError, LoadedFMU, exit_initialisation, free, get_value, instantiate, read_fmu, set_value
 from .wiring import LOOP_DEFAULTS, Wiring, WiringError  # noqa: F401  (WiringError: the master's public name)
 
@@ -154,79 +155,95 @@ def loop_arrays(system: System, wiring: Wiring, fmus: dict[str, LoadedFMU], log:
 
 def run(system: System, driver: str = "numba", progress=None, realtime: dict | None = None,
         log_file: Path | None = None, outcome: np.ndarray | None = None,
-        control: np.ndarray | None = None, log_buffer: np.ndarray | None = None,
-        wiring: Wiring | None = None) -> RunResult:
+        control: np.ndarray | None = None, ring: np.ndarray | None = None,
+        wiring: Wiring | None = None, on_log=None) -> RunResult:
     """Run a system to its end or to the first failure; what was computed is always returned.
 
     realtime: options of ``realtime.Pacing`` (max_misses, max_lateness, cpu, priority): paced to the clock.
-    log_file: keep the full-rate log in this memory-mapped .npy file instead of memory (long runs; and a
-    process watching this one can read what was logged if it dies); the signals are then views of it.
-    outcome: four int64 the loop keeps current at every step (points done, what stopped it, FMU, value
-    reference), e.g. in memory shared with a watching process.
+    log_file: the file the log ring is drained to as the run goes (``log_ring.py``; default: a temporary
+    file); the signals are read-only memory-mapped views of it.
+    outcome: ``drivers.OUTCOME_SLOTS`` int64 the loop keeps current at every step (points done, what stopped
+    it, FMU, value reference; the rows drained), e.g. in memory shared with a watching process.
     control: the stop path's control block (``stop.py``), e.g. shared; signals set its flag during the loop.
-    log_buffer: the log (rows x FMU signals logged) in the caller's memory, e.g. shared; signals are views.
-    wiring: the system's wiring as the loader built and checked it (``Scenario.wiring``); built here if None."""
+    ring: the log ring in the caller's memory (shared with it), which the caller drains (``isolate.py``):
+    the result then has no signals.
+    wiring: the system's wiring as the loader built and checked it (``Scenario.wiring``); built here if None.
+    on_log(ring): called with the log ring before the loop starts (a monitor reading it)."""
     timings: dict[str, float] = {}
     t_start = _time.perf_counter()
     wiring = wiring or Wiring(system, load_fmus(system))
     fmus = wiring.fmus
     trips = np.zeros((len(system.interlocks), 3))  # count, first point, value there
     warnings = np.zeros(len(fmus), dtype=np.int64)
-    ended_by = None
+    outcome = np.zeros(drivers.OUTCOME_SLOTS, dtype=np.int64) if outcome is None else outcome
+    control = stop.new_control() if control is None else control
+    writer, ended_by = None, None
     try:
         start_fmus(system, fmus, wiring)
         timings["setup_s"] = _time.perf_counter() - t_start
-        n_rows = (system.n_points - 1) // system.log_every + 1
-        shape = (n_rows, len(wiring.fmu_log()))
-        log = log_buffer if log_buffer is not None else \
-            np.lib.format.open_memmap(log_file, mode="w+", dtype=np.float64, shape=shape) if log_file else np.zeros(shape)
-        outcome = np.zeros(4, dtype=np.int64) if outcome is None else outcome
         outcome[:] = 0
-        step = drivers.DRIVERS[driver]
-        if driver == "numba":
-            t0 = _time.perf_counter()
-            drivers._compile_numba()
-            timings["compile_s"] = _time.perf_counter() - t0
-        control = stop.new_control() if control is None else control
-        pacing = rt.Pacing(realtime, system.tau, system.n_points, control) if realtime is not None else None
-        args = loop_arrays(system, wiring, fmus, log, outcome, trips, warnings, control,
-                           pacing.step_times if pacing else None)
-        if pacing:
-            step(0, 0, system.n_points, 0.0, system.tau, *args)  # no step: loads the compiled loop before the clock
-            rt.warm_calls(args[1], args[0], args[2], args[5])
-            print(pacing.prepare((log, args[3], args[4], args[8], args[15], pacing.step_times)), flush=True)
-        t_loop = _time.perf_counter()
-        status, reason, stopped_by = _step_all(step, args, system, outcome, control, pacing, progress)
+        if ring is None:
+            ring = np.zeros(log_ring.shape(system, len(wiring.fmu_log())))
+            writer = log_ring.Writer(ring, outcome, control, system.log_every, log_file)
+        if on_log:
+            on_log(ring)
+        status, reason, stopped_by, completed = _run_loop(system, driver, realtime, wiring, ring, writer, outcome,
+                                                          control, trips, warnings, progress, timings)
         if status == "terminated":
             status, (ended_by, reason) = "complete", _ended(outcome, fmus, system)
         elif status == "failed":
             status, reason = "incomplete", _describe_failure(outcome, fmus, system, trips)
-        stop.before_terminate(fmus, control)
-        timings["loop_s"] = _time.perf_counter() - t_loop
-        if pacing:
-            timings["realtime"] = pacing.summary(int(outcome[0]))
-        completed = int(outcome[0])
         fmu_warnings = {name: {"count": int(n), "last": next((m for m in reversed(f.messages) if "Warning" in m), "")}
                         for (name, f), n in zip(fmus.items(), warnings) if n}  # before free: messages stay
     finally:
         for fmu in fmus.values():
             free(fmu)
-    # rows of the communication points that completed (each is logged before its step)
-    rows = min(n_rows, (completed + system.log_every - 1) // system.log_every)
-    time = np.arange(n_rows)[:rows] * system.log_every * system.tau
-    logged = wiring.typed_columns(log, rows, copy=not log_file and log_buffer is None)
-    signals = {ref: logged[ref] if ref in logged else system.excitations[ref][0][::system.log_every][:rows].copy()
-               for ref in system.log}
+    if writer is None:  # the caller drains the ring and reads the signals
+        time, signals = None, {}
+    else:
+        logged = log_ring.rows_done(outcome, system.log_every)
+        rows = min(logged, int(outcome[drivers.DRAINED]))  # fewer when the disk refused the log
+        time = np.arange(rows) * system.log_every * system.tau
+        columns = wiring.typed_columns(writer.drained(), rows, copy=False)
+        signals = {ref: columns[ref] if ref in columns else system.excitations[ref][0][::system.log_every][:rows].copy()
+                   for ref in system.log}
+        writer.close()  # the memory maps stay valid
     timings["total_s"] = _time.perf_counter() - t_start
     return RunResult(time=time, signals=signals, completed_points=completed, status=status, reason=reason,
                      timings=timings, coupling=wiring.describe(), interlocks=_tripped(system, trips),
                      ended_by=ended_by, warnings=fmu_warnings, stopped_by=stopped_by)
 
 
-def _step_all(step, args, system: System, outcome, control, pacing, progress) -> tuple[str, str, str]:
-    """The loop from t = 0 to the end or to a stop: in chunks (progress in between), or paced in one call (no
-    Python between the steps). Returns (status, reason, stopped_by); status "failed" or "terminated" (an FMU
-    ended the run): see the outcome."""
+def _run_loop(system: System, driver: str, realtime, wiring: Wiring, ring, writer, outcome, control, trips,
+              warnings, progress, timings) -> tuple[str, str, str, int]:
+    """Compile, prepare the pacing, step (the writer drains the ring in a thread meanwhile), stop the plant.
+    Returns (status, reason, stopped_by, points completed)."""
+    step = drivers.DRIVERS[driver]
+    if driver == "numba":
+        t0 = _time.perf_counter()
+        drivers._compile_numba()
+        timings["compile_s"] = _time.perf_counter() - t0
+    pacing = rt.Pacing(realtime, system.tau, system.n_points, control) if realtime is not None else None
+    args = loop_arrays(system, wiring, wiring.fmus, ring, outcome, trips, warnings, control,
+                       pacing.step_times if pacing else None)
+    if pacing:
+        step(0, 0, system.n_points, 0.0, system.tau, *args)  # no step: loads the compiled loop before the clock
+        rt.warm_calls(args[1], args[0], args[2], args[5])
+        print(pacing.prepare((ring, args[3], args[4], args[8], args[15], pacing.step_times)), flush=True)
+    t_loop = _time.perf_counter()
+    with writer.in_thread() if writer else contextlib.nullcontext():
+        status, reason, stopped_by = _step_all(step, args, system, outcome, control, pacing, progress, writer)
+    stop.before_terminate(wiring.fmus, control)
+    timings["loop_s"] = _time.perf_counter() - t_loop
+    if pacing:
+        timings["realtime"] = pacing.summary(int(outcome[0]))
+    return status, reason, stopped_by, int(outcome[0])
+
+
+def _step_all(step, args, system: System, outcome, control, pacing, progress, writer) -> tuple[str, str, str]:
+    """The loop from t = 0 to the end or to a stop: in chunks (progress in between; a full log ring: wait for
+    the writer, go on at the same point), or paced in one call (no Python between the steps). Returns (status,
+    reason, stopped_by); status "failed" or "terminated" (an FMU ended the run): see the outcome."""
     k = 0
     with stop.signals_stop(control):
         if pacing:
@@ -236,6 +253,10 @@ def _step_all(step, args, system: System, outcome, control, pacing, progress) ->
                 step(k, system.n_points if pacing else min(k + CHUNK, system.n_points), system.n_points, 0.0,
                      system.tau, *args)
                 k = int(outcome[0])
+                if outcome[1] == drivers.LOG_FULL:
+                    log_ring.wait_for_writer(outcome, control, writer)
+                    outcome[1] = drivers.DONE
+                    continue
                 if outcome[1] != drivers.DONE:
                     break
                 if progress:
@@ -245,8 +266,12 @@ def _step_all(step, args, system: System, outcome, control, pacing, progress) ->
                 pacing.finish()
     if outcome[1] == drivers.STOPPED:
         code = int(outcome[2])
-        reason = rt.describe_loss(code, k, system.tau, control) if code in stop.LOST else \
-            stop.describe(code, k, system.tau)
+        if code in stop.LOST:
+            reason = rt.describe_loss(code, k, system.tau, control)
+        elif code in (stop.LOG_BEHIND, stop.LOG_FAILED):
+            reason = log_ring.describe(code, k, system.tau, len(args[7]), writer.error if writer else "")
+        else:
+            reason = stop.describe(code, k, system.tau)
         return "incomplete", reason, stop.cause_name(code)
     if outcome[1] == drivers.TERMINATED:
         return "terminated", "", ""
@@ -270,7 +295,7 @@ def _tripped(system: System, trips: np.ndarray) -> list[dict]:
 
 
 def _describe_failure(outcome: np.ndarray, fmus: dict[str, LoadedFMU], system: System, trips: np.ndarray) -> str:
-    k, kind, f, vr = (int(x) for x in outcome)
+    k, kind, f, vr = (int(x) for x in outcome[:4])
     where = f"at t = {k * system.tau:.6f} s (step {k})"
     if kind == drivers.LOOP_DIVERGED:
         limits = {**LOOP_DEFAULTS, **(system.loop_solver or {})}

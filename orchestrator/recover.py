@@ -1,12 +1,11 @@
 """What a killed run leaves in its folder, and turning it into results.
 
-In the default child process, the log and the state (the loop's outcome and the stop path's control block)
-live in memory shared by the rths process and the FMU process: no file is written while the loop runs (a
-file-backed page the kernel has written back faults when the loop writes it again). If the rths process is
-killed (SIGKILL, a closed terminal), the kernel tells the FMU process, which stops at its next step and saves
-both into the results folder, ``log.part.npy`` and ``state.part.npy``; ``rths recover DIR`` (or the next
-``rths run`` on that folder, which says so) turns them into the results of an incomplete run. A log too big
-for memory (``runner.BIG_LOG_BYTES``) is a memory-mapped ``log.part.npy`` from the start.
+The log is drained to ``log.part.f64`` in the results folder as the run goes (``log_ring.py``). In the
+default child process, the log ring and the state (the loop's outcome and the stop path's control block)
+live in memory shared by the rths process and the FMU process. If the rths process is killed (SIGKILL, a
+closed terminal), the kernel tells the FMU process, which stops at its next step, appends what the ring
+still holds to the log file and saves the state, ``state.part.npy``; ``rths recover DIR`` (or the next
+``rths run`` on that folder, which says so) turns them into the results of an incomplete run.
 """
 
 from __future__ import annotations
@@ -17,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import drivers, stop
+from . import drivers, log_ring, stop
 
-LOG_FILE, STATE_FILE = "log.part.npy", "state.part.npy"
-OUTCOME_SLOTS = 4  # the state: outcome (drivers.py) then the control block (stop.py)
+LOG_FILE, STATE_FILE = "log.part.f64", "state.part.npy"
+OUTCOME_SLOTS = drivers.OUTCOME_SLOTS  # the state: outcome (drivers.py) then the control block (stop.py)
 
 
 class RecoverError(ValueError):
@@ -40,10 +39,9 @@ def state_block() -> np.ndarray:
     return shared_array((OUTCOME_SLOTS + stop.CONTROL_SLOTS,), np.int64)
 
 
-def save_for_recovery(folder: Path, block: np.ndarray, log: np.ndarray) -> None:
-    """In the FMU process whose parent died: what rths recover needs, into the results folder."""
-    if not isinstance(log, np.memmap):
-        np.save(folder / LOG_FILE, log)
+def save_for_recovery(folder: Path, block: np.ndarray, ring: np.ndarray, every: int) -> None:
+    """In the FMU process whose parent (the log's writer) died: what rths recover needs, into the folder."""
+    log_ring.save_undrained(folder / LOG_FILE, ring, block[:OUTCOME_SLOTS], every)
     np.save(folder / STATE_FILE, block)
 
 
@@ -86,7 +84,7 @@ def leftover(folder: Path) -> str | None:
 
 
 def rebuild_result(system, log: np.ndarray | None, completed: int, reason: str, wiring=None):
-    """The run's result from its memory-mapped log: the rows of the communication points that completed (each
+    """The run's result from its drained log (memory-mapped): the rows of the communication points that completed (each
     is logged before its step), and the logged excitations (known up front)."""
     from .master import RunResult, Wiring, load_fmus
     wiring = wiring or Wiring(system, load_fmus(system))

@@ -78,7 +78,7 @@ def start(folder: Path, scenario) -> bool:
 
 def discard(folder: Path, created: bool) -> None:
     """Undo ``start`` for input that turned out not to run: nothing written."""
-    for name in ("run.json", "log.part.npy", "state.part.npy"):
+    for name in ("run.json", "log.part.f64", "state.part.npy"):  # recover.LOG_FILE, STATE_FILE
         (folder / name).unlink(missing_ok=True)
     if created:
         try:

@@ -5,16 +5,13 @@ from __future__ import annotations
 import contextlib
 from pathlib import Path
 
-from . import drivers, recover, results, stop
+from . import drivers, log_ring, recover, results, stop
 from .benchmark import criteria as j_criteria, tracking
 from .fmu import FMUError, read_fmu
 from .isolate import run_isolated
 from .master import WiringError, run
 from .recover import RecoverError
 from .scenario import Scenario, ScenarioError, load
-
-BIG_LOG_BYTES = 64 << 20  # a full-rate log larger than this goes to a memory-mapped file in the results folder
-
 
 class ResultsError(OSError):
     """The results could not be written (disk full, permissions); the message names the folder."""
@@ -60,8 +57,7 @@ def run_scenario(scenario: Scenario, out: Path | None = None, driver: str = "num
     its next step, the results so far are written, run.json says why (``stopped_by``, ``reason``)."""
     folder = Path(out or scenario.output["folder"]).absolute()  # a relative folder is relative to the cwd
     system = scenario.system
-    big = system.n_points * (len(system.log) + 1) * 8 > BIG_LOG_BYTES
-    problem = recover.leftover(folder)
+    problem = recover.leftover(folder) or _no_room(folder, scenario)
     if problem:
         raise ScenarioError([problem])
     try:
@@ -77,14 +73,11 @@ def run_scenario(scenario: Scenario, out: Path | None = None, driver: str = "num
             try:
                 on_log = monitor.attach if monitor else None
                 if isolate:
-                    result = run_isolated(system, driver, progress, realtime, folder, block, big, on_log, scenario.wiring)
+                    result = run_isolated(system, driver, progress, realtime, folder, block, on_log, scenario.wiring)
                 else:
-                    log = _watched_log(scenario) if monitor else None
-                    if monitor:
-                        monitor.attach(log)
                     result = run(system, driver=driver, progress=progress, realtime=realtime, outcome=outcome,
-                                 wiring=scenario.wiring,
-                                 control=control, log_file=folder / recover.LOG_FILE if big else None, log_buffer=log)
+                                 wiring=scenario.wiring, control=control, log_file=folder / recover.LOG_FILE,
+                                 on_log=on_log)
             except (WiringError, FMUError) as e:
                 results.discard(folder, created)  # input that cannot run: nothing written
                 raise ScenarioError([f"{scenario.path or '<scenario>'}: {e}"]) from None
@@ -94,11 +87,19 @@ def run_scenario(scenario: Scenario, out: Path | None = None, driver: str = "num
         raise ScenarioError([f"{scenario.path or '<scenario>'}: {e}"]) from None
 
 
-def _watched_log(scenario: Scenario):
-    """The log of an in-process run that a monitor watches: in this process's memory, created here."""
-    import numpy as np
+def _no_room(folder: Path, scenario: Scenario) -> str | None:
+    """The log (drained to the folder as the run goes) and the time history it becomes must fit on the disk."""
+    import shutil
     system = scenario.system
-    return np.zeros(((system.n_points - 1) // system.log_every + 1, len(scenario.wiring.fmu_log())))
+    rows = (system.n_points - 1) // system.log_every + 1
+    needed = 8 * rows * (2 * len(system.log) + 1)  # the log file, then the time history (at most)
+    existing = next(p for p in (folder, *folder.parents) if p.exists())
+    free = shutil.disk_usage(existing).free
+    if needed <= free:
+        return None
+    return (f"{folder}: the run logs {rows:,} rows of {len(system.log)} signals, {needed / 2**30:,.3g} GiB with its "
+            f"time history, more than the {free / 2**30:,.3g} GiB free on this disk: shorten stop_time, log fewer "
+            f"signals or log.every more, or use another --out")
 
 
 def _criteria(scenario: Scenario, result) -> dict | None:
@@ -119,8 +120,8 @@ def _criteria(scenario: Scenario, result) -> dict | None:
 
 
 def _write(folder: Path, scenario: Scenario, result, criteria, fmus_info, block=None) -> dict:
-    """The results; on a full disk run.json says incomplete and why, and a log that is a file already (a long
-    run) stays with the run's state, for rths recover once there is room."""
+    """The results; on a full disk run.json says incomplete and why, and the log file stays with the run's
+    state, for rths recover once there is room."""
     try:
         record = results.write(folder, scenario, result, criteria, fmus_info)
         if "realtime" in result.timings and scenario.output.get("plots", True):
@@ -132,7 +133,7 @@ def _write(folder: Path, scenario: Scenario, result, criteria, fmus_info, block=
                                 (f"; the log is kept: free space, then rths recover {folder}" if kept else ""))
         raise ResultsError(e.errno, f"cannot write the results to {folder}: {e.strerror or e}") from None
     finally:
-        result.signals.clear()  # views of the memory-mapped log: released before the file goes
+        result.signals.clear()  # views of the memory-mapped log file: released before the file goes
     recover.remove_parts(folder)
     record["folder"] = str(folder)
     return record
@@ -160,7 +161,7 @@ def recover_run(folder: Path) -> dict:
     with contextlib.chdir(where if where.is_dir() else Path.cwd()):  # relative paths as the run saw them
         scenario = load_scenario(record["scenario"])
     scenario.output.update(record.get("output") or {})
-    if not ((folder / recover.LOG_FILE).exists() and (folder / recover.STATE_FILE).exists()):
+    if not ((folder / recover.LOG_FILE).exists() and (folder / recover.STATE_FILE).exists()):  # killed in process
         recover.remove_parts(folder)
         results.mark_incomplete(folder, scenario, "the rths process was killed; its log was in its memory and is "
                                 "lost (a run in the FMU child process, the default, can be recovered)")
@@ -169,7 +170,8 @@ def recover_run(folder: Path) -> dict:
     import numpy as np
     block = np.array(np.load(folder / recover.STATE_FILE, mmap_mode="r"))
     reason = recover.reason_from_state(block, scenario.system.tau)
-    result = recover.rebuild_result(scenario.system, np.load(folder / recover.LOG_FILE, mmap_mode="r"), int(block[0]),
+    log = log_ring.read_log(folder / recover.LOG_FILE, len(scenario.wiring.fmu_log()))
+    result = recover.rebuild_result(scenario.system, log, int(block[0]),
                                     f"{reason}; the results up to there were recovered by rths recover", scenario.wiring)
     result.stopped_by = stop.cause_name(int(block[2])) if block[1] == drivers.STOPPED else "killed"
     return _write(folder, scenario, result, None, fmus_information(scenario))

@@ -70,7 +70,7 @@ def test_by_default_a_crashing_fmu_leaves_the_results_so_far(tmp_path, faulty):
     assert record["status"] == "incomplete" and record["completed_points"] == 2047
     saved = pd.read_parquet(tmp_path / "run" / "timeseries.parquet")
     assert len(saved) == 2047 and saved["f.y"].iloc[-1] == pytest.approx(2046 / 4096)
-    assert not (tmp_path / "run" / "log.part.npy").exists()
+    assert not (tmp_path / "run" / "log.part.f64").exists()
 
 
 def test_the_child_process_gives_the_same_results_as_in_process(tmp_path, faulty):
@@ -83,14 +83,11 @@ def test_the_child_process_gives_the_same_results_as_in_process(tmp_path, faulty
 
 
 @pytest.mark.parametrize("isolate", [False, True], ids=["in process", "child"])
-@pytest.mark.parametrize("big", [False, True], ids=["log in memory", "log in a file"])
-def test_a_full_disk_keeps_the_log_and_leaves_no_temporary_file(tmp_path, faulty, monkeypatch, isolate, big):
-    """The time history cannot be written: run.json says incomplete and why, the writer's .part file goes, a
-    log that is a file (a long run) stays, and rths recover writes the results from it once there is room."""
-    from orchestrator import results, runner
+def test_a_full_disk_keeps_the_log_and_leaves_no_temporary_file(tmp_path, faulty, monkeypatch, isolate):
+    """The time history cannot be written: run.json says incomplete and why, the writer's .part file goes, the
+    log drained to the folder stays, and rths recover writes the results from it once there is room."""
+    from orchestrator import results
     from orchestrator.runner import ResultsError, load_scenario, recover_run, run_scenario
-    if big:
-        monkeypatch.setattr(runner, "BIG_LOG_BYTES", 0)
     write_timeseries = results.write_timeseries
 
     def full(folder, *args, **kwargs):
@@ -104,13 +101,12 @@ def test_a_full_disk_keeps_the_log_and_leaves_no_temporary_file(tmp_path, faulty
     record = json.loads((folder / "run.json").read_text())
     assert record["status"] == "incomplete" and "No space left on device" in record["reason"]
     assert not list(folder.glob("*.part"))
-    assert (folder / "log.part.npy").exists() == (folder / "state.part.npy").exists() == big
-    assert ("rths recover" in record["reason"]) == big
-    if big:
-        monkeypatch.setattr(results, "write_timeseries", write_timeseries)
-        (folder / "run.json").write_text(json.dumps({**record, "status": "running", "pid": 0}))
-        n = scenario.system.n_points
-        assert recover_run(folder)["completed_points"] == n == len(pd.read_parquet(folder / "timeseries.parquet"))
+    assert (folder / "log.part.f64").exists() and (folder / "state.part.npy").exists()
+    assert "rths recover" in record["reason"]
+    monkeypatch.setattr(results, "write_timeseries", write_timeseries)
+    (folder / "run.json").write_text(json.dumps({**record, "status": "running", "pid": 0}))
+    n = scenario.system.n_points
+    assert recover_run(folder)["completed_points"] == n == len(pd.read_parquet(folder / "timeseries.parquet"))
 
 
 def test_a_full_disk_while_writing_run_json_leaves_no_part_file(tmp_path, monkeypatch):

@@ -15,7 +15,7 @@ import pandas as pd
 import pytest
 
 from conftest import REPO
-from orchestrator import realtime, runner
+from orchestrator import log_ring, realtime
 
 
 def rths(tmp_path, *args, scenario="default.yaml"):
@@ -168,4 +168,4 @@ def test_the_documented_defaults_are_the_defaults():
     d = realtime.DEFAULTS
     assert f"(default **{d['max_misses']}**)" in doc and f"(default **{d['max_lateness']:g} s**)" in doc
     assert f"(default **{d['priority']}**; 0: do not ask)" in doc and f"until {d['spin'] * 1e6:.0f} µs before" in doc
-    assert f"more than {runner.BIG_LOG_BYTES >> 20} MiB of" in doc
+    assert f"{log_ring.RING_SECONDS:g} s of log, at most {log_ring.RING_MAX_BYTES >> 20} MiB" in doc

@@ -33,7 +33,7 @@ class LiveMonitor:
         return self
 
     def attach(self, log) -> None:
-        """The run's log (rows x logged FMU signals), filled as the run goes; Stop sets the run's stop flag."""
+        """The run's log ring (log_ring.py), filled as the run goes; Stop sets the run's stop flag."""
         control = self.state[recover.OUTCOME_SLOTS:]
         self.feed.control = control
         self.feed.attach(log, self.state[:recover.OUTCOME_SLOTS], lambda: stop.request_stop(control, stop.OPERATOR))

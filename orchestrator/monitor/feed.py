@@ -1,7 +1,8 @@
 """What the monitor shows: decimated windows of the logged signals, of a run going on or a stored one.
 
-A feed is read-only: the live feed reads the memory-mapped log the stepping process fills and the shared
-count of points it has done, so nothing the monitor does can slow the loop down or stop it (except Stop).
+A feed is read-only: the live feed reads the log ring the stepping process fills (``log_ring.py``) and the
+shared count of points it has done, so nothing the monitor does can slow the loop down or stop it (except
+Stop).
 """
 
 from __future__ import annotations
@@ -69,6 +70,10 @@ class Feed:
     def rows_done(self) -> int:
         raise NotImplementedError
 
+    def first_row(self, done: int) -> int:
+        """The oldest row still readable when ``done`` rows are logged."""
+        return 0
+
     def column(self, ref: str, start: int, stop: int) -> np.ndarray:
         raise NotImplementedError
 
@@ -83,7 +88,8 @@ class Feed:
         """Everything the page shows at time t_end (None: the newest row)."""
         done = self.rows_done()
         end = done if t_end is None else min(done, int(round(t_end / self.dt)) + 1)
-        begin = max(0, end - max(1, int(round(window / self.dt))))
+        begin = max(self.first_row(done), end - max(1, int(round(window / self.dt))))
+        end = max(begin, end)
         charts = {}
         for k, refs in enumerate(self.groups.values()):
             block = np.vstack([self.signal(ref, begin, end) for ref in refs])
@@ -123,14 +129,19 @@ class LiveFeed(Feed):
         self.columns = {ref: j for j, ref in enumerate(r for r in system.log if r not in system.excitations)}
         self.progress = self.log = self.control = None
 
-    def attach(self, log: np.ndarray, progress: np.ndarray, stop) -> None:
-        self.log, self.progress, self.stop = log, progress, stop
+    def attach(self, ring: np.ndarray, progress: np.ndarray, stop) -> None:
+        """ring: the log ring (rows x logged FMU signals; row r in slot r % len(ring))."""
+        self.log, self.progress, self.stop = ring, progress, stop
 
     def rows_done(self) -> int:
         if self.progress is None:
             return 0
         every = self.system.log_every
         return min(self.n_rows, (int(self.progress[0]) + every - 1) // every)
+
+    def first_row(self, done: int) -> int:
+        # the loop may be writing row `done` into the slot of row done - R
+        return 0 if self.log is None else max(0, done - len(self.log) + 1)
 
     def realtime(self) -> dict | None:
         """What the pacing keeps current in the control block: the consecutive misses and the last lateness."""
@@ -142,7 +153,9 @@ class LiveFeed(Feed):
 
     def column(self, ref: str, start: int, stop: int) -> np.ndarray:
         if ref in self.columns:
-            return np.zeros(stop - start) if self.log is None else self.log[start:stop, self.columns[ref]]
+            if self.log is None:
+                return np.zeros(stop - start)
+            return self.log[np.arange(start, stop) % len(self.log), self.columns[ref]]
         return self.system.excitations[ref][0][::self.system.log_every][start:stop]
 
 
