@@ -124,14 +124,15 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
     p_vr, p_val, p_order = vr_buf.ctypes.data, val_buf.ctypes.data, order_buf.ctypes.data  # once per call
     h_inner = h / n_inner
     for k in range(k_begin, k_end):
+        if control[0] != 0:
+            outcome[0], outcome[1], outcome[2], outcome[3] = k, STOPPED, control[0], -1
+            return
         if k % every == 0 and k // every - outcome[DRAINED] >= log.shape[0]:  # the ring is full
             if control[PACED] == 0:
                 outcome[0], outcome[1] = k, LOG_FULL
                 return
-            if control[0] == 0:
-                control[0] = LOG_BEHIND
-        if control[0] != 0:
-            outcome[0], outcome[1], outcome[2], outcome[3] = k, STOPPED, control[0], -1
+            control[0] = LOG_BEHIND
+            outcome[0], outcome[1], outcome[2], outcome[3] = k, STOPPED, LOG_BEHIND, -1
             return
         t = t0 + k * h
         for i in range(n_inner):

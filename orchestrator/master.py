@@ -12,6 +12,7 @@ initialisation mode, before fmi2ExitInitializationMode. The master knows nothing
 from __future__ import annotations
 
 import contextlib
+import resource
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -235,6 +236,7 @@ def _run_loop(system: System, driver: str, realtime, wiring: Wiring, ring, write
         status, reason, stopped_by = _step_all(step, args, system, outcome, control, pacing, progress, writer)
     stop.before_terminate(wiring.fmus, control)
     timings["loop_s"] = _time.perf_counter() - t_loop
+    timings["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # of the FMUs' process
     if pacing:
         timings["realtime"] = pacing.summary(int(outcome[0]))
     return status, reason, stopped_by, int(outcome[0])

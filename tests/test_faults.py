@@ -52,6 +52,21 @@ def test_an_fmu_failure_stops_the_run_cleanly(tmp_path, faulty, fault, message):
     assert len(pd.read_parquet(tmp_path / "run" / "timeseries.parquet")) == 2047
 
 
+@pytest.mark.parametrize("mode", [[], ["--in-process"]], ids=["child", "in process"])
+def test_an_fmu_that_refuses_its_parameters_says_so_in_one_line_and_nothing_is_written(tmp_path, faulty, mode):
+    """fault 6: the model refuses its parameters when initialised (in the forked child by default): one line
+    with the FMU's own message, exit 2, no traceback from the child, no results folder."""
+    scenario = tmp_path / "refused.yaml"
+    scenario.write_text(json.dumps({"stop_time": 1.0, "fmus": {"f": {"fmu": str(faulty), "parameters": {"fault": 6}}},
+                                    "log": {"signals": ["f.y"]}}))
+    out = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(tmp_path / "run"),
+                          "--quiet", *mode], capture_output=True, text=True, cwd=REPO)
+    assert out.returncode == 2 and "Traceback" not in out.stderr, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "FMU 'f'" in lines[0] and "the faulty model refuses its parameters as asked" in lines[0]
+    assert str(scenario) in lines[0] and not (tmp_path / "run").exists()
+
+
 def test_a_crashing_fmu_takes_the_process_down_in_process(tmp_path, faulty):
     out, record = run(tmp_path, faulty, 2, "--in-process")
     assert out.returncode == -signal.SIGSEGV
@@ -239,6 +254,13 @@ def test_the_child_never_outlives_its_parent_and_rths_recover_keeps_the_results(
     saved = pd.read_parquet(folder / "timeseries.parquet")
     assert len(saved) == record["completed_points"] == state[0] > 0
     assert not list(folder.glob("*.part*"))
+    # what was drained and what the ring still held: the first rows of a run that was not killed, bit for bit
+    whole = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(REPO / "scenarios" / "default.yaml"),
+                            "--out", str(tmp_path / "whole"), "--quiet", "--no-plots", "--in-process"],
+                           capture_output=True, text=True, cwd=REPO)
+    assert whole.returncode == 0, whole.stderr
+    reference = pd.read_parquet(tmp_path / "whole" / "timeseries.parquet")
+    assert len(reference) > len(saved) and saved.equals(reference.iloc[:len(saved)])
     twice = subprocess.run([sys.executable, "-m", "orchestrator.cli", "recover", str(folder)],
                            capture_output=True, text=True, cwd=REPO)
     assert twice.returncode == 2 and "no run to recover" in twice.stderr

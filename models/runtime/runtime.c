@@ -277,6 +277,7 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component comp) {
     c->s.initialized = false;
     c->s.outputs_valid = false;
     update_outputs(c);
+    if (c->s.mode != MODE_INITIALIZATION) return fmi2Error; /* model_init refused the parameters (rt_fail) */
     if (check_finite_outputs(c) != fmi2OK) {
         c->s.mode = MODE_ERROR;
         return fmi2Error;
@@ -304,7 +305,10 @@ fmi2Status fmi2Reset(fmi2Component comp) {
 
 static fmi2Status before_get(Instance *c, const char *function) {
     if (c->s.mode == MODE_FATAL) return fail_mode(c, function);
-    if (c->s.mode == MODE_INITIALIZATION || c->s.mode == MODE_STEP) update_outputs(c);
+    if (c->s.mode == MODE_INITIALIZATION || c->s.mode == MODE_STEP) {
+        update_outputs(c);
+        if (c->s.mode == MODE_ERROR || c->s.mode == MODE_FATAL) return fmi2Error; /* the model failed (rt_fail) */
+    }
     return fmi2OK;
 }
 

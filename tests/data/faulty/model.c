@@ -1,5 +1,6 @@
 /* Fails on purpose at t_fault: a NaN output, a crash of the whole process, fmi2Error or fmi2Fatal, or a SIGTERM
-   to its own process (what a scheduler sends, landing while the FMU steps). */
+   to its own process (what a scheduler sends, landing while the FMU steps); or refuses its parameters when
+   initialised (fault 6: what an FMU does with a value it cannot use). */
 #include <math.h>
 #include <signal.h>
 
@@ -7,7 +8,9 @@
 
 const size_t model_state_size = 0;
 
-void model_init(Instance *c) { (void)c; }
+void model_init(Instance *c) {
+    if (INT(fault) == 6) rt_fail(c, "t_fault = %g: the faulty model refuses its parameters as asked", R(t_fault));
+}
 void model_derivatives(Instance *c) { (void)c; }
 bool model_output_derivative(Instance *c, int vr, int order, double *value) {
     (void)c, (void)vr, (void)order, (void)value;

@@ -1,0 +1,177 @@
+"""The one log (orchestrator/log_ring.py): a bounded ring the loop fills and a writer drains to disk as the run
+goes. The drained file is the results; a slow writer holds an unpaced loop back without changing a bit; a paced
+loop whose writer stalls stops with the reason; a log the disk refuses stops the run; a log the disk cannot
+hold is refused up front; the monitor reads the ring."""
+
+import errno
+import json
+import shutil
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from conftest import REPO
+from fmus.build import build_model
+from fmus.model import load_model
+from orchestrator import drivers, log_ring, realtime, recover
+from orchestrator.runner import load_scenario, run_scenario
+from orchestrator.scenario import ScenarioError
+
+DEFAULT = REPO / "scenarios" / "default.yaml"
+MODES = pytest.mark.parametrize("isolate", [False, True], ids=["in process", "child"])
+
+
+@pytest.fixture(scope="module")
+def faulty(tmp_path_factory):
+    path, _, warnings = build_model(load_model(REPO / "tests" / "data" / "faulty"), tmp_path_factory.mktemp("faulty"))
+    assert warnings == ""
+    return path
+
+
+def small_ring(monkeypatch, rows: int) -> None:
+    """A ring of ``rows`` rows at the benchmark's 4096 rows per second."""
+    monkeypatch.setattr(log_ring, "RING_SECONDS", rows / 4096)
+
+
+def timeseries(folder):
+    return pd.read_parquet(folder / "timeseries.parquet")
+
+
+@pytest.mark.parametrize("n_rows, columns, dt", [(10, 3, 1 / 4096), (655361, 5, 1 / 4096), (10**7, 4000, 1 / 4096),
+                                                 (100, 1, 1.0), (1, 0, 0.5)])
+def test_the_ring_is_a_power_of_two_worth_its_seconds_and_bounded_in_bytes(n_rows, columns, dt):
+    rows = log_ring.ring_rows(n_rows, columns, dt)
+    wanted = min(n_rows, int(np.ceil(log_ring.RING_SECONDS / dt)))
+    assert rows & (rows - 1) == 0
+    assert rows * columns * 8 <= max(log_ring.RING_MAX_BYTES, columns * 8)
+    assert rows >= wanted or rows * 2 * columns * 8 > log_ring.RING_MAX_BYTES  # as many as the bytes allow
+    assert rows < 2 * wanted  # never more than the run (rounded up) or the time span asks
+
+
+@MODES
+def test_the_drained_file_is_the_time_history(tmp_path, monkeypatch, isolate):
+    """The log file the writer drained, read back with numpy, equals timeseries.parquet bit for bit."""
+    kept = tmp_path / "drained.f64"
+    remove = recover.remove_parts
+
+    def keep(folder):
+        shutil.copy(folder / recover.LOG_FILE, kept)
+        remove(folder)
+    monkeypatch.setattr(recover, "remove_parts", keep)
+    scenario = load_scenario(DEFAULT, ["stop_time=0.5"])
+    run_scenario(scenario, tmp_path / "run", isolate=isolate)
+    columns = scenario.wiring.fmu_log()
+    drained = np.fromfile(kept, dtype=np.float64).reshape(-1, len(columns))
+    saved = timeseries(tmp_path / "run")
+    assert len(drained) == len(saved) == scenario.system.n_points
+    for j, ref in enumerate(columns):
+        assert np.array_equal(saved[ref].to_numpy(), drained[:, j]), ref
+    assert not (tmp_path / "run" / recover.LOG_FILE).exists()
+
+
+@MODES
+def test_a_slow_writer_holds_the_loop_back_and_changes_nothing(tmp_path, monkeypatch, isolate):
+    """A ring of 64 rows and a writer that takes a millisecond per write: the unpaced loop waits for it (in the
+    compiled code: it returns at the point before anything of it ran, and goes on there), and the
+    time history is bit-identical to the default ring's, for the compiled loop and the Python driver."""
+    scenario = load_scenario(DEFAULT, ["stop_time=0.5"])
+    run_scenario(scenario, tmp_path / "default", isolate=isolate)
+    small_ring(monkeypatch, 64)
+    write, waits = log_ring._write_all, []
+
+    def slow(fd, rows):
+        import time
+        time.sleep(0.001)
+        write(fd, rows)
+    wait = log_ring.wait_for_writer
+
+    def counted(*args):
+        waits.append(1)
+        wait(*args)
+    monkeypatch.setattr(log_ring, "_write_all", slow)
+    monkeypatch.setattr(log_ring, "wait_for_writer", counted)
+    for driver in ("numba", "python"):
+        record, _ = run_scenario(load_scenario(DEFAULT, ["stop_time=0.5"]), tmp_path / driver, driver=driver,
+                                 isolate=isolate)
+        assert record["status"] == "complete"
+        assert timeseries(tmp_path / driver).equals(timeseries(tmp_path / "default")), driver
+    if not isolate:  # the child's waits happen in the child
+        assert len(waits) > 0
+
+
+def test_a_paced_loop_whose_writer_stalls_stops_with_the_reason(tmp_path, monkeypatch):
+    """A paced loop cannot wait: when the writer falls a whole ring behind, it stops through the stop path."""
+    small_ring(monkeypatch, 64)
+    monkeypatch.setattr(log_ring.Writer, "drain", lambda self: None)  # a writer that never writes
+    options = dict(realtime.DEFAULTS, max_misses=10**9, max_lateness=1e3)
+    record, _ = run_scenario(load_scenario(DEFAULT, ["stop_time=0.5"]), tmp_path / "run", realtime=options)
+    assert record["status"] == "incomplete" and record["stopped_by"] == "log writer behind"
+    assert record["completed_points"] == 64  # rows 0..63 filled the ring; point 64 found no room
+    assert "the log writer fell behind by 64 rows" in record["reason"] and "step 64" in record["reason"]
+
+
+@MODES
+def test_a_log_the_disk_refuses_stops_the_run_and_keeps_what_was_written(tmp_path, monkeypatch, isolate):
+    small_ring(monkeypatch, 256)
+    write, calls = log_ring._write_all, []
+
+    def full_after_two(fd, rows):
+        calls.append(len(rows))
+        if len(calls) > 2:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        write(fd, rows)
+    monkeypatch.setattr(log_ring, "_write_all", full_after_two)
+    record, _ = run_scenario(load_scenario(DEFAULT, ["stop_time=2"]), tmp_path / "run", isolate=isolate)
+    assert record["status"] == "incomplete" and record["stopped_by"] == "log not written"
+    assert "the log could not be written to disk (No space left on device)" in record["reason"]
+    assert len(timeseries(tmp_path / "run")) == sum(calls[:2]) < record["completed_points"] < record["points"]
+
+
+def test_a_log_the_disk_cannot_hold_is_refused_before_anything_is_written(tmp_path, monkeypatch):
+    usage = shutil.disk_usage(tmp_path)
+    monkeypatch.setattr(shutil, "disk_usage", lambda path: usage._replace(free=10**6))
+    scenario = load_scenario(DEFAULT, ["stop_time=8"])
+    rows = scenario.system.n_points
+    with pytest.raises(ScenarioError, match=f"logs {rows:,} rows of .* GiB free on this disk") as caught:
+        run_scenario(scenario, tmp_path / "run")
+    assert len(str(caught.value).splitlines()) == 1 and not (tmp_path / "run").exists()
+
+
+def test_the_monitor_reads_the_ring(faulty):
+    """The live feed reads row r from slot r % R and never a slot the loop may be writing."""
+    from orchestrator.monitor.feed import LiveFeed
+    scenario = load_scenario({"stop_time": 1.0, "fmus": {"f": {"fmu": str(faulty)}}, "log": {"signals": ["f.y"]}})
+    feed = LiveFeed(scenario.system, {"y": ["f.y"]})
+    ring, done = np.zeros((64, 1)), 1000
+    for row in range(done):  # what the loop leaves: the newest 64 rows
+        ring[row % 64, 0] = row * scenario.system.tau
+    state = np.zeros(drivers.OUTCOME_SLOTS, dtype=np.int64)
+    state[0] = done
+    feed.attach(ring, state, lambda: None)
+    assert feed.first_row(done) == done - 63
+    rows = np.arange(done - 63, done)
+    assert np.array_equal(feed.signal("f.y", rows[0], done), rows * scenario.system.tau)
+    frame = feed.frame()
+    assert frame["rows"] == done and frame["t"] == pytest.approx((done - 1) * scenario.system.tau)
+
+
+def test_the_fmu_process_memory_stays_flat_in_the_run_length(tmp_path, faulty):
+    """Peak resident memory of the FMUs' process (run.json timings.peak_rss_mib) for a 10 s and a 160 s run
+    logging 5 signals: the whole-run log of the longer one would be 26 MB; the ring is the same for both."""
+    import subprocess
+    import sys
+    peaks = {}
+    for seconds in (10, 160):
+        scenario = tmp_path / f"run{seconds}.yaml"
+        scenario.write_text(json.dumps({"stop_time": seconds, "fmus": {"f": {"fmu": str(faulty)}},
+                                        "log": {"signals": ["f.y", "f.u", "f.t_fault", "f.signalled", "f.fault"]}}))
+        out = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out",
+                              str(tmp_path / str(seconds)), "--quiet", "--no-plots"], capture_output=True, text=True,
+                             cwd=REPO)
+        assert out.returncode == 0, out.stderr
+        record = json.loads((tmp_path / str(seconds) / "run.json").read_text())
+        assert record["completed_points"] == seconds * 4096 + 1
+        peaks[seconds] = record["timings"]["peak_rss_mib"]
+    whole_log_mib = 5 * (160 * 4096 + 1) * 8 / 2**20
+    assert peaks[160] - peaks[10] < 4 < whole_log_mib / 6, peaks
