@@ -149,6 +149,16 @@ def save_undrained(path: Path, ring: np.ndarray, outcome: np.ndarray, every: int
     outcome[drivers.DRAINED] = done
 
 
+def signals(system, wiring, log: np.ndarray, completed: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """(time, signals) of the communication points that completed, from the drained log (each point is logged
+    before its step; a log the disk refused holds fewer rows); the logged excitations are known up front."""
+    rows = min(len(log), (completed + system.log_every - 1) // system.log_every)
+    columns = wiring.typed_columns(log, rows, copy=False)
+    every = system.log_every
+    return np.arange(rows) * every * system.tau, {
+        ref: columns[ref] if ref in columns else system.excitations[ref][0][::every][:rows].copy() for ref in system.log}
+
+
 def read_log(path: Path, n_columns: int) -> np.ndarray:
     """A log file's whole rows, memory-mapped read-only (rths recover)."""
     size = path.stat().st_size if path.exists() else 0

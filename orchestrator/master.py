@@ -199,15 +199,9 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
     finally:
         for fmu in fmus.values():
             free(fmu)
-    if writer is None:  # the caller drains the ring and reads the signals
-        time, signals = None, {}
-    else:
-        logged = log_ring.rows_done(outcome, system.log_every)
-        rows = min(logged, int(outcome[drivers.DRAINED]))  # fewer when the disk refused the log
-        time = np.arange(rows) * system.log_every * system.tau
-        columns = wiring.typed_columns(writer.drained(), rows, copy=False)
-        signals = {ref: columns[ref] if ref in columns else system.excitations[ref][0][::system.log_every][:rows].copy()
-                   for ref in system.log}
+    time, signals = None, {}  # with the caller's ring: the caller drains it and reads the signals
+    if writer is not None:
+        time, signals = log_ring.signals(system, wiring, writer.drained(), completed)
         writer.close()  # the memory maps stay valid
     timings["total_s"] = _time.perf_counter() - t_start
     return RunResult(time=time, signals=signals, completed_points=completed, status=status, reason=reason,
@@ -227,12 +221,13 @@ def _run_loop(system: System, driver: str, realtime, wiring: Wiring, ring, write
     pacing = rt.Pacing(realtime, system.tau, system.n_points, control) if realtime is not None else None
     args = loop_arrays(system, wiring, wiring.fmus, ring, outcome, trips, warnings, control,
                        pacing.step_times if pacing else None)
-    if pacing:
-        step(0, 0, system.n_points, 0.0, system.tau, *args)  # no step: loads the compiled loop before the clock
-        rt.warm_calls(args[1], args[0], args[2], args[5])
-        print(pacing.prepare((ring, args[3], args[4], args[8], args[15], pacing.step_times)), flush=True)
-    t_loop = _time.perf_counter()
+    # the writer's thread starts before the pacing pins this thread and raises its priority: it keeps neither
     with writer.in_thread() if writer else contextlib.nullcontext():
+        if pacing:
+            step(0, 0, system.n_points, 0.0, system.tau, *args)  # no step: loads the compiled loop before the clock
+            rt.warm_calls(args[1], args[0], args[2], args[5])
+            print(pacing.prepare((ring, args[3], args[4], args[8], args[15], pacing.step_times)), flush=True)
+        t_loop = _time.perf_counter()
         status, reason, stopped_by = _step_all(step, args, system, outcome, control, pacing, progress, writer)
     stop.before_terminate(wiring.fmus, control)
     timings["loop_s"] = _time.perf_counter() - t_loop

@@ -84,17 +84,14 @@ def leftover(folder: Path) -> str | None:
 
 
 def rebuild_result(system, log: np.ndarray | None, completed: int, reason: str, wiring=None):
-    """The run's result from its drained log (memory-mapped): the rows of the communication points that completed (each
-    is logged before its step), and the logged excitations (known up front)."""
+    """The run's result from its drained log (memory-mapped): the rows of the communication points that
+    completed, and the logged excitations (known up front)."""
     from .master import RunResult, Wiring, load_fmus
     wiring = wiring or Wiring(system, load_fmus(system))
     log = np.zeros((0, len(wiring.fmu_log()))) if log is None else log  # the loop never started
-    rows = min(len(log), (completed + system.log_every - 1) // system.log_every)
-    columns = wiring.typed_columns(log, rows, copy=False)
-    signals = {ref: columns[ref] if ref in columns else system.excitations[ref][0][::system.log_every][:rows]
-               for ref in system.log}
-    return RunResult(time=np.arange(rows) * system.log_every * system.tau, signals=signals,
-                     completed_points=completed, status="incomplete", reason=reason, coupling=wiring.describe())
+    time, signals = log_ring.signals(system, wiring, log, completed)
+    return RunResult(time=time, signals=signals, completed_points=completed, status="incomplete", reason=reason,
+                     coupling=wiring.describe())
 
 
 def reason_from_state(block: np.ndarray, tau: float) -> str:

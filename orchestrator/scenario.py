@@ -18,7 +18,7 @@ import numpy as np
 
 from fmus.model import TAU
 
-from . import excitation as exc, sections
+from . import excitation as exc, log_ring, sections
 from .benchmark.expand import BenchmarkError, expand
 from .benchmark.reference import mismatch as reference_mismatch
 from .benchmark.schema import BENCHMARK
@@ -114,19 +114,18 @@ def _memory_limit() -> int:
         return 8 << 30
 
 
-def _sizes(exc_params: dict, n_points: int, n_log: int, tau: float, log_every: int) -> str | None:
+def _sizes(exc_params: dict, n_points: int, tau: float) -> str | None:
     """A run that could not be held: one line with the figures, before anything is allocated."""
     stop = (n_points - 1) * tau
     internal = sum(exc.KINDS[k].samples(p, stop, tau) for k, p in exc_params.values() if exc.KINDS[k].samples)
     channels = sum(len(exc.KINDS[k].channels) for k, _ in exc_params.values())
     excitation_bytes = 8.0 * (2 * channels * n_points + 3 * internal + 4 * n_points * bool(exc_params))
-    log_bytes = 8.0 * (n_log + 1) * (n_points // log_every + 1)
-    limit = _memory_limit()
-    if excitation_bytes + min(log_bytes, 64 << 20) <= limit:
+    limit = _memory_limit() - log_ring.RING_MAX_BYTES  # the log is a bounded ring drained to disk (the runner
+    if excitation_bytes <= limit:                       # checks the disk)
         return None
     return (f"stop_time {stop:g} s at tau = {tau:g} s: {n_points:,} steps, the excitations would need "
-            f"{excitation_bytes / 2**30:,.3g} GiB of memory and the log {log_bytes / 2**30:,.3g} GiB, more than "
-            f"the limit of {limit / 2**30:,.3g} GiB (half this machine's memory)")
+            f"{excitation_bytes / 2**30:,.3g} GiB of memory, more than the limit of {limit / 2**30:,.3g} GiB "
+            f"(half this machine's memory, less the log's ring)")
 
 
 def _generate(exc_params: dict, tau: float, n_points: int) -> tuple[dict, list[str]]:
@@ -181,7 +180,7 @@ def load(source: Path | str | dict, sets=(), builtin_fmu=None) -> Scenario:
     if problems:
         refuse(problems)
     sections.array_shapes(ctx, fmu_files, variables_of)
-    too_big = _sizes(exc_params, n_points, len(signals) + len(optional), tau, every)
+    too_big = _sizes(exc_params, n_points, tau)
     if problems or too_big:
         refuse(problems or [too_big])
     signals += [x for x in optional if x.partition(".")[0] in fmu_files

@@ -19,6 +19,7 @@ from orchestrator.runner import load_scenario, run_scenario
 from orchestrator.scenario import ScenarioError
 
 DEFAULT = REPO / "scenarios" / "default.yaml"
+FLAT_MIB = 4  # the bound on the growth of the FMU process's peak memory from a 10 s to a 160 s run
 MODES = pytest.mark.parametrize("isolate", [False, True], ids=["in process", "child"])
 
 
@@ -138,6 +139,19 @@ def test_a_log_the_disk_cannot_hold_is_refused_before_anything_is_written(tmp_pa
     assert len(str(caught.value).splitlines()) == 1 and not (tmp_path / "run").exists()
 
 
+def test_the_documented_figures_are_the_code_s(monkeypatch):
+    """docs/reliability.md: the ring's size, the memory bound of the test below, the refusal's example."""
+    doc = (REPO / "docs" / "reliability.md").read_text()
+    assert f"**{log_ring.RING_SECONDS:g} s of log** at the log's rate, **at most {log_ring.RING_MAX_BYTES >> 20} MiB**" in doc
+    assert f"differs by **less than {FLAT_MIB:g} MiB**" in doc
+    usage = shutil.disk_usage(REPO)
+    monkeypatch.setattr(shutil, "disk_usage", lambda path: usage._replace(free=10**8))
+    from pathlib import Path
+
+    from orchestrator import runner
+    assert f"rths: {runner._no_room(Path('DIR'), load_scenario(DEFAULT))}\n" in doc
+
+
 def test_the_monitor_reads_the_ring(faulty):
     """The live feed reads row r from slot r % R and never a slot the loop may be writing."""
     from orchestrator.monitor.feed import LiveFeed
@@ -174,4 +188,4 @@ def test_the_fmu_process_memory_stays_flat_in_the_run_length(tmp_path, faulty):
         assert record["completed_points"] == seconds * 4096 + 1
         peaks[seconds] = record["timings"]["peak_rss_mib"]
     whole_log_mib = 5 * (160 * 4096 + 1) * 8 / 2**20
-    assert peaks[160] - peaks[10] < 4 < whole_log_mib / 6, peaks
+    assert peaks[160] - peaks[10] < FLAT_MIB < whole_log_mib / 6, peaks
