@@ -77,7 +77,7 @@ def leftover(folder: Path) -> str | None:
         return None
     if alive(record.get("pid")):
         return f"{folder}: a run is in progress in this folder (process {record['pid']}); use another --out"
-    if (folder / LOG_FILE).exists() and (folder / STATE_FILE).exists():
+    if (folder / LOG_FILE).exists():
         return (f"{folder}: holds the log of a run whose rths process was killed; `rths recover {folder}` turns it "
                 f"into results (or remove the folder)")
     return None

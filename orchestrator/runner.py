@@ -161,17 +161,30 @@ def recover_run(folder: Path) -> dict:
     with contextlib.chdir(where if where.is_dir() else Path.cwd()):  # relative paths as the run saw them
         scenario = load_scenario(record["scenario"])
     scenario.output.update(record.get("output") or {})
-    if not ((folder / recover.LOG_FILE).exists() and (folder / recover.STATE_FILE).exists()):  # killed in process
-        recover.remove_parts(folder)
-        results.mark_incomplete(folder, scenario, "the rths process was killed; its log was in its memory and is "
-                                "lost (a run in the FMU child process, the default, can be recovered)")
-        raise RecoverError(f"{folder}: the killed run kept its log in memory, nothing to recover; run.json now "
-                           f"says incomplete")
+    log = log_ring.read_log(folder / recover.LOG_FILE, len(scenario.wiring.fmu_log()))
+    if not (folder / recover.STATE_FILE).exists():  # killed with the FMUs in it (--in-process): what was drained
+        return _recover_drained(folder, scenario, log)
     import numpy as np
     block = np.array(np.load(folder / recover.STATE_FILE, mmap_mode="r"))
     reason = recover.reason_from_state(block, scenario.system.tau)
-    log = log_ring.read_log(folder / recover.LOG_FILE, len(scenario.wiring.fmu_log()))
     result = recover.rebuild_result(scenario.system, log, int(block[0]),
                                     f"{reason}; the results up to there were recovered by rths recover", scenario.wiring)
     result.stopped_by = stop.cause_name(int(block[2])) if block[1] == drivers.STOPPED else "killed"
+    return _write(folder, scenario, result, None, fmus_information(scenario))
+
+
+def _recover_drained(folder: Path, scenario: Scenario, log) -> dict:
+    """An in-process run that was killed left no state, only the rows its log writer had drained."""
+    system = scenario.system
+    if len(log) == 0:
+        recover.remove_parts(folder)
+        results.mark_incomplete(folder, scenario, "the rths process was killed before its log writer wrote a row; "
+                                "nothing is left to recover")
+        raise RecoverError(f"{folder}: the killed run left no log rows, nothing to recover; run.json now says "
+                           f"incomplete")
+    completed = (len(log) - 1) * system.log_every + 1  # the points of the rows drained
+    result = recover.rebuild_result(system, log, completed, (
+        f"the rths process was killed with the FMUs in it (--in-process) after t = {(completed - 1) * system.tau:.6f} "
+        f"s; the {len(log):,} rows its log writer had written were recovered by rths recover"), scenario.wiring)
+    result.stopped_by = "killed"
     return _write(folder, scenario, result, None, fmus_information(scenario))

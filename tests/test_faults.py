@@ -67,14 +67,25 @@ def test_an_fmu_that_refuses_its_parameters_says_so_in_one_line_and_nothing_is_w
     assert str(scenario) in lines[0] and not (tmp_path / "run").exists()
 
 
-def test_a_crashing_fmu_takes_the_process_down_in_process(tmp_path, faulty):
-    out, record = run(tmp_path, faulty, 2, "--in-process")
+def test_a_crashing_fmu_takes_the_process_down_in_process_and_rths_recover_keeps_what_was_drained(tmp_path, faulty):
+    """In process nothing survives the crash but the rows the log writer had drained to the folder."""
+    import numpy as np
+    scenario = tmp_path / "crash.yaml"
+    scenario.write_text(json.dumps({"stop_time": 200.0, "log": {"signals": ["f.y"]},
+                                    "fmus": {"f": {"fmu": str(faulty), "parameters": {"fault": 2, "t_fault": 100.0}}}}))
+    out = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(tmp_path / "run"),
+                          "--quiet", "--no-plots", "--in-process"], capture_output=True, text=True, cwd=REPO)
     assert out.returncode == -signal.SIGSEGV
-    assert record["status"] == "running"  # what it wrote does not look complete
+    assert json.loads((tmp_path / "run" / "run.json").read_text())["status"] == "running"  # not complete
     recovered = subprocess.run([sys.executable, "-m", "orchestrator.cli", "recover", str(tmp_path / "run")],
                                capture_output=True, text=True, cwd=REPO)
-    assert recovered.returncode == 2 and "kept its log in memory" in recovered.stderr
-    assert json.loads((tmp_path / "run" / "run.json").read_text())["status"] == "incomplete"
+    assert recovered.returncode == 0, recovered.stderr
+    record = json.loads((tmp_path / "run" / "run.json").read_text())
+    assert record["status"] == "incomplete" and record["stopped_by"] == "killed" and "--in-process" in record["reason"]
+    saved = pd.read_parquet(tmp_path / "run" / "timeseries.parquet")
+    assert 0 < len(saved) <= 100 * 4096 and len(saved) == record["completed_points"]
+    assert np.allclose(saved["f.y"], np.arange(len(saved)) / 4096, rtol=0, atol=1e-9)  # the model's y is its time
+    assert not list((tmp_path / "run").glob("*.part*"))
 
 
 def test_by_default_a_crashing_fmu_leaves_the_results_so_far(tmp_path, faulty):
