@@ -24,7 +24,7 @@ import numpy as np
 from . import drivers
 
 RAMPS = ("zero", "hold", "none")
-LOG, PREVIOUS, POLY = 7, 8, 15  # in the loop's arguments (master.loop_arrays): the log, last values set, polynomials
+EVERY, LOG, PREVIOUS, POLY = 6, 7, 8, 15  # in master.loop_arrays: log rate, log ring, last values set, polynomials
 
 
 @dataclass
@@ -56,11 +56,11 @@ def _last_applied(wiring, loop_args: tuple, j: int, k: int, before_point: bool) 
     """The command the plant last stepped with: the value set last (``before_point``: the stop came before
     point k set it, or the plant stepped with it), else point k - 1's, from the log where its source is logged
     (a command that tripped an interlock at k never reaches the plant)."""
-    r, log = wiring.order[j], loop_args[LOG]
+    r, ring, every = wiring.order[j], loop_args[LOG], loop_args[EVERY]
     column = list(wiring.log_table).index(r["source"]) if r["source"] in wiring.log_table else None
-    if before_point or k == 0 or column is None:
+    if before_point or k == 0 or column is None or (k - 1) % every:  # point k - 1 not logged: the value set last
         return float(loop_args[PREVIOUS][j])
-    return float(log[k - 1, column]) * r["scale"] + r["offset"]
+    return float(ring[((k - 1) // every) % len(ring), column]) * r["scale"] + r["offset"]  # the log ring's row
 
 
 def applies(kind: int, failed_fmu: int, plant: int) -> bool:

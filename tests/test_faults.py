@@ -52,14 +52,40 @@ def test_an_fmu_failure_stops_the_run_cleanly(tmp_path, faulty, fault, message):
     assert len(pd.read_parquet(tmp_path / "run" / "timeseries.parquet")) == 2047
 
 
-def test_a_crashing_fmu_takes_the_process_down_in_process(tmp_path, faulty):
-    out, record = run(tmp_path, faulty, 2, "--in-process")
+@pytest.mark.parametrize("mode", [[], ["--in-process"]], ids=["child", "in process"])
+def test_an_fmu_that_refuses_its_parameters_says_so_in_one_line_and_nothing_is_written(tmp_path, faulty, mode):
+    """fault 6: the model refuses its parameters when initialised (in the forked child by default): one line
+    with the FMU's own message, exit 2, no traceback from the child, no results folder."""
+    scenario = tmp_path / "refused.yaml"
+    scenario.write_text(json.dumps({"stop_time": 1.0, "fmus": {"f": {"fmu": str(faulty), "parameters": {"fault": 6}}},
+                                    "log": {"signals": ["f.y"]}}))
+    out = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(tmp_path / "run"),
+                          "--quiet", *mode], capture_output=True, text=True, cwd=REPO)
+    assert out.returncode == 2 and "Traceback" not in out.stderr, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "FMU 'f'" in lines[0] and "the faulty model refuses its parameters as asked" in lines[0]
+    assert str(scenario) in lines[0] and not (tmp_path / "run").exists()
+
+
+def test_a_crashing_fmu_takes_the_process_down_in_process_and_rths_recover_keeps_what_was_drained(tmp_path, faulty):
+    """In process nothing survives the crash but the rows the log writer had drained to the folder."""
+    import numpy as np
+    scenario = tmp_path / "crash.yaml"
+    scenario.write_text(json.dumps({"stop_time": 200.0, "log": {"signals": ["f.y"]},
+                                    "fmus": {"f": {"fmu": str(faulty), "parameters": {"fault": 2, "t_fault": 100.0}}}}))
+    out = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(tmp_path / "run"),
+                          "--quiet", "--no-plots", "--in-process"], capture_output=True, text=True, cwd=REPO)
     assert out.returncode == -signal.SIGSEGV
-    assert record["status"] == "running"  # what it wrote does not look complete
+    assert json.loads((tmp_path / "run" / "run.json").read_text())["status"] == "running"  # not complete
     recovered = subprocess.run([sys.executable, "-m", "orchestrator.cli", "recover", str(tmp_path / "run")],
                                capture_output=True, text=True, cwd=REPO)
-    assert recovered.returncode == 2 and "kept its log in memory" in recovered.stderr
-    assert json.loads((tmp_path / "run" / "run.json").read_text())["status"] == "incomplete"
+    assert recovered.returncode == 0, recovered.stderr
+    record = json.loads((tmp_path / "run" / "run.json").read_text())
+    assert record["status"] == "incomplete" and record["stopped_by"] == "killed" and "--in-process" in record["reason"]
+    saved = pd.read_parquet(tmp_path / "run" / "timeseries.parquet")
+    assert 0 < len(saved) <= 100 * 4096 and len(saved) == record["completed_points"]
+    assert np.allclose(saved["f.y"], np.arange(len(saved)) / 4096, rtol=0, atol=1e-9)  # the model's y is its time
+    assert not list((tmp_path / "run").glob("*.part*"))
 
 
 def test_by_default_a_crashing_fmu_leaves_the_results_so_far(tmp_path, faulty):
@@ -70,7 +96,7 @@ def test_by_default_a_crashing_fmu_leaves_the_results_so_far(tmp_path, faulty):
     assert record["status"] == "incomplete" and record["completed_points"] == 2047
     saved = pd.read_parquet(tmp_path / "run" / "timeseries.parquet")
     assert len(saved) == 2047 and saved["f.y"].iloc[-1] == pytest.approx(2046 / 4096)
-    assert not (tmp_path / "run" / "log.part.npy").exists()
+    assert not (tmp_path / "run" / "log.part.f64").exists()
 
 
 def test_the_child_process_gives_the_same_results_as_in_process(tmp_path, faulty):
@@ -83,14 +109,11 @@ def test_the_child_process_gives_the_same_results_as_in_process(tmp_path, faulty
 
 
 @pytest.mark.parametrize("isolate", [False, True], ids=["in process", "child"])
-@pytest.mark.parametrize("big", [False, True], ids=["log in memory", "log in a file"])
-def test_a_full_disk_keeps_the_log_and_leaves_no_temporary_file(tmp_path, faulty, monkeypatch, isolate, big):
-    """The time history cannot be written: run.json says incomplete and why, the writer's .part file goes, a
-    log that is a file (a long run) stays, and rths recover writes the results from it once there is room."""
-    from orchestrator import results, runner
+def test_a_full_disk_keeps_the_log_and_leaves_no_temporary_file(tmp_path, faulty, monkeypatch, isolate):
+    """The time history cannot be written: run.json says incomplete and why, the writer's .part file goes, the
+    log drained to the folder stays, and rths recover writes the results from it once there is room."""
+    from orchestrator import results
     from orchestrator.runner import ResultsError, load_scenario, recover_run, run_scenario
-    if big:
-        monkeypatch.setattr(runner, "BIG_LOG_BYTES", 0)
     write_timeseries = results.write_timeseries
 
     def full(folder, *args, **kwargs):
@@ -104,13 +127,12 @@ def test_a_full_disk_keeps_the_log_and_leaves_no_temporary_file(tmp_path, faulty
     record = json.loads((folder / "run.json").read_text())
     assert record["status"] == "incomplete" and "No space left on device" in record["reason"]
     assert not list(folder.glob("*.part"))
-    assert (folder / "log.part.npy").exists() == (folder / "state.part.npy").exists() == big
-    assert ("rths recover" in record["reason"]) == big
-    if big:
-        monkeypatch.setattr(results, "write_timeseries", write_timeseries)
-        (folder / "run.json").write_text(json.dumps({**record, "status": "running", "pid": 0}))
-        n = scenario.system.n_points
-        assert recover_run(folder)["completed_points"] == n == len(pd.read_parquet(folder / "timeseries.parquet"))
+    assert (folder / "log.part.f64").exists() and (folder / "state.part.npy").exists()
+    assert "rths recover" in record["reason"]
+    monkeypatch.setattr(results, "write_timeseries", write_timeseries)
+    (folder / "run.json").write_text(json.dumps({**record, "status": "running", "pid": 0}))
+    n = scenario.system.n_points
+    assert recover_run(folder)["completed_points"] == n == len(pd.read_parquet(folder / "timeseries.parquet"))
 
 
 def test_a_full_disk_while_writing_run_json_leaves_no_part_file(tmp_path, monkeypatch):
@@ -243,6 +265,13 @@ def test_the_child_never_outlives_its_parent_and_rths_recover_keeps_the_results(
     saved = pd.read_parquet(folder / "timeseries.parquet")
     assert len(saved) == record["completed_points"] == state[0] > 0
     assert not list(folder.glob("*.part*"))
+    # what was drained and what the ring still held: the first rows of a run that was not killed, bit for bit
+    whole = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(REPO / "scenarios" / "default.yaml"),
+                            "--out", str(tmp_path / "whole"), "--quiet", "--no-plots", "--in-process"],
+                           capture_output=True, text=True, cwd=REPO)
+    assert whole.returncode == 0, whole.stderr
+    reference = pd.read_parquet(tmp_path / "whole" / "timeseries.parquet")
+    assert len(reference) > len(saved) and saved.equals(reference.iloc[:len(saved)])
     twice = subprocess.run([sys.executable, "-m", "orchestrator.cli", "recover", str(folder)],
                            capture_output=True, text=True, cwd=REPO)
     assert twice.returncode == 2 and "no run to recover" in twice.stderr
