@@ -82,6 +82,7 @@ def system(seconds: float, excitation: bool = True, hold: bool = False, h_max: f
     sets = ["benchmark.structure=intact_without_damper", f"stop_time={seconds}"]
     scenario = load_scenario(SCENARIO, sets)
     s = scenario.system
+    s.interlocks = []  # the C master has none: both loops do the same work (the force clip's warn counter off)
     if not excitation:
         s.connections = [c for c in s.connections if c.source not in s.excitations]
         s.excitations = {}
@@ -103,7 +104,7 @@ def prepared(s):
     outcome, warnings = np.zeros(drivers.OUTCOME_SLOTS, dtype=np.int64), np.zeros(len(fmus), dtype=np.int64)
     start_fmus(s, fmus, wiring)
     try:
-        yield fmus, wiring, loop_arrays(s, wiring, fmus, log, outcome, np.zeros((0, 3)), warnings)
+        yield fmus, wiring, loop_arrays(s, wiring, fmus, log, outcome, np.zeros((len(s.interlocks), 4)), warnings)
     finally:
         for fmu in fmus.values():
             free(fmu)
