@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import drivers
+from .fmu import get_value, set_value
 
 RAMPS = ("zero", "hold", "none")
 EVERY, LOG, PREVIOUS, POLY = 6, 7, 8, 15  # in master.loop_arrays: log rate, log ring, last values set, polynomials
@@ -41,7 +42,7 @@ def problems(system, fmus: dict) -> list[str]:
         return []
     name, _, variable = config.command.partition(".")
     var = fmus[name].variables.get(variable) if name in fmus else None
-    if var is None or var.causality != "input" or var.type != "Real":
+    if var is None or var.causality != "input" or var.type not in ("Real", "Float64"):
         return [f"safe_stop.command: '{config.command}' is not a Real input of FMU '{name}'"]
     if abs(system.steps.get(name, system.tau) - system.tau) > 1e-12:
         return [f"safe_stop.command: the ramp steps '{name}' at tau (or tau / rate); it has its own step"]
@@ -96,7 +97,7 @@ def ramp(system, wiring, loop_args: tuple, outcome: np.ndarray, paced: bool) -> 
     j = _command_op(wiring, config.command)
     var = fmu.variable(variable)
     c0 = _last_applied(wiring, loop_args, j, k, kind == drivers.STOPPED or stepped) if j is not None \
-        else fmu.slave.getReal([var.valueReference])[0]
+        else get_value(fmu, var)
     derivatives = int(loop_args[POLY][j, 3]) if j is not None else 0  # what the loop set with the command
     steps = max(1, round(config.time / h))
     commands = law(c0, config.ramp, np.arange(steps + 1) * h, steps * h)
@@ -108,12 +109,12 @@ def ramp(system, wiring, loop_args: tuple, outcome: np.ndarray, paced: bool) -> 
     began = _time.perf_counter()
     for i in range(steps + 1):
         try:
-            fmu.slave.setReal([var.valueReference], [float(commands[i])])
+            set_value(fmu, var, float(commands[i]))
             if derivatives:  # the input between the points: the ramp's own slope, not the loop's last one
                 fmu.slave.setRealInputDerivatives([var.valueReference], [1], [slope if i < steps else 0.0])
             if derivatives > 1 and i == 0:
                 fmu.slave.setRealInputDerivatives([var.valueReference], [2], [0.0])
-            rows[i] = [fmu.slave.getReal([fmu.variable(ref.partition(".")[2]).valueReference])[0] for ref in logged]
+            rows[i] = [get_value(fmu, fmu.variable(ref.partition(".")[2])) for ref in logged]
             if i < steps:
                 if paced:
                     _wait_until(began + (i + 1) * h)

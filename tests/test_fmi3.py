@@ -11,6 +11,7 @@ from pathlib import Path
 
 import fmpy
 import numpy as np
+import pandas as pd
 import pytest
 import yaml
 from fmpy.fmi2 import FMU2Slave
@@ -420,3 +421,20 @@ def test_without_a_c_compiler_an_fmi3_run_fails_in_one_line(tmp_path, stepper3, 
     assert code == 2 and len(err) == 1, err
     assert "FMU 's' could not be instantiated" in err[0]
     assert f"no C compiler '{tmp_path / 'no-such-cc'}' to build the FMI 3.0 adapter (set CC)" in err[0]
+
+
+def test_the_safe_stop_ramps_an_fmi3_fmus_command(tmp_path, stepper3):
+    """An FMI 3.0 FMU as the plant: an abort interlock stops the run, then the safe stop steps it alone with its
+    Float64 command ramped linearly to zero from the excitation's value at the last point (numpy's law)."""
+    ramp_time = 64 * TAU
+    data = scenario({"s": {"fmu": str(stepper3), "parameters": INPUTS}}, [{"from": "u", "to": "s.u"}],
+                    ["s.count", "s.y", "u"], excitations=NOISE,
+                    interlocks=[{"signal": "s.count", "limit": 10, "action": "abort"}],
+                    safe_stop={"command": "s.u", "ramp": "zero", "time": ramp_time})
+    code, record, table = rths(tmp_path, data)
+    meta, ramp = record["safe_stop"], pd.read_csv(tmp_path / "out" / "safe_stop.csv")
+    assert code == 1 and record["reason"].startswith("interlock tripped") and "failed" not in meta
+    assert meta["steps"] == 64 and len(ramp) == 65 and meta["from_value"] == table["u"].iloc[-1]
+    elapsed = ramp["time"] - meta["from_time"]
+    np.testing.assert_allclose(ramp["s.u"], meta["from_value"] * (1 - elapsed / ramp_time), rtol=1e-12, atol=1e-15)
+    assert (np.diff(ramp["s.count"]) == 1).all()  # stepped at every point of the ramp
