@@ -206,13 +206,13 @@ def test_bad_map_file_gives_one_line_per_problem(tmp_path):
 
 @pytest.mark.slow
 def test_tuned_controller_never_diverges_on_the_generic_plant_map(tmp_path):
-    """scenarios/maps/generic_plant.yaml: actuator 10-60 Hz x damping 0.3-1.0, default chirp; the tuned seed
+    """scenarios/maps/generic_plant.yaml: actuator 5-60 Hz x damping 0.3-1.0, default chirp; the tuned seed
     controller completes every cell with J2 on x_m below 2x the reference run's 3.15 % (docs/own-plant.md)."""
     import csv
     done = rths("map", REPO / "scenarios" / "maps" / "generic_plant.yaml", "--out", tmp_path / "map", "--quiet")
     assert done.returncode == 0, done.stderr
     tuned = [r for r in csv.DictReader(open(tmp_path / "map" / "criteria.csv")) if r["controller"] == "tuned"]
-    assert len(tuned) == 9 and all(r["status"] == "complete" and float(r["J2_measured"]) < 6.3 for r in tuned), tuned
+    assert len(tuned) == 12 and all(r["status"] == "complete" and float(r["J2_measured"]) < 6.3 for r in tuned), tuned
 
 
 def driven(fmu, model, var):
