@@ -35,12 +35,22 @@ class SafeStop:
     time: float = 0.5       # s
 
 
-def problems(system, fmus: dict) -> list[str]:
-    """'safe_stop.command: ...' lines: the command must be a Real input of an FMU without a step of its own."""
+def problems(system, fmus: dict, max_steps: int, memory_bytes: int) -> list[str]:
+    """'safe_stop.command: ...' lines: the command must be a Real input of an FMU without a step of its own;
+    'safe_stop.time: ...': the ramp is a run of that FMU, held to the run's own bounds (steps, memory)."""
     config = system.safe_stop
     if config is None or config.ramp == "none":
         return []
-    name, _, variable = config.command.partition(".")
+    name = config.command.partition(".")[0]
+    steps = config.time / (system.tau / system.rates.get(name, 1))
+    logged = 2 + sum(ref.startswith(name + ".") for ref in system.log)  # time, command, the FMU's logged signals
+    if steps > max_steps:
+        return [f"safe_stop.time: {config.time:g} s is {steps:.3g} steps of '{name}', more than {max_steps:.3g}: "
+                f"shorten the ramp"]
+    if 8.0 * (steps + 1) * logged > memory_bytes:
+        return [f"safe_stop.time: {config.time:g} s is {steps:,.0f} steps of '{name}', whose log would need "
+                f"{8.0 * (steps + 1) * logged / 2**30:,.3g} GiB, more than {memory_bytes / 2**30:,.3g} GiB: shorten the ramp"]
+    variable = config.command.partition(".")[2]
     var = fmus[name].variables.get(variable) if name in fmus else None
     if var is None or var.causality != "input" or var.type not in ("Real", "Float64"):
         return [f"safe_stop.command: '{config.command}' is not a Real input of FMU '{name}'"]

@@ -213,7 +213,7 @@ def load(source: Path | str | dict, sets=(), builtin_fmu=None) -> Scenario:
         wiring = Wiring(system, load_fmus(system))
     except WiringError as e:
         refuse(e.problems or [str(e)])
-    unsafe = ramp_problems(system, wiring.fmus)  # the plant's ramp after a stop must be possible
+    unsafe = ramp_problems(system, wiring.fmus, MAX_STEPS, _memory_limit())  # the ramp after a stop must be possible
     if unsafe:
         refuse(unsafe)
     return Scenario(path=path, data=data, system=system, evaluation=evaluation, output=dict(output, every=every),

@@ -107,6 +107,8 @@ def test_no_ramp_after_a_complete_run_and_none_switches_it_off(tmp_path):
 @pytest.mark.parametrize("fragment, where", [
     ({"safe_stop": {"command": "plant.u", "ramp": "fast"}}, "safe_stop.ramp"),
     ({"safe_stop": {"command": "plant.u", "time": 0}}, "safe_stop.time"),
+    ({"safe_stop": {"command": "plant.u", "time": 1e9}}, "safe_stop.time"),  # more steps than any run may have
+    ({"safe_stop": {"command": "plant.u", "time": 2e5}}, "safe_stop.time"),  # a log beyond the memory limit
     ({"safe_stop": {"ramp": "zero"}}, "safe_stop"),
     ({"safe_stop": {"command": "plnt.u"}}, "safe_stop.command"),
     ({"safe_stop": {"command": "plant.x_m"}}, "safe_stop.command"),
