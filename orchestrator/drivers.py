@@ -270,29 +270,30 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
                     if fast[f] == 0 and period[f] == 1:
                         status = call_step(functions[f, DO_STEP], components[f], t, h, 1)
                         if status != 0 and _step_ended(status, functions, components, f, warnings, outcome, k,
-                                                       int_buf):
+                                                       int_buf, k):
                             return
                     elif fast[f] == 0 and (k + 1) % period[f] == 0:
                         status = call_step(functions[f, DO_STEP], components[f], t0 + (k + 1 - period[f]) * h,
                                            period[f] * h, 1)
                         if status != 0 and _step_ended(status, functions, components, f, warnings, outcome, k,
-                                                       int_buf):
+                                                       int_buf, k + 1 - period[f]):
                             return
             if n_inner > 1:
                 for f in range(components.shape[0]):
                     if fast[f] == 1:
                         status = call_step(functions[f, DO_STEP], components[f], t + dt, h_inner, 1)
                         if status != 0 and _step_ended(status, functions, components, f, warnings, outcome, k,
-                                                       int_buf):
+                                                       int_buf, k):
                             return
         if control[PACED] != 0:
             pace(k, control, step_times)
         outcome[0] = k + 1
 
 
-def _step_ended(status, functions, components, f, warnings, outcome, k, int_buf):
+def _step_ended(status, functions, components, f, warnings, outcome, k, int_buf, k_start):
     """After an fmi2DoStep that did not return fmi2OK: count a warning (False: go on), or record why the run
-    ends (True): fmi2Terminated after a Discard, else the FMU's failure."""
+    ends (True): fmi2Terminated after a Discard (the run ends at k_start, where the step that asked began: an
+    FMU slower than h stepped from there), else the FMU's failure."""
     if status == FMI_WARNING:
         warnings[f] += 1
         return False
@@ -300,7 +301,7 @@ def _step_ended(status, functions, components, f, warnings, outcome, k, int_buf)
         int_buf[0] = 0
         if call_status(functions[f, GET_BOOLEAN_STATUS], components[f], FMI_TERMINATED,
                        int_buf.ctypes.data) < 2 and int_buf[0] != 0:
-            outcome[0], outcome[1], outcome[2], outcome[3] = k + 1, TERMINATED, f, -1
+            outcome[0], outcome[1], outcome[2], outcome[3] = k_start + 1, TERMINATED, f, -1
             return True
     outcome[0], outcome[1], outcome[2], outcome[3] = k, FMI_ERROR, f, -1
     return True

@@ -157,6 +157,8 @@ def write(folder: Path, scenario, result, criteria: dict | None, fmus_info: dict
         "reason": result.reason,
         "validity": verdict(result, scenario.evaluation),
         "stopped_by": result.stopped_by,
+        **({"ended_by": result.ended_by} if result.ended_by else {}),  # the FMU that ended the run, and when
+        **({"fmu_warnings": result.warnings} if result.warnings else {}),  # fmi2Warning returns of fmi2DoStep
         "completed_points": result.completed_points,
         "points": scenario.system.n_points,
         "tau": scenario.system.tau,

@@ -119,6 +119,7 @@ def test_discard_with_terminated_ends_the_run_normally(tmp_path, stepper):
     code, record, table = rths(tmp_path, data)
     assert code == 0 and record["status"] == "complete"
     assert "FMU 's' ended the simulation at t = 0.250000 s" in record["reason"]
+    assert record["ended_by"] == {"fmu": "s", "time": end}
     u = excitation_values(tmp_path, data)
     signal = np.array(list(zip(np.arange(len(u)) * TAU, u)), dtype=[("time", float), ("u", float)])
     oracle = fmpy.simulate_fmu(str(stepper), stop_time=STOP, step_size=TAU, input=signal, output=["y", "count"],

@@ -265,6 +265,23 @@ def test_terminate_simulation_ends_the_run_normally(tmp_path, stepper3):
     np.testing.assert_array_equal(table["s.count"], oracle["count"])
 
 
+def test_terminate_simulation_of_a_slower_fmu_ends_the_run_where_its_step_began(tmp_path, stepper3):
+    """At its own step of 4 tau the FMU asks to terminate in the step that begins at 0.25 s: the run ends there
+    (not at the last point of that step), as fmpy.simulate_fmu at the FMU's own step sees it."""
+    end, step = 0.25, 4 * TAU
+    data = scenario({"s": {"fmu": str(stepper3), "step": step, "parameters": {"stop_at": end, **INPUTS}}},
+                    [{"from": "u", "to": "s.u"}], ["s.y", "s.count"], excitations=NOISE)
+    code, record, table = rths(tmp_path, data)
+    assert code == 0 and record["status"] == "complete" and record["ended_by"]["time"] == end, record.get("reason")
+    u_own = excitation_values(tmp_path, data)[::4]
+    signal = np.array(list(zip(np.arange(len(u_own)) * step, u_own)), dtype=[("time", float), ("u", float)])
+    oracle = fmpy.simulate_fmu(str(stepper3), stop_time=STOP, step_size=step, output_interval=step, input=signal,
+                               start_values={"stop_at": end}, output=["y", "count"])[:-1]  # fmpy's extra point
+    assert table["time"].iloc[-1] == pytest.approx(end) and len(table) == round(end / TAU) + 1
+    expected = np.repeat(oracle["y"], 4)[:len(table)]
+    assert relative_error(table["s.y"], expected) <= 1e-12
+
+
 def test_nan_in_a_logged_fmi3_output_stops_the_run_naming_it(tmp_path, stepper3):
     data = scenario({"s": {"fmu": str(stepper3), "parameters": {"nan_at": 0.125, **INPUTS}}},
                     [{"from": "u", "to": "s.u"}],
