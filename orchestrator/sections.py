@@ -190,6 +190,14 @@ def sources_of(exc_params: dict) -> set[str]:
             for ch in exc.KINDS[kind].channels}
 
 
+def _parameters_of(ctx: Context, fmu: str) -> dict:
+    """The values the scenario gives FMU ``fmu`` (none where that part of the file has problems of its own)."""
+    fmus = ctx.data.get("fmus")
+    entry = fmus.get(fmu) if isinstance(fmus, dict) else None
+    values = entry.get("parameters") if isinstance(entry, dict) else None
+    return values if isinstance(values, dict) else {}
+
+
 def connections(ctx: Context) -> list[Connection]:
     fmu_names, exc_names = ctx.names("fmus"), ctx.names("excitations")
     # whole sections with problems, or no FMU at all: the names are unknown (that is the one problem)
@@ -209,6 +217,9 @@ def connections(ctx: Context) -> list[Connection]:
                                          f"{suggest(src, sorted(sources | fmu_names))}")
         if check_refs and dst.partition(".")[0] not in fmu_names:
             ctx.problem(f"{where}.to", f"'{dst}' is not fmu.variable of a known FMU{suggest(dst, fmu_names)}")
+        fmu, _, variable = dst.partition(".")
+        if variable in _parameters_of(ctx, fmu):
+            ctx.problem(f"{where}.to", f"'{dst}' is connected and also given under fmus.{fmu}.parameters: give one")
         options = {key: c[key] for key in ("delay", "scale", "offset", "convert", "units") if key in c}
         out.append(Connection(ctx.rename(src), ctx.rename(dst), c.get("coupling"), **options))
     return out
@@ -279,6 +290,8 @@ def system_options(ctx: Context, tau: float) -> dict:
     options: dict = {}
     entries = dict(ctx.entries("fmus"))
     steps = {n: e["step"] for n, e in entries.items() if e.get("step") is not None}
+    for name in steps.keys() & {n for n, e in entries.items() if e.get("rate", 1) != 1}:
+        ctx.problem(f"fmus.{name}.step", "given together with rate (its shorthand for tau / rate): give one")
     for name, step in steps.items():
         ratio = step / tau if step >= tau else tau / step
         if abs(ratio - round(ratio)) > 1e-9 * ratio:

@@ -76,6 +76,22 @@ def test_bad_scenarios_give_one_line_per_problem(tmp_path):
     assert all(line.startswith(str(bad)) for line in e.value.problems)
 
 
+@pytest.mark.parametrize("fragment, where, says", [
+    ("connections: [{from: e, to: p.u}]\nfmus: {p: {model: van_der_pol_plant, parameters: {u: 1.0}}}",
+     "connections[0].to", "connected and also given under fmus.p.parameters"),
+    ("connections: [{from: e, to: p.u}]\nfmus: {p: {model: van_der_pol_plant, rate: 4, step: 0.0009765625}}",
+     "fmus.p.step", "given together with rate"),
+])
+def test_contradictory_keys_are_refused_not_one_of_them_ignored(tmp_path, fragment, where, says):
+    """An input both connected and given a value, an FMU with both rate and step: which one would win is not
+    the user's to guess (each was silently ignored)."""
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(f"stop_time: 0.0625\nexcitations: {{e: {{type: chirp, f1: 1, f2: 2, T: 1}}}}\n{fragment}\n")
+    with pytest.raises(ScenarioError, match=says) as e:
+        load_scenario(bad)
+    assert len(e.value.problems) == 1 and e.value.problems[0].startswith(f"{bad}: {where}: ")
+
+
 def rths(*args, cwd=None):
     return subprocess.run([sys.executable, "-m", "orchestrator.cli", *args], capture_output=True, text=True,
                           cwd=cwd or REPO)
