@@ -162,10 +162,9 @@ def recover_run(folder: Path) -> dict:
         scenario = load_scenario(record["scenario"])
     scenario.output.update(record.get("output") or {})
     log = log_ring.read_log(folder / recover.LOG_FILE, len(scenario.wiring.fmu_log()))
-    if not (folder / recover.STATE_FILE).exists():  # killed with the FMUs in it (--in-process): what was drained
+    block = _saved_state(folder / recover.STATE_FILE)
+    if block is None:  # killed with the FMUs (in process, or both processes), or a state cut short: what was drained
         return _recover_drained(folder, scenario, log)
-    import numpy as np
-    block = np.array(np.load(folder / recover.STATE_FILE, mmap_mode="r"))
     reason = recover.reason_from_state(block, scenario.system.tau)
     result = recover.rebuild_result(scenario.system, log, int(block[0]),
                                     f"{reason}; the results up to there were recovered by rths recover", scenario.wiring)
@@ -173,8 +172,18 @@ def recover_run(folder: Path) -> dict:
     return _write(folder, scenario, result, None, fmus_information(scenario))
 
 
+def _saved_state(path: Path):
+    """The state the FMU process saved when the rths process died, or None: none saved, or unreadable."""
+    import numpy as np
+    try:
+        block = np.array(np.load(path, allow_pickle=False))
+    except (OSError, ValueError, EOFError):
+        return None
+    return block if block.dtype == np.int64 and block.shape == (recover.OUTCOME_SLOTS + stop.CONTROL_SLOTS,) else None
+
+
 def _recover_drained(folder: Path, scenario: Scenario, log) -> dict:
-    """An in-process run that was killed left no state, only the rows its log writer had drained."""
+    """A killed run that left no (readable) state, only the rows its log writer had drained."""
     system = scenario.system
     if len(log) == 0:
         recover.remove_parts(folder)
@@ -184,7 +193,8 @@ def _recover_drained(folder: Path, scenario: Scenario, log) -> dict:
                            f"incomplete")
     completed = (len(log) - 1) * system.log_every + 1  # the points of the rows drained
     result = recover.rebuild_result(system, log, completed, (
-        f"the rths process was killed with the FMUs in it (--in-process) after t = {(completed - 1) * system.tau:.6f} "
-        f"s; the {len(log):,} rows its log writer had written were recovered by rths recover"), scenario.wiring)
+        f"the rths process was killed and the FMUs stopped with it, saving no state, after t = "
+        f"{(completed - 1) * system.tau:.6f} s; the {len(log):,} rows its log writer had written were recovered by "
+        f"rths recover"), scenario.wiring)
     result.stopped_by = "killed"
     return _write(folder, scenario, result, None, fmus_information(scenario))

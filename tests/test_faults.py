@@ -81,7 +81,7 @@ def test_a_crashing_fmu_takes_the_process_down_in_process_and_rths_recover_keeps
                                capture_output=True, text=True, cwd=REPO)
     assert recovered.returncode == 0, recovered.stderr
     record = json.loads((tmp_path / "run" / "run.json").read_text())
-    assert record["status"] == "incomplete" and record["stopped_by"] == "killed" and "--in-process" in record["reason"]
+    assert record["status"] == "incomplete" and record["stopped_by"] == "killed" and "saving no state" in record["reason"]
     saved = pd.read_parquet(tmp_path / "run" / "timeseries.parquet")
     assert 0 < len(saved) <= 100 * 4096 and len(saved) == record["completed_points"]
     assert np.allclose(saved["f.y"], np.arange(len(saved)) / 4096, rtol=0, atol=1e-9)  # the model's y is its time
@@ -275,6 +275,24 @@ def test_the_child_never_outlives_its_parent_and_rths_recover_keeps_the_results(
     twice = subprocess.run([sys.executable, "-m", "orchestrator.cli", "recover", str(folder)],
                            capture_output=True, text=True, cwd=REPO)
     assert twice.returncode == 2 and "no run to recover" in twice.stderr
+
+
+def test_rths_recover_of_a_run_whose_saved_state_is_unreadable_keeps_what_was_drained(tmp_path):
+    """Both processes killed, or the state cut short: recover from the rows the writer drained, in one go."""
+    folder = tmp_path / "run"
+    proc = start_run(folder)
+    child = children(proc.pid)
+    proc.kill()
+    proc.communicate(timeout=60)
+    assert wait_gone(child[0])
+    (folder / "state.part.npy").write_bytes(b"\x93NUMPY garbage")
+    recovered = subprocess.run([sys.executable, "-m", "orchestrator.cli", "recover", str(folder)],
+                               capture_output=True, text=True, cwd=REPO)
+    assert recovered.returncode == 0 and "Traceback" not in recovered.stderr, recovered.stderr
+    record = json.loads((folder / "run.json").read_text())
+    assert record["status"] == "incomplete" and record["stopped_by"] == "killed" and "saving no state" in record["reason"]
+    assert len(pd.read_parquet(folder / "timeseries.parquet")) == record["completed_points"] > 0
+    assert not list(folder.glob("*.part*"))
 
 
 @pytest.mark.parametrize("isolate", [False, True], ids=["in process", "child"])
