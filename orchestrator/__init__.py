@@ -1,1 +1,1 @@
-"""rths: an open real-time hybrid simulation workbench built from FMI 2.0 co-simulation FMUs."""
+"""rths: an open real-time hybrid simulation workbench built from FMI co-simulation FMUs."""

@@ -219,9 +219,9 @@ def add_rig_emulator(sub) -> None:
 
 def parser() -> argparse.ArgumentParser:
     from .cliargs import positive_int
-    p = _Parser(prog="rths", description="Real-time hybrid simulation from FMI 2.0 co-simulation "
+    p = _Parser(prog="rths", description="Real-time hybrid simulation from FMI 2.0 and 3.0 co-simulation "
                                 "FMUs. Exit codes: 0 ok, 1 run failed or stopped early, 2 bad input, "
-                                "3 comparison outside tolerance, 130 interrupted.")
+                                "3 comparison outside tolerance, 130 interrupted, 143 / 129 SIGTERM / SIGHUP.")
     sub = p.add_subparsers(dest="command", required=True)
     add_run_commands(sub)
     from .identify_cli import add_parser as add_identify

@@ -97,7 +97,8 @@ def write_timeseries(folder: Path, columns: dict[str, np.ndarray], fmt: str, pre
     file that exists is whole. Returns the file name."""
     name = TIMESERIES_FILES[fmt]
     tmp = folder / (name + ".part")
-    arrays = {k: np.ascontiguousarray(v, dtype="float64" if k == "time" else precision) for k, v in columns.items()}
+    arrays = {k: np.ascontiguousarray(v, dtype="float64" if k == "time" else precision if v.dtype.kind == "f" else None)
+              for k, v in columns.items()}  # Integer and Boolean signals keep their type
     {"parquet": _write_parquet, "csv": _write_csv, "mat": _write_mat}[fmt](tmp, arrays)
     os.replace(tmp, folder / name)
     return name
@@ -108,14 +109,17 @@ def _write_parquet(path: Path, arrays: dict[str, np.ndarray]) -> None:
     dictionary encoding: floats rarely repeat and encoding them costs 10x the write."""
     import pyarrow as pa
     import pyarrow.parquet as pq
-    # from_buffers: pa.array(ndarray) would import pandas, a third of a second for nothing
-    table = pa.Table.from_arrays([pa.Array.from_buffers(pa.from_numpy_dtype(a.dtype), len(a), [None, pa.py_buffer(a)])
-                                  for a in arrays.values()], names=list(arrays))
-    pq.write_table(table, path, compression="zstd", use_dictionary=False, use_byte_stream_split=True)
+    # from_buffers: pa.array(ndarray) would import pandas, a third of a second for nothing; Arrow's Booleans are bits
+    table = pa.Table.from_arrays([pa.Array.from_buffers(pa.bool_(), len(a), [None, pa.py_buffer(np.packbits(
+        a, bitorder="little"))]) if a.dtype == np.bool_ else pa.Array.from_buffers(pa.from_numpy_dtype(a.dtype), len(a),
+        [None, pa.py_buffer(a)]) for a in arrays.values()], names=list(arrays))
+    pq.write_table(table, path, compression="zstd", use_dictionary=False,
+                   use_byte_stream_split=[k for k, a in arrays.items() if a.dtype.kind == "f"])
 
 
 def _write_csv(path: Path, arrays: dict[str, np.ndarray]) -> None:
-    digits = ["%.9g" if a.dtype == np.float32 else "%.17g" for a in arrays.values()]  # enough to round-trip
+    digits = ["%d" if a.dtype.kind in "biu" else "%.9g" if a.dtype == np.float32 else "%.17g"  # enough to round-trip
+              for a in arrays.values()]
     np.savetxt(path, np.column_stack(list(arrays.values())) if arrays else np.empty((0, 0)), delimiter=",",
                fmt=digits or "%.17g", header=",".join(arrays), comments="")
 

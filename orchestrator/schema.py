@@ -36,7 +36,7 @@ POSITIVE = {"exclusive_minimum": 0}
 FMU = Mapping(description="one FMU: a built-in model or an .fmu file, and its parameter values", noun="an FMU",
               fields={
                   "model": Text(description="a built-in model (rths fmus list)", meaning="a model name"),
-                  "fmu": Text(description="path to an FMI 2.0 co-simulation .fmu, relative to the scenario file",
+                  "fmu": Text(description="path to an FMI 2.0 or 3.0 co-simulation .fmu, relative to the scenario file",
                               meaning="a path to an .fmu"),
                   "parameters": PARAMETERS,
                   "use": ListOf(description="groups of values whose entries this FMU takes as parameters (its own "

@@ -12,7 +12,7 @@ import pytest
 from scipy.io import loadmat
 
 from conftest import REPO
-from orchestrator.results import matlab_names
+from orchestrator.results import matlab_names, write_timeseries
 from orchestrator.runner import load_scenario, run_scenario
 
 SHORT = ["stop_time=0.0625"]
@@ -63,6 +63,28 @@ def test_a_mat_file_holds_one_vector_per_signal_the_time_and_the_name_map(tmp_pa
     for signal, matlab in names.items():
         assert mat[matlab].shape == (len(parquet64["time"]), 1)
         assert np.array_equal(mat[matlab][:, 0], parquet64[signal]), signal
+
+
+@pytest.mark.parametrize("fmt", ["parquet", "csv", "mat"])
+def test_integer_and_boolean_signals_keep_their_values_and_type(tmp_path, fmt):
+    """Logged FMI Integer (int32) and Boolean signals are stored as such, whatever the float precision."""
+    columns = {"time": np.arange(5) * 0.25, "x": np.linspace(0, 1, 5), "count": np.array([0, -1, 7, 2**31 - 1, -2**31],
+               dtype=np.int32), "ready": np.array([True, False, False, True, True])}
+    name = write_timeseries(tmp_path, columns, fmt, "float32")
+    if fmt == "parquet":
+        table = pq.read_table(tmp_path / name)
+        assert [str(t) for t in table.schema.types] == ["double", "float", "int32", "bool"]
+        stored = {k: table[k].to_numpy() for k in columns}
+    elif fmt == "csv":
+        rows = list(csv.DictReader(open(tmp_path / name)))
+        stored = {k: np.array([float(r[k]) for r in rows]) for k in columns}
+        assert [r["ready"] for r in rows] == ["1", "0", "0", "1", "1"]
+    else:
+        mat = loadmat(tmp_path / name)
+        stored = {k: mat[k].ravel() for k in columns}
+        assert mat["count"].dtype == np.int32
+    np.testing.assert_array_equal(stored["count"], columns["count"])
+    np.testing.assert_array_equal(stored["ready"].astype(bool), columns["ready"])
 
 
 def test_matlab_names_are_valid_unique_and_at_most_63_characters():
