@@ -16,6 +16,9 @@ from orchestrator.benchmark.expand import PACKAGE_DATA
 TAU = 1.0 / 4096.0
 REPO = Path(__file__).resolve().parents[1]
 DATA = PACKAGE_DATA
+# the stop rule of a paced run under test for something other than real time: a loaded machine's stalls
+# (a test suite on 2 cores) must not stop it
+TOLERANT_PACING = ["--max-misses", "100000000", "--max-lateness", "1000"]
 
 
 def export_python_fmu(tool: str, script: Path, out: Path) -> Path:

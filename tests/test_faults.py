@@ -14,7 +14,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from conftest import REPO
+from conftest import REPO, TOLERANT_PACING
 from fmus.build import build_model
 from fmus.model import load_model
 from orchestrator import drivers
@@ -153,8 +153,8 @@ def test_a_full_disk_while_writing_run_json_leaves_no_part_file(tmp_path, monkey
 def start_run(folder, *args, scenario=REPO / "scenarios" / "default.yaml"):
     """rths run --realtime in its own session; returns once its clock has run for half a second."""
     proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(folder),
-                             "--quiet", "--no-plots", "--realtime", *args], cwd=REPO, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+                             "--quiet", "--no-plots", "--realtime", *TOLERANT_PACING, *args], cwd=REPO,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     line = proc.stdout.readline()  # said just before the clock starts
     assert line.startswith("real time: "), proc.communicate()
     time.sleep(0.5)
@@ -215,7 +215,8 @@ def test_a_signal_stops_cleanly_with_partial_results(tmp_path, sig, code, reason
 def test_sigterm_in_process_stops_cleanly(tmp_path):
     folder = tmp_path / "run"
     proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", str(REPO / "scenarios" / "default.yaml"),
-                             "--out", str(folder), "--quiet", "--no-plots", "--in-process", "--realtime"], cwd=REPO,
+                             "--out", str(folder), "--quiet", "--no-plots", "--in-process", "--realtime",
+                             *TOLERANT_PACING], cwd=REPO,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     for _ in range(1200):
         if proc.stdout.readline().startswith("real time: "):  # the line said before the clock starts
@@ -233,7 +234,7 @@ def test_sigterm_in_process_stops_cleanly(tmp_path):
 def test_a_signal_while_an_fmu_steps_stops_the_run_at_the_next_step(tmp_path, faulty, mode):
     """The faulty FMU sends its own process SIGTERM inside fmi2DoStep of step 2047 (t_fault = 0.5 s): the stop
     flag is set there, and the loop stops at communication point 2048, not at the end of a chunk."""
-    out, record = run(tmp_path, faulty, 5, *mode, *(["--max-misses", "100000"] if "--realtime" in mode else []))
+    out, record = run(tmp_path, faulty, 5, *mode, *(TOLERANT_PACING if "--realtime" in mode else []))
     assert out.returncode == 143 and "Traceback" not in out.stderr, out.stderr
     assert record["status"] == "incomplete" and record["stopped_by"] == "SIGTERM"
     assert record["completed_points"] == 2048 and "step 2048" in record["reason"]

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import TOLERANT_PACING
 from orchestrator.monitor.feed import POINTS, envelope
 
 REPO = Path(__file__).resolve().parents[1]
@@ -95,8 +96,7 @@ def test_live_page_shows_data_and_stop_ends_the_run_cleanly(tmp_path):
     driver = _browser(tmp_path)
     out = tmp_path / "run"
     proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", str(ELCENTRO), "--out", str(out),
-                             "--monitor", "--port", "0", "--realtime", "--max-misses", "100000000", "--max-lateness", "1000",
-                             "--no-plots"],  # the page and its Stop are tested, not the machine's real time
+                             "--monitor", "--port", "0", "--realtime", *TOLERANT_PACING, "--no-plots"],
                             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         url = _monitor_url(proc)

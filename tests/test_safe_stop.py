@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import REPO
+from conftest import REPO, TOLERANT_PACING
 from test_rig_bridge import bridge_scenario
 
 DEFAULT = str(REPO / "scenarios" / "default.yaml")
@@ -69,7 +69,8 @@ def test_default_interlocks_stop_a_diverging_foreign_plant_while_the_command_is_
 
 def test_a_real_time_run_paces_its_ramp(tmp_path):
     (tmp_path / "rt.yaml").write_text(json.dumps(DIVERGING))
-    out = rths("run", tmp_path / "rt.yaml", "--out", tmp_path / "rt", "--no-plots", "--quiet", "--realtime")
+    out = rths("run", tmp_path / "rt.yaml", "--out", tmp_path / "rt", "--no-plots", "--quiet", "--realtime",
+               *TOLERANT_PACING)
     record = json.loads((tmp_path / "rt" / "run.json").read_text())
     assert out.returncode != 0 and record["safe_stop"]["paced"] is True and ", paced)" in out.stdout
 
