@@ -282,11 +282,13 @@ def _step_all(step, args, system: System, outcome, control, pacing, progress, wr
 
 
 def _ended(outcome: np.ndarray, fmus: dict, system: System) -> tuple[dict, str]:
-    """Who ended the run by fmi2Discard + fmi2Terminated, and when (the last point it completed)."""
+    """Who ended the run (fmi2Discard + fmi2Terminated, or FMI 3.0 terminateSimulation), and when (the last
+    point it completed)."""
     name = list(fmus)[int(outcome[2])]
     ended_by = {"fmu": name, "time": (int(outcome[0]) - 1) * system.tau}
-    return ended_by, (f"FMU '{name}' ended the simulation at t = {ended_by['time']:.6f} s (fmi2DoStep returned "
-                      f"fmi2Discard with fmi2Terminated true)")
+    how = ("fmi3DoStep returned terminateSimulation true" if fmus[name].is_fmi3
+           else "fmi2DoStep returned fmi2Discard with fmi2Terminated true")
+    return ended_by, f"FMU '{name}' ended the simulation at t = {ended_by['time']:.6f} s ({how})"
 
 
 def _tripped(system: System, trips: np.ndarray) -> list[dict]:
@@ -318,7 +320,7 @@ def _describe_failure(outcome: np.ndarray, fmus: dict[str, LoadedFMU], system: S
     var = candidates[0] if candidates else None
     if kind == drivers.NOT_FINITE:
         return f"FMU '{fmu.name}' {var.causality} {var.name} is not finite {where}"
-    what = "fmi2DoStep" if vr < 0 else f"access to {var.name if var else vr}"
+    what = ("fmi3DoStep" if fmu.is_fmi3 else "fmi2DoStep") if vr < 0 else f"access to {var.name if var else vr}"
     return f"FMU '{fmu.name}' failed in {what} {where}: {fmu.last_error()}"
 
 

@@ -253,7 +253,8 @@ def test_terminate_simulation_ends_the_run_normally(tmp_path, stepper3):
                     ["s.y", "s.count"], excitations=NOISE)
     code, record, table = rths(tmp_path, data)
     assert code == 0 and record["status"] == "complete"
-    assert "FMU 's' ended the simulation at t = 0.250000 s" in record["reason"]
+    assert record["reason"] == ("FMU 's' ended the simulation at t = 0.250000 s (fmi3DoStep returned "
+                                "terminateSimulation true)")
     _, signal = excitation_input(tmp_path, data)
     oracle = fmpy.simulate_fmu(str(stepper3), stop_time=STOP, step_size=TAU, output_interval=TAU, input=signal,
                                start_values={"stop_at": end}, output=["y", "count"])
@@ -390,7 +391,7 @@ def test_an_fmi3_fmu_reports_its_own_error_message(tmp_path, stepper3):
     data["tau"], data["stop_time"] = 0.001, 0.096
     code, record, _ = rths(tmp_path, data)
     assert code == 1, record.get("reason")
-    assert "FMU 's' failed in fmi2DoStep at t = 0.000000 s (step 0): [Error] the step is not a multiple of " \
+    assert "FMU 's' failed in fmi3DoStep at t = 0.000000 s (step 0): [Error] the step is not a multiple of " \
            "1/4096 s" in record["reason"]
 
 
