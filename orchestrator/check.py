@@ -132,7 +132,7 @@ def check_fmu(name: str, path: Path, parameters: dict, uses: dict[str, set], tau
         elif not is_fmi3(md) and v.type not in CONNECTABLE:
             problems.append(f"FMU '{name}': '{var}' is {v.type}; only {', '.join(CONNECTABLE)} variables are "
                             f"connected, logged and watched")
-    for var, value in parameters.items():
+    for var, value in _lists_regrouped(parameters, variables).items():
         v = variables.get(var)
         if v is None:
             problems.append(f"FMU '{name}' ({Path(path).name}) has no parameter '{var}'{suggest(var, variables)}")
@@ -153,6 +153,22 @@ def check_fmu(name: str, path: Path, parameters: dict, uses: dict[str, set], tau
     return problems
 
 
+STRUCTURED = re.compile(r"(.+)\[[0-9,]+\]")
+
+
+def _lists_regrouped(parameters: dict, variables: dict) -> dict:
+    """The scenario flattens a YAML list to FMI 2.0 structured names (M[1,1], ...); for an FMU that has no such
+    names, the elements are one list value again, so that its problem is one line about the parameter."""
+    regrouped = {}
+    for var, value in parameters.items():
+        base = STRUCTURED.fullmatch(var)
+        if var in variables or base is None:
+            regrouped[var] = value
+        else:
+            regrouped.setdefault(base[1], []).append(value)
+    return regrouped
+
+
 CONNECTABLE = ("Real", "Integer", "Boolean", "Enumeration")
 INT32 = (-2 ** 31, 2 ** 31 - 1)
 # the range of every integer type (an Enumeration, FMI 2.0 or 3.0: 32 bits)
@@ -166,6 +182,8 @@ def value_problems(v, value) -> list[str]:
     """What is wrong with setting an FMU variable (fmpy ScalarVariable) to a scenario value: its declared type,
     finite, within the declared min and max and the range of its integer type."""
     number = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if isinstance(value, list) and not getattr(v, "dimensions", None):
+        return [f"is a scalar {v.type}; got a list (give one value)"]
     if getattr(v, "dimensions", None) or v.type in ("Binary", "Clock"):
         return [f"is {'an array' if v.dimensions else v.type}; the master sets scalar Float, Int, Boolean, "
                 f"String and Enumeration parameters only"]

@@ -308,7 +308,23 @@ def with_a_clock(stepper3, tmp_path) -> Path:
     return rezip(stepper3, tmp_path / "clocked.fmu", {"modelDescription.xml": xml.encode()})
 
 
+EXTRA_PARAMETERS = ('<Float64 name="gains" valueReference="20" causality="parameter" variability="fixed" start="0">'
+                    '<Dimension start="3"/></Float64>\n  </ModelVariables>')
+
+
+def with_extra_parameters(stepper3, tmp_path) -> Path:
+    """Parameters the C model does not have: the scenarios that use them are refused before it runs."""
+    xml = (FOREIGN / "stepper3.xml").read_text().replace("</ModelVariables>", EXTRA_PARAMETERS)
+    return rezip(stepper3, tmp_path / "extra.fmu", {"modelDescription.xml": xml.encode()})
+
+
 @pytest.mark.parametrize("case, expected", [
+    ({"parameters": {"gains": [1, 2, 3]}, "extra": True}, "FMU 's': parameter 'gains' is an array; the master sets "
+                                                          "scalar"),
+    ({"parameters": {"gains": 5}, "extra": True}, "FMU 's': parameter 'gains' is an array; the master sets scalar"),
+    ({"parameters": {"label": [1, 2]}}, "FMU 's': parameter 'label' is a scalar String; got a list (give one value)"),
+    ({"parameters": {"gain": [[1, 2], [3, 4]]}}, "FMU 's': parameter 'gain' is a scalar Float64; got a list"),
+    ({"parameters": {"gainz": [1, 2]}}, "has no parameter 'gainz' (did you mean 'gain'?)"),
     ({"log": ["s.vec"]}, "FMU 's': 'vec' is an array (FMI 3.0 arrays are not connected, logged or set)"),
     ({"log": ["s.blob"]}, "FMU 's': 'blob' is Binary; the FMI 3.0 variables connected, logged and watched are "
                           "Float64, Int32, Boolean"),
@@ -323,14 +339,15 @@ def with_a_clock(stepper3, tmp_path) -> Path:
 ])
 def test_unsupported_fmi3_features_are_refused_in_one_line(tmp_path, stepper3, capsys, case, expected):
     path = without_co_simulation(stepper3, tmp_path) if case.get("model_exchange") else \
-        with_a_clock(stepper3, tmp_path) if case.get("clock") else stepper3
+        with_a_clock(stepper3, tmp_path) if case.get("clock") else \
+        with_extra_parameters(stepper3, tmp_path) if case.get("extra") else stepper3
     connection = {"from": "u", "to": "s.u", **({"coupling": case["coupling"]} if "coupling" in case else {})}
     data = scenario({"s": {"fmu": str(path), "parameters": {**INPUTS, **case.get("parameters", {})}}}, [connection],
                     ["s.y", *case.get("log", [])], excitations=NOISE)
     code, _, _ = rths(tmp_path, data)
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and not (tmp_path / "out").exists()
-    assert len(err) == 1 and expected in err[0], err
+    assert len(err) == 1 and expected in err[0] and "scenario.yaml" in err[0], err
 
 
 def test_fmus_info_lists_fmi3_variables(stepper3, capsys):
