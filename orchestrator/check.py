@@ -176,11 +176,14 @@ INTEGERS = {"Integer": INT32, "Enumeration": INT32, "Int32": INT32, "Int8": (-2 
             "UInt8": (0, 2 ** 8 - 1), "Int16": (-2 ** 15, 2 ** 15 - 1), "UInt16": (0, 2 ** 16 - 1),
             "UInt32": (0, 2 ** 32 - 1), "Int64": (-2 ** 63, 2 ** 63 - 1), "UInt64": (0, 2 ** 64 - 1)}
 REALS = ("Real", "Float64", "Float32")
+FLOAT32 = 3.4028234663852886e38  # the largest finite single-precision number
+# the range of every numeric type narrower than the Python value (the integers, and single precision)
+RANGES = {**INTEGERS, "Float32": (-FLOAT32, FLOAT32)}
 
 
 def value_problems(v, value) -> list[str]:
     """What is wrong with setting an FMU variable (fmpy ScalarVariable) to a scenario value: its declared type,
-    finite, within the declared min and max and the range of its integer type."""
+    finite, within the declared min and max and the range of its type (integers, single precision)."""
     number = isinstance(value, (int, float)) and not isinstance(value, bool)
     if isinstance(value, list) and not getattr(v, "dimensions", None):
         return [f"is a scalar {v.type}; got a list (give one value)"]
@@ -198,8 +201,8 @@ def value_problems(v, value) -> list[str]:
     if not math.isfinite(value):
         return [f"is {value!r}; it must be finite"]
     low, high = _limit(v, "min"), _limit(v, "max")
-    if v.type in INTEGERS:
-        lowest, highest = INTEGERS[v.type]
+    if v.type in RANGES:
+        lowest, highest = RANGES[v.type]
         low, high = max(low, lowest) if low is not None else lowest, min(high, highest) if high is not None \
             else highest
     if (low is not None and value < low) or (high is not None and value > high):

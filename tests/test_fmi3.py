@@ -309,7 +309,10 @@ def with_a_clock(stepper3, tmp_path) -> Path:
 
 
 EXTRA_PARAMETERS = ('<Float64 name="gains" valueReference="20" causality="parameter" variability="fixed" start="0">'
-                    '<Dimension start="3"/></Float64>\n  </ModelVariables>')
+                    '<Dimension start="3"/></Float64>'
+                    '<Float32 name="f32p" valueReference="21" causality="parameter" variability="fixed" start="0"/>'
+                    '<Float32 name="f32small" valueReference="22" causality="parameter" variability="fixed" start="0" '
+                    'min="-1" max="2.5"/>\n  </ModelVariables>')
 
 
 def with_extra_parameters(stepper3, tmp_path) -> Path:
@@ -324,6 +327,10 @@ def with_extra_parameters(stepper3, tmp_path) -> Path:
     ({"parameters": {"gains": 5}, "extra": True}, "FMU 's': parameter 'gains' is an array; the master sets scalar"),
     ({"parameters": {"label": [1, 2]}}, "FMU 's': parameter 'label' is a scalar String; got a list (give one value)"),
     ({"parameters": {"gain": [[1, 2], [3, 4]]}}, "FMU 's': parameter 'gain' is a scalar Float64; got a list"),
+    ({"parameters": {"f32p": 1e39}, "extra": True}, "FMU 's': parameter 'f32p' = 1e+39 is outside its declared "
+                                                     "range [-3.40282e+38, 3.40282e+38]"),
+    ({"parameters": {"f32small": 3}, "extra": True}, "parameter 'f32small' = 3 is outside its declared range [-1, "
+                                                     "2.5]"),
     ({"parameters": {"gainz": [1, 2]}}, "has no parameter 'gainz' (did you mean 'gain'?)"),
     ({"log": ["s.vec"]}, "FMU 's': 'vec' is an array (FMI 3.0 arrays are not connected, logged or set)"),
     ({"log": ["s.blob"]}, "FMU 's': 'blob' is Binary; the FMI 3.0 variables connected, logged and watched are "
