@@ -194,6 +194,10 @@ def value_problems(v, value) -> list[str]:
         return [] if isinstance(value, bool) else [f"is Boolean; got {value!r} (use true or false)"]
     if v.type == "String":
         return [] if isinstance(value, str) else [f"is String; got {value!r} (quote it)"]
+    items = _items(v)
+    if items and (isinstance(value, bool) or value not in items.values()):
+        return [f"= {value!r} is not an item of {v.declaredType.name}; give an item value: "
+                + ", ".join(f"{k} ({n})" for n, k in items.items())]
     if v.type in INTEGERS and not (number and float(value).is_integer()):
         return [f"is {v.type}; got {value!r} (an integer)"]
     if v.type in REALS and not number:
@@ -209,6 +213,13 @@ def value_problems(v, value) -> list[str]:
         return [f"= {value!r} is outside its declared range [{'-inf' if low is None else f'{low:g}'}, "
                 f"{'inf' if high is None else f'{high:g}'}]"]
     return []
+
+
+def _items(v) -> dict[str, int]:
+    """An Enumeration's items, name -> value (empty for other types)."""
+    if v.type != "Enumeration" or v.declaredType is None:
+        return {}
+    return {item.name: int(item.value) for item in getattr(v.declaredType, "items", [])}
 
 
 def _limit(v, which: str) -> float | None:

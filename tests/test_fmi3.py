@@ -312,12 +312,17 @@ EXTRA_PARAMETERS = ('<Float64 name="gains" valueReference="20" causality="parame
                     '<Dimension start="3"/></Float64>'
                     '<Float32 name="f32p" valueReference="21" causality="parameter" variability="fixed" start="0"/>'
                     '<Float32 name="f32small" valueReference="22" causality="parameter" variability="fixed" start="0" '
-                    'min="-1" max="2.5"/>\n  </ModelVariables>')
+                    'min="-1" max="2.5"/>'
+                    '<Enumeration name="col" declaredType="Colour" valueReference="23" causality="parameter" '
+                    'variability="fixed" start="1"/>\n  </ModelVariables>')
+COLOURS = ('<TypeDefinitions><EnumerationType name="Colour"><Item name="red" value="1"/><Item name="green" value="2"/>'
+           '<Item name="blue" value="5"/></EnumerationType></TypeDefinitions>\n  <ModelVariables>')
 
 
 def with_extra_parameters(stepper3, tmp_path) -> Path:
     """Parameters the C model does not have: the scenarios that use them are refused before it runs."""
-    xml = (FOREIGN / "stepper3.xml").read_text().replace("</ModelVariables>", EXTRA_PARAMETERS)
+    xml = (FOREIGN / "stepper3.xml").read_text().replace("</ModelVariables>", EXTRA_PARAMETERS) \
+        .replace("<ModelVariables>", COLOURS)
     return rezip(stepper3, tmp_path / "extra.fmu", {"modelDescription.xml": xml.encode()})
 
 
@@ -331,6 +336,10 @@ def with_extra_parameters(stepper3, tmp_path) -> Path:
                                                      "range [-3.40282e+38, 3.40282e+38]"),
     ({"parameters": {"f32small": 3}, "extra": True}, "parameter 'f32small' = 3 is outside its declared range [-1, "
                                                      "2.5]"),
+    ({"parameters": {"col": 3}, "extra": True}, "FMU 's': parameter 'col' = 3 is not an item of Colour; give an "
+                                                "item value: 1 (red), 2 (green), 5 (blue)"),
+    ({"parameters": {"col": "blue"}, "extra": True}, "parameter 'col' = 'blue' is not an item of Colour; give an "
+                                                     "item value: 1 (red), 2 (green), 5 (blue)"),
     ({"parameters": {"gainz": [1, 2]}}, "has no parameter 'gainz' (did you mean 'gain'?)"),
     ({"log": ["s.vec"]}, "FMU 's': 'vec' is an array (FMI 3.0 arrays are not connected, logged or set)"),
     ({"log": ["s.blob"]}, "FMU 's': 'blob' is Binary; the FMI 3.0 variables connected, logged and watched are "
