@@ -210,8 +210,9 @@ def value_problems(v, value) -> list[str]:
         low, high = max(low, lowest) if low is not None else lowest, min(high, highest) if high is not None \
             else highest
     if (low is not None and value < low) or (high is not None and value > high):
-        return [f"= {value!r} is outside its declared range [{'-inf' if low is None else f'{low:g}'}, "
-                f"{'inf' if high is None else f'{high:g}'}]"]
+        def bound(x, infinite):  # an integer type's bounds whole (2147483647, not 2.14748e+09)
+            return infinite if x is None else str(int(x)) if v.type in INTEGERS else f"{x:g}"
+        return [f"= {value!r} is outside its declared range [{bound(low, '-inf')}, {bound(high, 'inf')}]"]
     return []
 
 

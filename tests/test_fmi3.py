@@ -314,7 +314,9 @@ EXTRA_PARAMETERS = ('<Float64 name="gains" valueReference="20" causality="parame
                     '<Float32 name="f32small" valueReference="22" causality="parameter" variability="fixed" start="0" '
                     'min="-1" max="2.5"/>'
                     '<Enumeration name="col" declaredType="Colour" valueReference="23" causality="parameter" '
-                    'variability="fixed" start="1"/>\n  </ModelVariables>')
+                    'variability="fixed" start="1"/>'
+                    '<UInt64 name="n64" valueReference="24" causality="parameter" variability="fixed" start="0"/>'
+                    '\n  </ModelVariables>')
 COLOURS = ('<TypeDefinitions><EnumerationType name="Colour"><Item name="red" value="1"/><Item name="green" value="2"/>'
            '<Item name="blue" value="5"/></EnumerationType></TypeDefinitions>\n  <ModelVariables>')
 
@@ -340,6 +342,10 @@ def with_extra_parameters(stepper3, tmp_path) -> Path:
                                                 "item value: 1 (red), 2 (green), 5 (blue)"),
     ({"parameters": {"col": "blue"}, "extra": True}, "parameter 'col' = 'blue' is not an item of Colour; give an "
                                                      "item value: 1 (red), 2 (green), 5 (blue)"),
+    ({"parameters": {"mode": 2 ** 31}, "extra": True}, "parameter 'mode' = 2147483648 is outside its declared "
+                                                       "range [-5, 5]"),
+    ({"parameters": {"n64": 2 ** 64}, "extra": True}, "parameter 'n64' = 18446744073709551616 is outside its "
+                                                      "declared range [0, 18446744073709551615]"),
     ({"parameters": {"gainz": [1, 2]}}, "has no parameter 'gainz' (did you mean 'gain'?)"),
     ({"log": ["s.vec"]}, "FMU 's': 'vec' is an array (FMI 3.0 arrays are not connected, logged or set)"),
     ({"log": ["s.blob"]}, "FMU 's': 'blob' is Binary; the FMI 3.0 variables connected, logged and watched are "
