@@ -53,6 +53,9 @@ def _describe(file: str, stamp: int):
         return None, (f"{path}: not an FMU (not a zip archive)",), frozenset()
     if "modelDescription.xml" not in names:
         return None, (f"{path}: not an FMU (no modelDescription.xml in the archive)",), frozenset()
+    malformed = _malformed(path)
+    if malformed:
+        return None, (f"{path}: {malformed}",), frozenset()
     try:
         md = model_description(path)
         optional = frozenset(_optional_inputs(path))
@@ -66,6 +69,8 @@ def _describe(file: str, stamp: int):
         others = " and ".join(k for k, i in (("Model Exchange", md.modelExchange),
                                              ("Scheduled Execution", getattr(md, "scheduledExecution", None))) if i)
         problems.append(f"{path}: supports {others or 'no interface'} only; the master needs Co-Simulation")
+    elif not md.coSimulation.modelIdentifier:
+        problems.append(f"{path}: its CoSimulation element has no modelIdentifier (the name of the binary)")
     else:
         platform = fmpy.platform_tuple if is_fmi3(md) else fmi_platform()
         binary = f"binaries/{platform}/{md.coSimulation.modelIdentifier}.{EXTENSIONS.get(platform, 'so')}"
@@ -92,6 +97,26 @@ def _guid_mismatch(path: Path, binary: str, guid: str) -> list[str]:
         return [f"{path}: GUID mismatch: modelDescription.xml says {guid}, the binary was built for "
                 f"{', '.join(sorted(found))}"]
     return []
+
+
+def _malformed(path: Path) -> str | None:
+    """What makes modelDescription.xml no FMI 2.0/3.0 description before fmpy reads it (fmpy's messages for
+    these are Python's: "int() argument must be ... 'NoneType'"); None when fmpy may read it."""
+    import xml.etree.ElementTree as ET
+    try:
+        with zipfile.ZipFile(path) as z:
+            root = ET.fromstring(z.read("modelDescription.xml"))
+    except ET.ParseError:
+        return None  # fmpy names the XML syntax error
+    version = root.get("fmiVersion")
+    if version != "2.0" and not (version or "").startswith("3."):
+        return f"FMI {version or '(no fmiVersion)'}, but the master runs FMI 2.0 and 3.0 co-simulation FMUs"
+    for k, variable in enumerate(root.iterfind("./ModelVariables/*"), 1):
+        missing = [a for a in ("name", "valueReference") if variable.get(a) is None]
+        if missing:
+            which = f"'{variable.get('name')}'" if variable.get("name") else f"#{k}"
+            return f"variable {which} has no {' and no '.join(missing)} in modelDescription.xml"
+    return None
 
 
 def _optional_inputs(path: Path) -> set[str]:

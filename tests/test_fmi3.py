@@ -321,10 +321,10 @@ COLOURS = ('<TypeDefinitions><EnumerationType name="Colour"><Item name="red" val
            '<Item name="blue" value="5"/></EnumerationType></TypeDefinitions>\n  <ModelVariables>')
 
 
-def with_extra_parameters(stepper3, tmp_path) -> Path:
-    """Parameters the C model does not have: the scenarios that use them are refused before it runs."""
+def with_extra_parameters(stepper3, tmp_path, replace=("", "")) -> Path:
+    """Parameters the C model does not have (and a text replaced): the scenarios are refused before it runs."""
     xml = (FOREIGN / "stepper3.xml").read_text().replace("</ModelVariables>", EXTRA_PARAMETERS) \
-        .replace("<ModelVariables>", COLOURS)
+        .replace("<ModelVariables>", COLOURS).replace(*replace)
     return rezip(stepper3, tmp_path / "extra.fmu", {"modelDescription.xml": xml.encode()})
 
 
@@ -346,6 +346,12 @@ def with_extra_parameters(stepper3, tmp_path) -> Path:
                                                        "range [-5, 5]"),
     ({"parameters": {"n64": 2 ** 64}, "extra": True}, "parameter 'n64' = 18446744073709551616 is outside its "
                                                       "declared range [0, 18446744073709551615]"),
+    ({"extra": True, "replace": (' modelIdentifier="stepper3"', "")},
+     "extra.fmu: its CoSimulation element has no modelIdentifier (the name of the binary)"),
+    ({"extra": True, "replace": ('name="feed" valueReference="7"', 'name="feed"')},
+     "extra.fmu: variable 'feed' has no valueReference in modelDescription.xml"),
+    ({"extra": True, "replace": ('fmiVersion="3.0"', 'fmiVersion="1.0"')},
+     "extra.fmu: FMI 1.0, but the master runs FMI 2.0 and 3.0 co-simulation FMUs"),
     ({"parameters": {"gainz": [1, 2]}}, "has no parameter 'gainz' (did you mean 'gain'?)"),
     ({"log": ["s.vec"]}, "FMU 's': 'vec' is an array (FMI 3.0 arrays are not connected, logged or set)"),
     ({"log": ["s.blob"]}, "FMU 's': 'blob' is Binary; the FMI 3.0 variables connected, logged and watched are "
@@ -362,7 +368,7 @@ def with_extra_parameters(stepper3, tmp_path) -> Path:
 def test_unsupported_fmi3_features_are_refused_in_one_line(tmp_path, stepper3, capsys, case, expected):
     path = without_co_simulation(stepper3, tmp_path) if case.get("model_exchange") else \
         with_a_clock(stepper3, tmp_path) if case.get("clock") else \
-        with_extra_parameters(stepper3, tmp_path) if case.get("extra") else stepper3
+        with_extra_parameters(stepper3, tmp_path, case.get("replace", ("", ""))) if case.get("extra") else stepper3
     connection = {"from": "u", "to": "s.u", **({"coupling": case["coupling"]} if "coupling" in case else {})}
     data = scenario({"s": {"fmu": str(path), "parameters": {**INPUTS, **case.get("parameters", {})}}}, [connection],
                     ["s.y", *case.get("log", [])], excitations=NOISE)
