@@ -27,6 +27,8 @@ EXTENSIONS = {"linux64": "so", "darwin64": "dylib", "win64": "dll", "x86_64-linu
 def describe(path: Path):
     """(model description, problems) of an FMU file, without extracting it (read once per file version)."""
     path = Path(path)
+    if path.is_dir():
+        return None, [f"{path}: is a folder (an unzipped FMU?): give the .fmu archive"]
     try:
         stamp = path.stat().st_mtime_ns
     except OSError:

@@ -484,3 +484,11 @@ def test_the_safe_stop_ramps_an_fmi3_fmus_command(tmp_path, stepper3):
     elapsed = ramp["time"] - meta["from_time"]
     np.testing.assert_allclose(ramp["s.u"], meta["from_value"] * (1 - elapsed / ramp_time), rtol=1e-12, atol=1e-15)
     assert (np.diff(ramp["s.count"]) == 1).all()  # stepped at every point of the ramp
+
+
+def test_an_unzipped_fmu_folder_is_refused_as_a_folder(stepper3, tmp_path, capsys):
+    folder = tmp_path / "stepper3"
+    zipfile.ZipFile(stepper3).extractall(folder)
+    assert main(["fmus", "info", str(folder)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"rths: {folder}: is a folder (an unzipped FMU?): give the .fmu archive"], err
