@@ -40,7 +40,9 @@ def export_ssp(scenario, out: Path) -> Path:
     from .errors import ScenarioError
     from .fmi3 import is_fmi3
     system = scenario.system
-    newer = [f"FMU '{name}' is FMI 3.0; export-ssp writes SSP 1.0 systems of FMI 2.0 FMUs"
+    label = str(scenario.path) if scenario.path else "<scenario>"
+    newer = [f"{label}: fmus.{name}.fmu: FMU '{name}' is FMI 3.0; export-ssp writes SSP 1.0 systems of "
+             f"FMI 2.0 FMUs"
              for name, (path, _) in system.fmus.items() if describe(path)[0] is not None and is_fmi3(describe(path)[0])]
     if newer:
         raise ScenarioError(newer)

@@ -446,7 +446,8 @@ def test_export_ssp_refuses_an_fmi3_fmu_in_one_line(tmp_path, stepper3, capsys):
                                             [{"from": "u", "to": "s.u"}], ["s.y"], excitations=NOISE)))
     assert main(["export-ssp", str(path), "--out", str(tmp_path / "s.ssp")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["rths: FMU 's' is FMI 3.0; export-ssp writes SSP 1.0 systems of FMI 2.0 FMUs"]
+    assert err == [f"rths: {path}: fmus.s.fmu: FMU 's' is FMI 3.0; export-ssp writes SSP 1.0 systems of FMI 2.0 "
+                   f"FMUs"]
     assert not list(tmp_path.glob("s.ssp*"))
 
 
