@@ -27,6 +27,8 @@ EXTENSIONS = {"linux64": "so", "darwin64": "dylib", "win64": "dll", "x86_64-linu
 def describe(path: Path):
     """(model description, problems) of an FMU file, without extracting it (read once per file version)."""
     path = Path(path)
+    if path.is_dir():
+        return None, [f"{path}: is a folder (an unzipped FMU?): give the .fmu archive"]
     try:
         stamp = path.stat().st_mtime_ns
     except OSError:
@@ -53,6 +55,9 @@ def _describe(file: str, stamp: int):
         return None, (f"{path}: not an FMU (not a zip archive)",), frozenset()
     if "modelDescription.xml" not in names:
         return None, (f"{path}: not an FMU (no modelDescription.xml in the archive)",), frozenset()
+    malformed = _malformed(path)
+    if malformed:
+        return None, (f"{path}: {malformed}",), frozenset()
     try:
         md = model_description(path)
         optional = frozenset(_optional_inputs(path))
@@ -66,6 +71,8 @@ def _describe(file: str, stamp: int):
         others = " and ".join(k for k, i in (("Model Exchange", md.modelExchange),
                                              ("Scheduled Execution", getattr(md, "scheduledExecution", None))) if i)
         problems.append(f"{path}: supports {others or 'no interface'} only; the master needs Co-Simulation")
+    elif not md.coSimulation.modelIdentifier:
+        problems.append(f"{path}: its CoSimulation element has no modelIdentifier (the name of the binary)")
     else:
         platform = fmpy.platform_tuple if is_fmi3(md) else fmi_platform()
         binary = f"binaries/{platform}/{md.coSimulation.modelIdentifier}.{EXTENSIONS.get(platform, 'so')}"
@@ -92,6 +99,26 @@ def _guid_mismatch(path: Path, binary: str, guid: str) -> list[str]:
         return [f"{path}: GUID mismatch: modelDescription.xml says {guid}, the binary was built for "
                 f"{', '.join(sorted(found))}"]
     return []
+
+
+def _malformed(path: Path) -> str | None:
+    """What makes modelDescription.xml no FMI 2.0/3.0 description before fmpy reads it (fmpy's messages for
+    these are Python's: "int() argument must be ... 'NoneType'"); None when fmpy may read it."""
+    import xml.etree.ElementTree as ET
+    try:
+        with zipfile.ZipFile(path) as z:
+            root = ET.fromstring(z.read("modelDescription.xml"))
+    except ET.ParseError:
+        return None  # fmpy names the XML syntax error
+    version = root.get("fmiVersion")
+    if version != "2.0" and not (version or "").startswith("3."):
+        return f"FMI {version or '(no fmiVersion)'}, but the master runs FMI 2.0 and 3.0 co-simulation FMUs"
+    for k, variable in enumerate(root.iterfind("./ModelVariables/*"), 1):
+        missing = [a for a in ("name", "valueReference") if variable.get(a) is None]
+        if missing:
+            which = f"'{variable.get('name')}'" if variable.get("name") else f"#{k}"
+            return f"variable {which} has no {' and no '.join(missing)} in modelDescription.xml"
+    return None
 
 
 def _optional_inputs(path: Path) -> set[str]:
@@ -132,7 +159,7 @@ def check_fmu(name: str, path: Path, parameters: dict, uses: dict[str, set], tau
         elif not is_fmi3(md) and v.type not in CONNECTABLE:
             problems.append(f"FMU '{name}': '{var}' is {v.type}; only {', '.join(CONNECTABLE)} variables are "
                             f"connected, logged and watched")
-    for var, value in parameters.items():
+    for var, value in _lists_regrouped(parameters, variables).items():
         v = variables.get(var)
         if v is None:
             problems.append(f"FMU '{name}' ({Path(path).name}) has no parameter '{var}'{suggest(var, variables)}")
@@ -153,6 +180,22 @@ def check_fmu(name: str, path: Path, parameters: dict, uses: dict[str, set], tau
     return problems
 
 
+STRUCTURED = re.compile(r"(.+)\[[0-9,]+\]")
+
+
+def _lists_regrouped(parameters: dict, variables: dict) -> dict:
+    """The scenario flattens a YAML list to FMI 2.0 structured names (M[1,1], ...); for an FMU that has no such
+    names, the elements are one list value again, so that its problem is one line about the parameter."""
+    regrouped = {}
+    for var, value in parameters.items():
+        base = STRUCTURED.fullmatch(var)
+        if var in variables or base is None:
+            regrouped[var] = value
+        else:
+            regrouped.setdefault(base[1], []).append(value)
+    return regrouped
+
+
 CONNECTABLE = ("Real", "Integer", "Boolean", "Enumeration")
 INT32 = (-2 ** 31, 2 ** 31 - 1)
 # the range of every integer type (an Enumeration, FMI 2.0 or 3.0: 32 bits)
@@ -160,12 +203,17 @@ INTEGERS = {"Integer": INT32, "Enumeration": INT32, "Int32": INT32, "Int8": (-2 
             "UInt8": (0, 2 ** 8 - 1), "Int16": (-2 ** 15, 2 ** 15 - 1), "UInt16": (0, 2 ** 16 - 1),
             "UInt32": (0, 2 ** 32 - 1), "Int64": (-2 ** 63, 2 ** 63 - 1), "UInt64": (0, 2 ** 64 - 1)}
 REALS = ("Real", "Float64", "Float32")
+FLOAT32 = 3.4028234663852886e38  # the largest finite single-precision number
+# the range of every numeric type narrower than the Python value (the integers, and single precision)
+RANGES = {**INTEGERS, "Float32": (-FLOAT32, FLOAT32)}
 
 
 def value_problems(v, value) -> list[str]:
     """What is wrong with setting an FMU variable (fmpy ScalarVariable) to a scenario value: its declared type,
-    finite, within the declared min and max and the range of its integer type."""
+    finite, within the declared min and max and the range of its type (integers, single precision)."""
     number = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if isinstance(value, list) and not getattr(v, "dimensions", None):
+        return [f"is a scalar {v.type}; got a list (give one value)"]
     if getattr(v, "dimensions", None) or v.type in ("Binary", "Clock"):
         return [f"is {'an array' if v.dimensions else v.type}; the master sets scalar Float, Int, Boolean, "
                 f"String and Enumeration parameters only"]
@@ -173,6 +221,10 @@ def value_problems(v, value) -> list[str]:
         return [] if isinstance(value, bool) else [f"is Boolean; got {value!r} (use true or false)"]
     if v.type == "String":
         return [] if isinstance(value, str) else [f"is String; got {value!r} (quote it)"]
+    items = _items(v)
+    if items and (isinstance(value, bool) or value not in items.values()):
+        return [f"= {value!r} is not an item of {v.declaredType.name}; give an item value: "
+                + ", ".join(f"{k} ({n})" for n, k in items.items())]
     if v.type in INTEGERS and not (number and float(value).is_integer()):
         return [f"is {v.type}; got {value!r} (an integer)"]
     if v.type in REALS and not number:
@@ -180,14 +232,22 @@ def value_problems(v, value) -> list[str]:
     if not math.isfinite(value):
         return [f"is {value!r}; it must be finite"]
     low, high = _limit(v, "min"), _limit(v, "max")
-    if v.type in INTEGERS:
-        lowest, highest = INTEGERS[v.type]
+    if v.type in RANGES:
+        lowest, highest = RANGES[v.type]
         low, high = max(low, lowest) if low is not None else lowest, min(high, highest) if high is not None \
             else highest
     if (low is not None and value < low) or (high is not None and value > high):
-        return [f"= {value!r} is outside its declared range [{'-inf' if low is None else f'{low:g}'}, "
-                f"{'inf' if high is None else f'{high:g}'}]"]
+        def bound(x, infinite):  # an integer type's bounds whole (2147483647, not 2.14748e+09)
+            return infinite if x is None else str(int(x)) if v.type in INTEGERS else f"{x:g}"
+        return [f"= {value!r} is outside its declared range [{bound(low, '-inf')}, {bound(high, 'inf')}]"]
     return []
+
+
+def _items(v) -> dict[str, int]:
+    """An Enumeration's items, name -> value (empty for other types)."""
+    if v.type != "Enumeration" or v.declaredType is None:
+        return {}
+    return {item.name: int(item.value) for item in getattr(v.declaredType, "items", [])}
 
 
 def _limit(v, which: str) -> float | None:

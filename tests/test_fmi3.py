@@ -253,7 +253,8 @@ def test_terminate_simulation_ends_the_run_normally(tmp_path, stepper3):
                     ["s.y", "s.count"], excitations=NOISE)
     code, record, table = rths(tmp_path, data)
     assert code == 0 and record["status"] == "complete"
-    assert "FMU 's' ended the simulation at t = 0.250000 s" in record["reason"]
+    assert record["reason"] == ("FMU 's' ended the simulation at t = 0.250000 s (fmi3DoStep returned "
+                                "terminateSimulation true)")
     _, signal = excitation_input(tmp_path, data)
     oracle = fmpy.simulate_fmu(str(stepper3), stop_time=STOP, step_size=TAU, output_interval=TAU, input=signal,
                                start_values={"stop_at": end}, output=["y", "count"])
@@ -324,7 +325,51 @@ def with_a_clock(stepper3, tmp_path) -> Path:
     return rezip(stepper3, tmp_path / "clocked.fmu", {"modelDescription.xml": xml.encode()})
 
 
+EXTRA_PARAMETERS = ('<Float64 name="gains" valueReference="20" causality="parameter" variability="fixed" start="0">'
+                    '<Dimension start="3"/></Float64>'
+                    '<Float32 name="f32p" valueReference="21" causality="parameter" variability="fixed" start="0"/>'
+                    '<Float32 name="f32small" valueReference="22" causality="parameter" variability="fixed" start="0" '
+                    'min="-1" max="2.5"/>'
+                    '<Enumeration name="col" declaredType="Colour" valueReference="23" causality="parameter" '
+                    'variability="fixed" start="1"/>'
+                    '<UInt64 name="n64" valueReference="24" causality="parameter" variability="fixed" start="0"/>'
+                    '\n  </ModelVariables>')
+COLOURS = ('<TypeDefinitions><EnumerationType name="Colour"><Item name="red" value="1"/><Item name="green" value="2"/>'
+           '<Item name="blue" value="5"/></EnumerationType></TypeDefinitions>\n  <ModelVariables>')
+
+
+def with_extra_parameters(stepper3, tmp_path, replace=("", "")) -> Path:
+    """Parameters the C model does not have (and a text replaced): the scenarios are refused before it runs."""
+    xml = (FOREIGN / "stepper3.xml").read_text().replace("</ModelVariables>", EXTRA_PARAMETERS) \
+        .replace("<ModelVariables>", COLOURS).replace(*replace)
+    return rezip(stepper3, tmp_path / "extra.fmu", {"modelDescription.xml": xml.encode()})
+
+
 @pytest.mark.parametrize("case, expected", [
+    ({"parameters": {"gains": [1, 2, 3]}, "extra": True}, "FMU 's': parameter 'gains' is an array; the master sets "
+                                                          "scalar"),
+    ({"parameters": {"gains": 5}, "extra": True}, "FMU 's': parameter 'gains' is an array; the master sets scalar"),
+    ({"parameters": {"label": [1, 2]}}, "FMU 's': parameter 'label' is a scalar String; got a list (give one value)"),
+    ({"parameters": {"gain": [[1, 2], [3, 4]]}}, "FMU 's': parameter 'gain' is a scalar Float64; got a list"),
+    ({"parameters": {"f32p": 1e39}, "extra": True}, "FMU 's': parameter 'f32p' = 1e+39 is outside its declared "
+                                                     "range [-3.40282e+38, 3.40282e+38]"),
+    ({"parameters": {"f32small": 3}, "extra": True}, "parameter 'f32small' = 3 is outside its declared range [-1, "
+                                                     "2.5]"),
+    ({"parameters": {"col": 3}, "extra": True}, "FMU 's': parameter 'col' = 3 is not an item of Colour; give an "
+                                                "item value: 1 (red), 2 (green), 5 (blue)"),
+    ({"parameters": {"col": "blue"}, "extra": True}, "parameter 'col' = 'blue' is not an item of Colour; give an "
+                                                     "item value: 1 (red), 2 (green), 5 (blue)"),
+    ({"parameters": {"mode": 2 ** 31}, "extra": True}, "parameter 'mode' = 2147483648 is outside its declared "
+                                                       "range [-5, 5]"),
+    ({"parameters": {"n64": 2 ** 64}, "extra": True}, "parameter 'n64' = 18446744073709551616 is outside its "
+                                                      "declared range [0, 18446744073709551615]"),
+    ({"extra": True, "replace": (' modelIdentifier="stepper3"', "")},
+     "extra.fmu: its CoSimulation element has no modelIdentifier (the name of the binary)"),
+    ({"extra": True, "replace": ('name="feed" valueReference="7"', 'name="feed"')},
+     "extra.fmu: variable 'feed' has no valueReference in modelDescription.xml"),
+    ({"extra": True, "replace": ('fmiVersion="3.0"', 'fmiVersion="1.0"')},
+     "extra.fmu: FMI 1.0, but the master runs FMI 2.0 and 3.0 co-simulation FMUs"),
+    ({"parameters": {"gainz": [1, 2]}}, "has no parameter 'gainz' (did you mean 'gain'?)"),
     ({"log": ["s.vec"]}, "FMU 's': 'vec' is an array (FMI 3.0 arrays are not connected, logged or set)"),
     ({"log": ["s.blob"]}, "FMU 's': 'blob' is Binary; the FMI 3.0 variables connected, logged and watched are "
                           "Float64, Int32, Boolean"),
@@ -339,14 +384,15 @@ def with_a_clock(stepper3, tmp_path) -> Path:
 ])
 def test_unsupported_fmi3_features_are_refused_in_one_line(tmp_path, stepper3, capsys, case, expected):
     path = without_co_simulation(stepper3, tmp_path) if case.get("model_exchange") else \
-        with_a_clock(stepper3, tmp_path) if case.get("clock") else stepper3
+        with_a_clock(stepper3, tmp_path) if case.get("clock") else \
+        with_extra_parameters(stepper3, tmp_path, case.get("replace", ("", ""))) if case.get("extra") else stepper3
     connection = {"from": "u", "to": "s.u", **({"coupling": case["coupling"]} if "coupling" in case else {})}
     data = scenario({"s": {"fmu": str(path), "parameters": {**INPUTS, **case.get("parameters", {})}}}, [connection],
                     ["s.y", *case.get("log", [])], excitations=NOISE)
     code, _, _ = rths(tmp_path, data)
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and not (tmp_path / "out").exists()
-    assert len(err) == 1 and expected in err[0], err
+    assert len(err) == 1 and expected in err[0] and "scenario.yaml" in err[0], err
 
 
 def test_fmus_info_lists_fmi3_variables(stepper3, capsys):
@@ -407,7 +453,7 @@ def test_an_fmi3_fmu_reports_its_own_error_message(tmp_path, stepper3):
     data["tau"], data["stop_time"] = 0.001, 0.096
     code, record, _ = rths(tmp_path, data)
     assert code == 1, record.get("reason")
-    assert "FMU 's' failed in fmi2DoStep at t = 0.000000 s (step 0): [Error] the step is not a multiple of " \
+    assert "FMU 's' failed in fmi3DoStep at t = 0.000000 s (step 0): [Error] the step is not a multiple of " \
            "1/4096 s" in record["reason"]
 
 
@@ -417,7 +463,8 @@ def test_export_ssp_refuses_an_fmi3_fmu_in_one_line(tmp_path, stepper3, capsys):
                                             [{"from": "u", "to": "s.u"}], ["s.y"], excitations=NOISE)))
     assert main(["export-ssp", str(path), "--out", str(tmp_path / "s.ssp")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["rths: FMU 's' is FMI 3.0; export-ssp writes SSP 1.0 systems of FMI 2.0 FMUs"]
+    assert err == [f"rths: {path}: fmus.s.fmu: FMU 's' is FMI 3.0; export-ssp writes SSP 1.0 systems of FMI 2.0 "
+                   f"FMUs"]
     assert not list(tmp_path.glob("s.ssp*"))
 
 
@@ -455,3 +502,11 @@ def test_the_safe_stop_ramps_an_fmi3_fmus_command(tmp_path, stepper3):
     elapsed = ramp["time"] - meta["from_time"]
     np.testing.assert_allclose(ramp["s.u"], meta["from_value"] * (1 - elapsed / ramp_time), rtol=1e-12, atol=1e-15)
     assert (np.diff(ramp["s.count"]) == 1).all()  # stepped at every point of the ramp
+
+
+def test_an_unzipped_fmu_folder_is_refused_as_a_folder(stepper3, tmp_path, capsys):
+    folder = tmp_path / "stepper3"
+    zipfile.ZipFile(stepper3).extractall(folder)
+    assert main(["fmus", "info", str(folder)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"rths: {folder}: is a folder (an unzipped FMU?): give the .fmu archive"], err
