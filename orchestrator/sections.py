@@ -126,7 +126,8 @@ def _fmu_file(ctx: Context, name: str, entry: dict, builtin_fmu) -> Path | None:
     if "fmu" in entry:
         path = (ctx.base_dir / entry["fmu"]).resolve()
         if not path.is_file():
-            ctx.problem(f"{where}.fmu", f"file not found: {path}")
+            ctx.problem(f"{where}.fmu", f"{path} is a folder (an unzipped FMU?): give the .fmu archive"
+                        if path.is_dir() else f"file not found: {path}")
             return None
         return path
     try:

@@ -221,6 +221,8 @@ CASES = [  # id, builder (tmp folder -> argv), exit code, the phrase the message
     ("fmu_model_and_fmu", scenario({"fmus.plant.fmu": "x.fmu"}), 2, "give exactly one of 'model'"),
     ("fmu_neither", scenario({"fmus.plant": {"parameters": {}}}), 2, "give exactly one of 'model'"),
     ("fmu_not_found", scenario({"fmus.plant": {"fmu": "missing.fmu"}}), 2, "file not found"),
+    ("fmu_unzipped_folder", scenario({"fmus.plant": lambda tmp: (tmp / "plant").mkdir() or {"fmu": "plant"}}), 2,
+     "is a folder (an unzipped FMU?): give the .fmu archive"),
     ("fmu_text_file", scenario({"fmus.plant": {"fmu": "p.fmu"}}, **{"p.fmu": "not a zip"}), 2, "not an FMU"),
     ("fmu_empty_zip", scenario({"fmus.plant": {"fmu": "p.fmu"}}, **{"p.fmu": b"PK\x05\x06" + b"\0" * 18}), 2,
      "no modelDescription.xml"),
