@@ -2,6 +2,8 @@
 
     docs/reference/cli.md       from the argument parser (orchestrator.cli.parser())
     docs/reference/scenario.md  from the scenario schema (orchestrator.schema.reference_markdown())
+    docs/reference/{scenario,sweep}.schema.json and their copies in orchestrator/ (the package's, for
+                                `rths schema` users and editors) from orchestrator.schema.json_text()
 
     python docs/generate.py            rewrite them
     python docs/generate.py --check    exit 1 and name the stale files instead (tests/test_docs.py does this)
@@ -81,6 +83,10 @@ def generated() -> dict[Path, str]:
     scenario = scenario_markdown()
     if scenario is not None:
         out[DOCS / "reference" / "scenario.md"] = scenario
+        from orchestrator.schema import json_text
+        for kind in ("scenario", "sweep"):
+            for folder in (DOCS / "reference", REPO / "orchestrator"):
+                out[folder / f"{kind}.schema.json"] = json_text(kind)
     return {path: text.rstrip("\n") + "\n" for path, text in out.items()}
 
 
