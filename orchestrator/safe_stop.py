@@ -113,6 +113,7 @@ def ramp(system, wiring, loop_args: tuple, outcome: np.ndarray, paced: bool) -> 
     commands = law(c0, config.ramp, np.arange(steps + 1) * h, steps * h)
     slope = 0.0 if config.ramp == "hold" else -c0 / (steps * h)
     logged = [ref for ref, (f, _, _) in wiring.log_table.items() if f == plant]
+    logged_vars = [fmu.variable(ref.partition(".")[2]) for ref in logged]  # looked up once, not at every step
     rows = np.full((steps + 1, len(logged)), np.nan)
     record = {"command": config.command, "ramp": config.ramp, "time": steps * h, "from_time": start,
               "from_value": c0, "steps": steps, "paced": paced}
@@ -124,7 +125,7 @@ def ramp(system, wiring, loop_args: tuple, outcome: np.ndarray, paced: bool) -> 
                 fmu.slave.setRealInputDerivatives([var.valueReference], [1], [slope if i < steps else 0.0])
             if derivatives > 1 and i == 0:
                 fmu.slave.setRealInputDerivatives([var.valueReference], [2], [0.0])
-            rows[i] = [get_value(fmu, fmu.variable(ref.partition(".")[2])) for ref in logged]
+            rows[i] = [get_value(fmu, v) for v in logged_vars]
             if i < steps:
                 if paced:
                     _wait_until(began + (i + 1) * h)
