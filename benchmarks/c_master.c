@@ -63,6 +63,10 @@ void loop(int64_t k_begin, int64_t k_end, int64_t n_points, double t0, double h,
                 int64_t f = log_vars[3 * j], type = log_vars[3 * j + 2];
                 double *slot = &log[(k / every) * n_log + j];
                 vr = (unsigned)log_vars[3 * j + 1];
+                if (f < 0) {  /* a logged excitation */
+                    *slot = values[vr * n_points + k];
+                    continue;
+                }
                 if (type == REAL) {
                     if (((SetReal)FN(f, GET_REAL))(COMP(f), &vr, 1, slot) >= 2) FAIL(FMI_ERROR, f, vr);
                     if (!isfinite(*slot)) FAIL(NOT_FINITE, f, vr);

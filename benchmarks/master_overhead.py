@@ -50,6 +50,7 @@ from report import save  # noqa: E402
 
 from orchestrator import drivers  # noqa: E402
 from orchestrator.fmu import free  # noqa: E402
+from orchestrator.excitation_window import Window  # noqa: E402
 from orchestrator.master import Wiring, load_fmus, loop_arrays, start_fmus  # noqa: E402
 from orchestrator.runner import load_scenario  # noqa: E402
 
@@ -100,11 +101,14 @@ def prepared(s):
     them); freed afterwards."""
     fmus = load_fmus(s)
     wiring = Wiring(s, fmus)
-    log = np.full((s.n_points, len(wiring.fmu_log())), np.nan)
+    log = np.full((s.n_points, len(wiring.log_columns())), np.nan)
     outcome, warnings = np.zeros(drivers.OUTCOME_SLOTS, dtype=np.int64), np.zeros(len(fmus), dtype=np.int64)
     start_fmus(s, fmus, wiring)
+    window = Window(s.excitations, s.n_points, s.tau, outcome, np.zeros(32, dtype=np.int64), width=s.n_points)
+    window.fill()  # the whole run: the C master reads values[signal * n_points + k]
     try:
-        yield fmus, wiring, loop_arrays(s, wiring, fmus, log, outcome, np.zeros((len(s.interlocks), 4)), warnings)
+        yield fmus, wiring, loop_arrays(s, wiring, fmus, log, outcome, np.zeros((len(s.interlocks), 4)), warnings,
+                                        window)
     finally:
         for fmu in fmus.values():
             free(fmu)
@@ -137,10 +141,10 @@ def fmpy_loop(s, fmus, wiring) -> None:
     """The same semantics with fmpy's FMU2Slave methods, as a script would write it."""
     order = wiring.order
     slaves = {name: f.slave for name, f in fmus.items()}
-    excitations = {name: s.excitations[name] for name in s.excitations}
+    excitations = {name: e.source.whole()[e.channel] for name, e in s.excitations.items()}
     previous = [0.0] * len(order)
-    log = [(slaves[wiring.fmu_log()[j].split(".")[0]], v) for j, v in enumerate(
-        fmus[ref.split(".")[0]].variable(ref.split(".", 1)[1]).valueReference for ref in wiring.fmu_log())]
+    log = [(slaves[ref.split(".")[0]], fmus[ref.split(".")[0]].variable(ref.split(".", 1)[1]).valueReference)
+           for ref in wiring.log_columns() if ref not in excitations]  # a logged excitation: nothing to read
     for k in range(s.n_points):
         t = k * s.tau
         for j, r in enumerate(order):

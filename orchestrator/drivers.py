@@ -18,20 +18,21 @@ not touch these tables.
 coupling 0 = hold, 1 = extrapolate linearly from the last two values, 2 = the source's output derivatives up to
 ``order`` (for excitations: their exact slope); inner 0 = the target steps at h, 1 = the target is in the fast
 group and the source is not, 2 = both are in the fast group (multi-rate).
-``log_vars[j] = (fmu, vr, type)`` read every ``every``-th point (stored as float64) into row
-(k // every) % R of the ring ``log`` of R rows (``log_ring.py``). ``functions[f]`` holds the
-addresses of ``STEP_FUNCTIONS`` of FMU f and ``components[f]`` its instance. Every Real value read is checked
-finite. ``warnings[f]`` counts the fmi2Warning returns of FMU f's fmi2DoStep.
+Excitation i at point k is ``src_values[i, k % W]`` (a window, ``excitation_window.py``). ``log_vars[j] = (fmu,
+vr, type)`` (fmu -1: excitation vr) read every ``every``-th point into row (k // every) % R of the ring ``log``
+(``log_ring.py``). ``functions[f]``: the addresses of ``STEP_FUNCTIONS`` of FMU f, ``components[f]``: its
+instance. Every Real value read is checked finite; ``warnings[f]`` counts FMU f's fmi2Warning returns.
 """
 
 from __future__ import annotations
 
+import collections
+
 import numpy as np
 
 from ._ctypes_callers import call_der, call_set, call_status, call_step
-
 from .realtime import PACED, pace
-from .stop import LOG_BEHIND
+from .stop import EXCITATIONS_BEHIND, LOG_BEHIND
 
 HOLD, EXTRAPOLATE, EXACT = 0, 1, 2
 COUPLINGS = {"hold": HOLD, "extrapolate": EXTRAPOLATE, "exact": EXACT}  # scenario name -> code in ops
@@ -40,9 +41,10 @@ REAL, INTEGER, BOOLEAN = 0, 1, 2
 SET_REAL, GET_REAL, DO_STEP, SET_INPUT_DER, GET_OUTPUT_DER, SET_INTEGER, GET_INTEGER, SET_BOOLEAN, GET_BOOLEAN, \
     GET_BOOLEAN_STATUS = range(10)
 # outcome[0] = communication points done, outcome[1] = what stopped the run, [2] = FMU, [3] = value reference
-# STOPPED: [2] = the cause (stop.py); outcome[DRAINED] = log rows the writer has drained (log_ring.py)
-DONE, FMI_ERROR, NOT_FINITE, INTERLOCK, TERMINATED, LOOP_DIVERGED, STOPPED, LOG_FULL = 0, 1, 2, 3, 4, 5, 6, 7
-DRAINED, OUTCOME_SLOTS = 4, 5
+# STOPPED: [2] = the cause (stop.py); outcome[DRAINED] = log rows the writer has drained (log_ring.py),
+# outcome[FILLED] = points of the excitations the feeder has filled (excitation_window.py)
+DONE, FMI_ERROR, NOT_FINITE, INTERLOCK, TERMINATED, LOOP_DIVERGED, STOPPED, WAIT = 0, 1, 2, 3, 4, 5, 6, 7
+DRAINED, FILLED, OUTCOME_SLOTS = 4, 5, 6
 ABORT, WARN = 0, 1
 FMI_WARNING, FMI_DISCARD = 1, 2  # statuses >= FMI_DISCARD stop the run (a Discard with fmi2Terminated: normally)
 INT32_MIN, INT32_MAX = -2147483648.0, 2147483647.0
@@ -114,25 +116,26 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
     An fmi2Discard of fmi2DoStep with fmi2GetBooleanStatus(fmi2Terminated) true ends the run normally
     (``outcome[1] = TERMINATED``) after the point k, the last the FMU completed.
 
-    The log ring (``log_ring.py``): a row is never written before the writer drained the one R rows back
-    (``outcome[DRAINED]``); at a full ring an unpaced loop returns at k before anything of k ran
-    (``outcome[1] = LOG_FULL``: the master waits for the writer and calls again at k), a paced one stops.
+    A log row is never written before the writer drained the one R rows back (``outcome[DRAINED]``), an
+    excitation never read before the feeder filled it (``outcome[FILLED]``): else an unpaced loop returns at k
+    before anything of k ran (``outcome[1] = WAIT``: called again at k), a paced one stops.
 
     The stop path (``stop.py``): a cause in ``control[0]`` stops the run at the next communication point.
     Real time (``realtime.py``): with ``control[realtime.PACED]`` set, ``pace`` records each point's timing in
     ``step_times`` and waits for its deadline."""
     p_vr, p_val, p_order = vr_buf.ctypes.data, val_buf.ctypes.data, order_buf.ctypes.data  # once per call
-    h_inner = h / n_inner
+    h_inner, width = h / n_inner, src_values.shape[1]
     for k in range(k_begin, k_end):
         if control[0] != 0:
             outcome[0], outcome[1], outcome[2], outcome[3] = k, STOPPED, control[0], -1
             return
-        if k % every == 0 and k // every - outcome[DRAINED] >= log.shape[0]:  # the ring is full
+        full = k % every == 0 and k // every - outcome[DRAINED] >= log.shape[0]  # the log ring is full
+        if full or k >= outcome[FILLED]:  # ... or the excitations of k are not there yet
             if control[PACED] == 0:
-                outcome[0], outcome[1] = k, LOG_FULL
+                outcome[0], outcome[1] = k, WAIT
                 return
-            control[0] = LOG_BEHIND
-            outcome[0], outcome[1], outcome[2], outcome[3] = k, STOPPED, LOG_BEHIND, -1
+            control[0] = LOG_BEHIND if full else EXCITATIONS_BEHIND
+            outcome[0], outcome[1], outcome[2], outcome[3] = k, STOPPED, control[0], -1
             return
         t = t0 + k * h
         for i in range(n_inner):
@@ -164,7 +167,7 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
                             d1, d2, orders = poly[j, 1] + since * poly[j, 2], poly[j, 2], int(poly[j, 3])
                         else:
                             if kind == EXCITATION:
-                                value = src_values[src, k]
+                                value = src_values[src, k % width]
                             elif kind == FMU_OUTPUT:
                                 vr_buf[0] = src_vr
                                 status = call_set(functions[src, GET_REAL], components[src], p_vr, 1, p_val)
@@ -173,7 +176,7 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
                                     return
                                 value = val_buf[0]
                             elif source == EXCITATION:
-                                value = src_values[src, k]
+                                value = src_values[src, k % width]
                             elif typed[j, 3] == 1:
                                 value = delay_values[j]
                             else:
@@ -190,7 +193,7 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
                             if coupling == EXTRAPOLATE and (k > 0 or i > 0):
                                 d1, orders = (value - previous[j]) / (h_inner if inner == 2 else h * refresh[j]), 1
                             elif coupling == EXACT and source == EXCITATION:
-                                d1, orders = src_slopes[src, k], 1
+                                d1, orders = src_slopes[src, k % width], 1
                             elif coupling == EXACT:
                                 for n in range(1, order + 1):
                                     vr_buf[0] = src_vr
@@ -259,6 +262,9 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
                     row = (k // every) % log.shape[0]
                     for j in range(log_vars.shape[0]):
                         f, vr = log_vars[j, 0], log_vars[j, 1]
+                        if f < 0:
+                            log[row, j] = src_values[vr, k % width]
+                            continue
                         ok, log[row, j] = _get_finite(functions, components, f, vr, log_vars[j, 2], vr_buf, val_buf,
                                                       int_buf, outcome, k)
                         if not ok:
@@ -290,6 +296,10 @@ def _loop(k_begin, k_end, n_points, t0, h, components, functions, ops, src_value
         outcome[0] = k + 1
 
 
+# the arguments of ``_loop`` after (k_begin, k_end, n_points, t0, h), by name (``master.loop_arrays``)
+LoopArgs = collections.namedtuple("LoopArgs", _loop.__code__.co_varnames[5:_loop.__code__.co_argcount])
+
+
 def _step_ended(status, functions, components, f, warnings, outcome, k, int_buf, k_start):
     """After an fmi2DoStep that did not return fmi2OK: count a warning (False: go on), or record why the run
     ends (True): fmi2Terminated after a Discard (the run ends at k_start, where the step that asked began: an
@@ -307,10 +317,8 @@ def _step_ended(status, functions, components, f, warnings, outcome, k, int_buf,
     return True
 
 
-# ---- python driver: ctypes callers (``_ctypes_callers.py``); numba driver: intrinsics (``_intrinsics.py``) ----
-
-# ---- numba driver: the same loop, compiled, with intrinsics that call an address ---------------------
-
+# the python driver: ctypes callers (``_ctypes_callers.py``); the numba driver: the same loop, compiled, with
+# intrinsics that call an address (``_intrinsics.py``)
 _numba_loop = None
 
 

@@ -100,6 +100,7 @@ def plant_of(scenario, overrides: dict) -> tuple[Path, dict, dict]:
 def identification_system(scenario, settings: Settings, overrides: dict):
     """(System, names): the plant alone, its command input fed by the test signal, the scenario's plant
     interlocks active."""
+    from .excitation import Arrays, Signal
     from .master import Connection, System
     tau = scenario.system.tau
     path, parameters, names = plant_of(scenario, overrides)
@@ -108,7 +109,7 @@ def identification_system(scenario, settings: Settings, overrides: dict):
     log = ["command"] + [f"plant.{names[k]}" for k in ("x_m", "F_m") if k in names]
     interlocks = [il for il in scenario.system.interlocks
                   if il.signal.startswith("plant.") and (il.minus is None or il.minus.startswith("plant."))]
-    system = System(fmus={"plant": (path, parameters)}, excitations={"command": (u, slopes)},
+    system = System(fmus={"plant": (path, parameters)}, excitations={"command": Signal(Arrays(u, slopes))},
                     connections=[Connection("command", f"plant.{names['y_gc']}")], log=log, tau=tau,
                     n_points=len(u), interlocks=interlocks)
     return system, names

@@ -31,7 +31,7 @@ def run_isolated(system, driver: str, progress, realtime, folder, block: np.ndar
 
     from .master import Wiring, load_fmus
     wiring = wiring or Wiring(system, load_fmus(system))
-    ring = recover.shared_array(log_ring.shape(system, len(wiring.fmu_log())))
+    ring = recover.shared_array(log_ring.shape(system, len(wiring.log_columns())))
     outcome, control = block[:recover.OUTCOME_SLOTS], block[recover.OUTCOME_SLOTS:]
     outcome[:] = 0
     writer = log_ring.Writer(ring, outcome, control, system.log_every, folder / recover.LOG_FILE)

@@ -10,7 +10,7 @@ loop stops through the stop path (``stop.LOG_BEHIND``; with R worth seconds it n
 The ring is anonymous memory (shared with the forked FMU process; the writer runs in the rths process, or
 in a thread for a run in process): the loop's memory is never file-backed, its size does not grow with the
 run, and it is what the pacing faults in and locks before the clock. The log file holds the rows as raw
-float64 (row after row, the columns of ``wiring.fmu_log()``); the results are read from it memory-mapped,
+float64 (row after row, the columns of ``wiring.log_columns()``, excitations included); the results are read from it memory-mapped,
 read-only. The live monitor reads the ring (``monitor/feed.py``).
 """
 
@@ -151,12 +151,9 @@ def save_undrained(path: Path, ring: np.ndarray, outcome: np.ndarray, every: int
 
 def signals(system, wiring, log: np.ndarray, completed: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """(time, signals) of the communication points that completed, from the drained log (each point is logged
-    before its step; a log the disk refused holds fewer rows); the logged excitations are known up front."""
+    before its step; a log the disk refused holds fewer rows)."""
     rows = min(len(log), (completed + system.log_every - 1) // system.log_every)
-    columns = wiring.typed_columns(log, rows, copy=False)
-    every = system.log_every
-    return np.arange(rows) * every * system.tau, {
-        ref: columns[ref] if ref in columns else system.excitations[ref][0][::every][:rows].copy() for ref in system.log}
+    return np.arange(rows) * system.log_every * system.tau, wiring.typed_columns(log, rows, copy=False)
 
 
 def read_log(path: Path, n_columns: int) -> np.ndarray:

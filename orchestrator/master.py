@@ -19,8 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import drivers, log_ring, realtime as rt, safe_stop, stop
+from . import drivers, excitation_window, log_ring, realtime as rt, safe_stop, stop
+from .excitation import initial_values
 from .fmu import FMUError, LoadedFMU, exit_initialisation, free, get_value, instantiate, read_fmu, set_value
+from .excitation import Signal
 from .safe_stop import SafeStop
 from .wiring import LOOP_DEFAULTS, Wiring, WiringError  # noqa: F401  (WiringError: the master's public name)
 
@@ -43,7 +45,7 @@ class Connection:
 class System:
     """Everything the master needs, fully resolved."""
     fmus: dict[str, tuple[Path, dict]]           # name -> (FMU path, parameter/start values)
-    excitations: dict[str, tuple[np.ndarray, np.ndarray]]  # name -> (values, slopes) on the step grid
+    excitations: dict[str, Signal]               # name (or name.channel) -> the signal, made chunk by chunk
     connections: list[Connection]
     log: list[str]                               # "fmu.variable" or the name of an excitation
     tau: float
@@ -94,6 +96,7 @@ def set_initial_inputs(wiring: Wiring, system: System) -> None:
     """Every connected input's t = 0 value, set in initialisation mode in the loop's order: an output is read
     (in initialisation mode) only after the inputs it depends on are set, as FMI 2.0 and fmpy do."""
     fmus = wiring.fmus
+    at_zero = initial_values(system.excitations)
 
     def read(r) -> float:
         fmu = fmus[r["src_fmu"]]
@@ -104,7 +107,7 @@ def set_initial_inputs(wiring: Wiring, system: System) -> None:
                            f"{fmu.last_error()}") from None
 
     def propagate(j: int, r: dict) -> float:
-        value = system.excitations[r["source"]][0][0] if r["source_kind"] == drivers.EXCITATION \
+        value = at_zero[r["source"]] if r["source_kind"] == drivers.EXCITATION \
             else held[j] if j in held else read(r)
         if not np.isfinite(value):
             raise FMUError(f"{r['source']} is {value} at t = 0 (initialisation), feeding {r['target']}")
@@ -139,25 +142,27 @@ def start_fmus(system: System, fmus: dict[str, LoadedFMU], wiring: Wiring) -> No
 
 
 def loop_arrays(system: System, wiring: Wiring, fmus: dict[str, LoadedFMU], log: np.ndarray,
-                outcome: np.ndarray, trips: np.ndarray, warnings: np.ndarray, control: np.ndarray | None = None,
-                step_times: np.ndarray | None = None) -> tuple:
-    """The arguments of ``drivers._loop`` after (k_begin, k_end, n_points, t0, h), for started FMUs; control:
-    the stop path's block (``stop.py``), step_times: the pacing's record (none: not paced)."""
+                outcome: np.ndarray, trips: np.ndarray, warnings: np.ndarray, window,
+                control: np.ndarray | None = None, step_times: np.ndarray | None = None) -> drivers.LoopArgs:
+    """The arguments of ``drivers._loop`` after (k_begin, k_end, n_points, t0, h), for started FMUs; window:
+    the excitations' (``excitation_window.Window``), control: the stop path's block (``stop.py``), step_times:
+    the pacing's record (none: not paced)."""
     ops, log_vars = wiring.tables()
     typed, gains, delayed, refresh = wiring.general_tables()
     interlocks, limits = wiring.interlock_table()
-    components = np.array([f.component for f in fmus.values()], dtype=np.int64)
-    functions = np.array([f.function_addresses() for f in fmus.values()], dtype=np.int64)
-    values = np.array([system.excitations[n][0] for n in system.excitations]).reshape(-1, system.n_points)
-    slopes = np.array([system.excitations[n][1] for n in system.excitations]).reshape(-1, system.n_points)
-    previous = np.zeros(len(ops))
-    poly = np.zeros((len(ops), 4))  # value, d1, d2, orders set at t_k (multi-rate sub-steps evaluate it)
-    buffers = np.zeros(1, dtype=np.uint32), np.zeros(1), np.zeros(1, dtype=np.int32)
-    return (components, functions, ops, values, slopes, log_vars, system.log_every, log, previous, outcome,
-            *buffers, wiring.fast, wiring.n_inner, poly, interlocks, limits, trips, typed, gains, delayed,
-            np.zeros(len(ops)), np.zeros(1, dtype=np.int32), warnings, wiring.period, refresh, *wiring.segments(),
-            np.zeros(len(ops)), stop.new_control() if control is None else control,
-            np.zeros((0, 2), dtype=np.int64) if step_times is None else step_times)
+    segments, loop_limits = wiring.segments()
+    return drivers.LoopArgs(
+        components=np.array([f.component for f in fmus.values()], dtype=np.int64),
+        functions=np.array([f.function_addresses() for f in fmus.values()], dtype=np.int64),
+        ops=ops, src_values=window.values, src_slopes=window.slopes, log_vars=log_vars, every=system.log_every,
+        log=log, previous=np.zeros(len(ops)), outcome=outcome, vr_buf=np.zeros(1, dtype=np.uint32),
+        val_buf=np.zeros(1), order_buf=np.zeros(1, dtype=np.int32), fast=wiring.fast, n_inner=wiring.n_inner,
+        poly=np.zeros((len(ops), 4)),  # value, d1, d2, orders set at t_k (multi-rate sub-steps evaluate it)
+        interlocks=interlocks, limits=limits, trips=trips, typed=typed, gains=gains, delayed=delayed,
+        delay_values=np.zeros(len(ops)), int_buf=np.zeros(1, dtype=np.int32), warnings=warnings,
+        period=wiring.period, refresh=refresh, segments=segments, loop_limits=loop_limits,
+        loop_prev=np.zeros(len(ops)), control=stop.new_control() if control is None else control,
+        step_times=np.zeros((0, 2), dtype=np.int64) if step_times is None else step_times)
 
 
 def run(system: System, driver: str = "numba", progress=None, realtime: dict | None = None,
@@ -189,12 +194,14 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
         start_fmus(system, fmus, wiring)
         timings["setup_s"] = _time.perf_counter() - t_start
         outcome[:] = 0
+        window = excitation_window.Window(system.excitations, system.n_points, system.tau, outcome, control)
+        window.fill()
         if ring is None:
-            ring = np.zeros(log_ring.shape(system, len(wiring.fmu_log())))
+            ring = np.zeros(log_ring.shape(system, len(wiring.log_columns())))
             writer = log_ring.Writer(ring, outcome, control, system.log_every, log_file)
         if on_log:
             on_log(ring)
-        status, reason, stopped_by, completed, safe = _run_loop(system, driver, realtime, wiring, ring, writer,
+        status, reason, stopped_by, completed, safe = _run_loop(system, driver, realtime, wiring, ring, writer, window,
                                                                 outcome, control, trips, warnings, progress, timings)
         if status == "terminated":
             status, (ended_by, reason) = "complete", _ended(outcome, fmus, system)
@@ -215,26 +222,30 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
                      ended_by=ended_by, warnings=fmu_warnings, stopped_by=stopped_by, safe_stop=safe)
 
 
-def _run_loop(system: System, driver: str, realtime, wiring: Wiring, ring, writer, outcome, control, trips,
+def _run_loop(system: System, driver: str, realtime, wiring: Wiring, ring, writer, window, outcome, control, trips,
               warnings, progress, timings) -> tuple[str, str, str, int, dict | None]:
-    """Compile, prepare the pacing, step (the writer drains the ring in a thread meanwhile), then the safe stop's
-    ramp of the plant. Returns (status, reason, stopped_by, points completed, the ramp's record)."""
+    """Compile, prepare the pacing, step (the writer drains the ring in a thread meanwhile; paced, a feeder
+    thread fills the excitations' window), then the safe stop's ramp of the plant. Returns (status, reason,
+    stopped_by, points completed, the ramp's record)."""
     step = drivers.DRIVERS[driver]
     if driver == "numba":
         t0 = _time.perf_counter()
         drivers._compile_numba()
         timings["compile_s"] = _time.perf_counter() - t0
     pacing = rt.Pacing(realtime, system.tau, system.n_points, control) if realtime is not None else None
-    args = loop_arrays(system, wiring, wiring.fmus, ring, outcome, trips, warnings, control,
+    args = loop_arrays(system, wiring, wiring.fmus, ring, outcome, trips, warnings, window, control,
                        pacing.step_times if pacing else None)
-    # the writer's thread starts before the pacing pins this thread and raises its priority: it keeps neither
-    with writer.in_thread() if writer else contextlib.nullcontext():
+    # the threads start before the pacing pins this thread and raises its priority: they keep neither
+    with writer.in_thread() if writer else contextlib.nullcontext(), \
+            window.in_thread() if pacing else contextlib.nullcontext():
         if pacing:
             step(0, 0, system.n_points, 0.0, system.tau, *args)  # no step: loads the compiled loop before the clock
-            rt.warm_calls(args[1], args[0], args[2], args[5])
-            print(pacing.prepare((ring, args[3], args[4], args[8], args[15], pacing.step_times)), flush=True)
+            rt.warm_calls(args.functions, args.components, args.ops, args.log_vars)
+            print(pacing.prepare((ring, args.src_values, args.src_slopes, args.previous, args.poly,
+                                  pacing.step_times)), flush=True)
         t_loop = _time.perf_counter()
-        status, reason, stopped_by = _step_all(step, args, system, outcome, control, pacing, progress, writer)
+        status, reason, stopped_by = _step_all(step, args, system, outcome, control, pacing, progress, writer,
+                                               window)
     timings["loop_s"] = _time.perf_counter() - t_loop
     safe = safe_stop.ramp(system, wiring, args, outcome, pacing is not None)  # the stop sequence's ramp
     timings["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # of the FMUs' process
@@ -243,21 +254,26 @@ def _run_loop(system: System, driver: str, realtime, wiring: Wiring, ring, write
     return status, reason, stopped_by, int(outcome[0]), safe
 
 
-def _step_all(step, args, system: System, outcome, control, pacing, progress, writer) -> tuple[str, str, str]:
-    """The loop from t = 0 to the end or to a stop: in chunks (progress in between; a full log ring: wait for
-    the writer, go on at the same point), or paced in one call (no Python between the steps). Returns (status,
-    reason, stopped_by); status "failed" or "terminated" (an FMU ended the run): see the outcome."""
+def _step_all(step, args, system: System, outcome, control, pacing, progress, writer,
+              window) -> tuple[str, str, str]:
+    """The loop from t = 0 to the end or to a stop: in chunks (the excitations filled and progress shown in
+    between; a full log ring: wait for the writer, go on at the same point), or paced in one call (no Python
+    between the steps). Returns (status, reason, stopped_by); status "failed" or "terminated" (an FMU ended
+    the run): see the outcome."""
     k = 0
     with stop.signals_stop(control):
         if pacing:
             pacing.start()
         try:
             while k < system.n_points:
+                if not pacing:
+                    window.fill()
                 step(k, system.n_points if pacing else min(k + CHUNK, system.n_points), system.n_points, 0.0,
                      system.tau, *args)
                 k = int(outcome[0])
-                if outcome[1] == drivers.LOG_FULL:
-                    log_ring.wait_for_writer(outcome, control, writer)
+                if outcome[1] == drivers.WAIT:  # unpaced: the feeder fills before the next call
+                    if k < outcome[drivers.FILLED]:
+                        log_ring.wait_for_writer(outcome, control, writer)
                     outcome[1] = drivers.DONE
                     continue
                 if outcome[1] != drivers.DONE:
@@ -272,7 +288,9 @@ def _step_all(step, args, system: System, outcome, control, pacing, progress, wr
         if code in stop.LOST:
             reason = rt.describe_loss(code, k, system.tau, control)
         elif code in (stop.LOG_BEHIND, stop.LOG_FAILED):
-            reason = log_ring.describe(code, k, system.tau, len(args[7]), writer.error if writer else "")
+            reason = log_ring.describe(code, k, system.tau, len(args.log), writer.error if writer else "")
+        elif code == stop.EXCITATIONS_BEHIND:
+            reason = excitation_window.describe(k, system.tau, window.error)
         else:
             reason = stop.describe(code, k, system.tau)
         return "incomplete", reason, stop.cause_name(code)

@@ -204,7 +204,7 @@ def warm_calls(functions: np.ndarray, components: np.ndarray, ops: np.ndarray, l
     and data on these paths is then paged in and cached."""
     get, put = STEP_FUNCTIONS.index("fmi2GetReal"), STEP_FUNCTIONS.index("fmi2SetReal")
     vr, value = np.zeros(1, dtype=np.uint32), np.zeros(1)
-    reals = [(f, r) for f, r, type_ in log_vars if type_ == 0]  # the log's Real columns (drivers.REAL)
+    reals = [(f, r) for f, r, type_ in log_vars if type_ == 0 and f >= 0]  # the log's Real FMU columns
     for f, r in reals + [(op[1], op[2]) for op in ops if op[0] == 1]:
         vr[0] = r
         _call_values(functions[f, get], components[f], vr.ctypes.data, 1, value.ctypes.data)

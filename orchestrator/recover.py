@@ -85,10 +85,10 @@ def leftover(folder: Path) -> str | None:
 
 def rebuild_result(system, log: np.ndarray | None, completed: int, reason: str, wiring=None):
     """The run's result from its drained log (memory-mapped): the rows of the communication points that
-    completed, and the logged excitations (known up front)."""
+    completed."""
     from .master import RunResult, Wiring, load_fmus
     wiring = wiring or Wiring(system, load_fmus(system))
-    log = np.zeros((0, len(wiring.fmu_log()))) if log is None else log  # the loop never started
+    log = np.zeros((0, len(wiring.log_columns()))) if log is None else log  # the loop never started
     time, signals = log_ring.signals(system, wiring, log, completed)
     return RunResult(time=time, signals=signals, completed_points=completed, status="incomplete", reason=reason,
                      coupling=wiring.describe())

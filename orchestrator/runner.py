@@ -161,7 +161,7 @@ def recover_run(folder: Path) -> dict:
     with contextlib.chdir(where if where.is_dir() else Path.cwd()):  # relative paths as the run saw them
         scenario = load_scenario(record["scenario"])
     scenario.output.update(record.get("output") or {})
-    log = log_ring.read_log(folder / recover.LOG_FILE, len(scenario.wiring.fmu_log()))
+    log = log_ring.read_log(folder / recover.LOG_FILE, len(scenario.wiring.log_columns()))
     block = _saved_state(folder / recover.STATE_FILE)
     if block is None:  # killed with the FMUs (in process, or both processes), or a state cut short: what was drained
         return _recover_drained(folder, scenario, log)

@@ -25,7 +25,6 @@ from . import drivers
 from .fmu import get_value, set_value
 
 RAMPS = ("zero", "hold", "none")
-EVERY, LOG, PREVIOUS, POLY = 6, 7, 8, 15  # in master.loop_arrays: log rate, log ring, last values set, polynomials
 
 
 @dataclass
@@ -63,14 +62,14 @@ def _command_op(wiring, ref: str) -> int | None:
     return next((j for j, r in enumerate(wiring.order) if r["target"] == ref), None)
 
 
-def _last_applied(wiring, loop_args: tuple, j: int, k: int, before_point: bool) -> float:
+def _last_applied(wiring, loop_args, j: int, k: int, before_point: bool) -> float:
     """The command the plant last stepped with: the value set last (``before_point``: the stop came before
     point k set it, or the plant stepped with it), else point k - 1's, from the log where its source is logged
     (a command that tripped an interlock at k never reaches the plant)."""
-    r, ring, every = wiring.order[j], loop_args[LOG], loop_args[EVERY]
+    r, ring, every = wiring.order[j], loop_args.log, loop_args.every
     column = list(wiring.log_table).index(r["source"]) if r["source"] in wiring.log_table else None
     if before_point or k == 0 or column is None or (k - 1) % every:  # point k - 1 not logged: the value set last
-        return float(loop_args[PREVIOUS][j])
+        return float(loop_args.previous[j])
     return float(ring[((k - 1) // every) % len(ring), column]) * r["scale"] + r["offset"]  # the log ring's row
 
 
@@ -84,7 +83,7 @@ def law(c0: float, ramp: str, elapsed: np.ndarray, duration: float) -> np.ndarra
     return np.full_like(elapsed, c0) if ramp == "hold" else c0 * np.clip(1.0 - elapsed / duration, 0.0, 1.0) + 0.0
 
 
-def ramp(system, wiring, loop_args: tuple, outcome: np.ndarray, paced: bool) -> dict | None:
+def ramp(system, wiring, loop_args, outcome: np.ndarray, paced: bool) -> dict | None:
     """Step the command's FMU alone through the ramp; the record for run.json (with the logged ``signals``)."""
     config = system.safe_stop
     if config is None or config.ramp == "none":
@@ -108,7 +107,7 @@ def ramp(system, wiring, loop_args: tuple, outcome: np.ndarray, paced: bool) -> 
     var = fmu.variable(variable)
     c0 = _last_applied(wiring, loop_args, j, k, kind == drivers.STOPPED or stepped) if j is not None \
         else get_value(fmu, var)
-    derivatives = int(loop_args[POLY][j, 3]) if j is not None else 0  # what the loop set with the command
+    derivatives = int(loop_args.poly[j, 3]) if j is not None else 0  # what the loop set with the command
     steps = max(1, round(config.time / h))
     commands = law(c0, config.ramp, np.arange(steps + 1) * h, steps * h)
     slope = 0.0 if config.ramp == "hold" else -c0 / (steps * h)

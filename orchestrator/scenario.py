@@ -119,40 +119,44 @@ def _memory_limit() -> int:
         return 8 << 30
 
 
-def _sizes(exc_params: dict, n_points: int, tau: float) -> str | None:
-    """A run that could not be held: one line with the figures, before anything is allocated."""
-    stop = (n_points - 1) * tau
-    internal = sum(exc.KINDS[k].samples(p, stop, tau) for k, p in exc_params.values() if exc.KINDS[k].samples)
-    channels = sum(len(exc.KINDS[k].channels) for k, _ in exc_params.values())
-    excitation_bytes = 8.0 * (2 * channels * n_points + 3 * internal + 4 * n_points * bool(exc_params))
-    limit = _memory_limit() - log_ring.RING_MAX_BYTES  # the log is a bounded ring drained to disk (the runner
-    if excitation_bytes <= limit:                       # checks the disk)
-        return None
-    return (f"stop_time {stop:g} s at tau = {tau:g} s: {n_points:,} steps, the excitations would need "
-            f"{excitation_bytes / 2**30:,.3g} GiB of memory, more than the limit of {limit / 2**30:,.3g} GiB "
-            f"(half this machine's memory, less the log's ring)")
+def _sizes(exc_params: dict, n_points: int, tau: float) -> list[str]:
+    """Excitations that could not be computed: one line each with the figures, before anything is allocated.
+    An excitation is made chunk by chunk as the run goes (``excitation_window.py``); what one computes
+    internally at its own rate must be a sane count, and what it holds for the run must fit in memory."""
+    stop, problems, held = (n_points - 1) * tau, [], 0.0
+    for name, (kind, params) in exc_params.items():
+        samples = exc.KINDS[kind].samples(params, stop, tau) if exc.KINDS[kind].samples else 0
+        if samples > MAX_STEPS:
+            problems.append(f"excitations.{name}: the {kind} computes {samples:,.3g} samples over {stop:g} s, more "
+                            f"than {MAX_STEPS:.3g}: check its rate or sample time")
+        held += 8.0 * 12 * samples * exc.KINDS[kind].holds_samples  # a spline's coefficients, and while it is built
+    limit = _memory_limit() - log_ring.RING_MAX_BYTES
+    if not problems and held > limit:
+        problems.append(f"stop_time {stop:g} s: the excitations would hold {held / 2**30:,.3g} GiB of memory for "
+                        f"the run, more than the limit of {limit / 2**30:,.3g} GiB (half this machine's memory, "
+                        f"less the log's ring)")
+    return problems
 
 
-def _generate(exc_params: dict, tau: float, n_points: int) -> tuple[dict, list[str]]:
-    """The excitations on the grid; one problem per excitation whose values are not finite."""
-    t_grid = np.arange(n_points) * tau
+def _build(exc_params: dict, tau: float, n_points: int) -> tuple[dict, list[str]]:
+    """Every excitation's signals (``excitation.Signal``); one problem per excitation whose parameters it refuses
+    or whose values are not finite (checked when it is built: by its bounds, else by a pass over the run)."""
     out, problems = {}, []
     for name, (kind, params) in exc_params.items():
         try:
             with np.errstate(all="ignore"), warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # a problem is reported below as one line, not as a warning
-                channels = exc.generate(kind, t_grid, params)
+                source = exc.build(kind, params, tau, n_points)
+                bad = exc.first_non_finite(source)
         except exc.ExcitationError as e:
             problems.append(f"excitations.{name}: {e}")
             continue
-        for channel, signal in channels.items():
-            bad = ~(np.isfinite(signal.values) & np.isfinite(signal.slopes))
-            if bad.any():
-                first = int(np.flatnonzero(bad)[0])
-                problems.append(f"excitations.{name}{'.' + channel if channel else ''}: the {kind} is not finite "
-                                f"from t = {first * tau:g} s (check its parameters)")
-                break
-            out[f"{name}.{channel}" if channel else name] = (signal.values, signal.slopes)
+        if bad:
+            channel, first = bad
+            problems.append(f"excitations.{name}{'.' + channel if channel else ''}: the {kind} is not finite "
+                            f"from t = {first * tau:g} s (check its parameters)")
+            continue
+        out.update({f"{name}.{c}" if c else name: exc.Signal(source, c) for c in source.channels})
     return out, problems
 
 
@@ -185,9 +189,9 @@ def load(source: Path | str | dict, sets=(), builtin_fmu=None) -> Scenario:
     if problems:
         refuse(problems)
     sections.array_shapes(ctx, fmu_files, variables_of)
-    too_big = _sizes(exc_params, n_points, tau)
-    if problems or too_big:
-        refuse(problems or [too_big])
+    problems += _sizes(exc_params, n_points, tau)
+    if problems:
+        refuse(problems)
     signals += [x for x in optional if x.partition(".")[0] in fmu_files
                 and x.partition(".")[2] in variables_of(fmu_files[x.partition(".")[0]][0])]
     signals = list(dict.fromkeys(signals))  # each logged once, in the order first named
@@ -199,7 +203,7 @@ def load(source: Path | str | dict, sets=(), builtin_fmu=None) -> Scenario:
     # an optional interlock watches a diagnostic where the FMU has it (a drop-in plant may not)
     interlocks = [il for il, opt in interlocks if not opt or (present(il.signal) and (il.minus is None or
                                                                                      present(il.minus)))]
-    excitations, exc_problems = _generate(exc_params, tau, n_points)
+    excitations, exc_problems = _build(exc_params, tau, n_points)
     if exc_problems:
         refuse(exc_problems)
     data = dict(data, tau=tau, stop_time=stop_time)

@@ -21,6 +21,7 @@ from xml.sax.saxutils import escape, quoteattr
 from .schema import SECTIONS
 
 OUTPUT_KEYS = tuple(SECTIONS["output"].fields)  # what of the scenario's output settings a package carries
+CHUNK_POINTS = 1 << 16  # an excitation is written to its signal table this many points at a time
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -57,12 +58,15 @@ def export_ssp(scenario, out: Path) -> Path:
                 z.write(path, f"resources/{name}.fmu")
                 md, _ = describe(path)
                 components.append((name, md, parameters, system.rates.get(name, 1)))
-            for name, (values, slopes) in system.excitations.items():
+            for name, signal in system.excitations.items():
                 table = tmp / "signal.csv"
                 with open(table, "w") as f:
                     f.write("t,value,slope\n")
-                    for k, (v, s) in enumerate(zip(values, slopes)):
-                        f.write(f"{k * system.tau!r},{float(v)!r},{float(s)!r}\n")
+                    k = 0
+                    for chunk in signal.source.chunks(CHUNK_POINTS):  # chunk by chunk: memory stays flat
+                        for v, s in zip(*chunk[signal.channel]):
+                            f.write(f"{k * system.tau!r},{float(v)!r},{float(s)!r}\n")
+                            k += 1
                 packed = tmp / f"{name}.fmu"
                 shutil.copy(excitation_fmu, packed)
                 with zipfile.ZipFile(packed, "a") as fz:

@@ -25,6 +25,7 @@ CONTROL_SLOTS = 32
 PARENT_DIED_SIGNAL = signal.SIGUSR2
 LOST_MISSES, LOST_LATENESS, REQUESTED, OPERATOR = 1001, 1002, 1003, 1004  # OPERATOR: the monitor's Stop
 LOG_BEHIND, LOG_FAILED = 1005, 1006  # the log writer fell a whole ring behind (paced) / could not write (log_ring.py)
+EXCITATIONS_BEHIND = 1007  # the excitation feeder fell a whole window behind (paced) or failed (excitation_window.py)
 LOST = (LOST_MISSES, LOST_LATENESS)
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, PARENT_DIED_SIGNAL)
 EXIT_CODES = {"SIGINT": 130, "SIGTERM": 143, "SIGHUP": 129,  # 128 + the signal, as a shell reports it
@@ -51,7 +52,8 @@ def cause_name(code: int) -> str:
     if 0 < code < 100:
         return signal.Signals(code).name
     return {LOST_MISSES: "real time lost", LOST_LATENESS: "real time lost", REQUESTED: "stop requested", OPERATOR: "operator",
-            LOG_BEHIND: "log writer behind", LOG_FAILED: "log not written"}.get(
+            LOG_BEHIND: "log writer behind", LOG_FAILED: "log not written",
+            EXCITATIONS_BEHIND: "excitations behind"}.get(
         code, f"cause {code}")
 
 

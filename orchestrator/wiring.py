@@ -62,8 +62,9 @@ class Wiring:
                 problems.append(str(e))
         self._check_single_driver(resolved, problems)
         self.order = self._order(resolved, problems)
-        self.log_table = self._signal_table([r for r in system.log if r not in self.excitation_index], "log",
-                                            problems)
+        logged = self._signal_table([r for r in system.log if r not in self.excitation_index], "log", problems)
+        self.log_table = {ref: (-1, self.excitation_index[ref], drivers.REAL) if ref in self.excitation_index
+                          else logged[ref] for ref in system.log if ref in self.excitation_index or ref in logged}
         self.interlock_refs = self._signal_table([ref for il in system.interlocks for ref in (il.signal, il.minus)
                                                   if ref is not None], "interlock", problems)
         self._hold_in_loops(problems)
@@ -275,8 +276,8 @@ class Wiring:
             limits[m] = il.limit, round(il.window / self.system.tau) + 1
         return table, limits
 
-    def fmu_log(self) -> list[str]:
-        """The logged signals the driver reads from FMUs (excitations are known up front)."""
+    def log_columns(self) -> list[str]:
+        """The log's columns: every logged signal, in order (an excitation: fmu -1 in the log table)."""
         return list(self.log_table)
 
     def typed_columns(self, log: np.ndarray, rows: int, copy: bool) -> dict[str, np.ndarray]:

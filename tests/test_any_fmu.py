@@ -78,7 +78,8 @@ def relative_error(ours, oracle) -> float:
 def excitation_values(tmp_path, data) -> np.ndarray:
     path = tmp_path / "oracle.yaml"
     path.write_text(yaml.safe_dump(data))
-    return load(path).system.excitations["u"][0]
+    u = load(path).system.excitations["u"]
+    return u.source.whole()[u.channel][0]
 
 
 @pytest.mark.parametrize("driver", ["numba", "python"])

@@ -322,10 +322,10 @@ CASES = [  # id, builder (tmp folder -> argv), exit code, the phrase the message
     ("size_tau_1e-15", scenario({"tau": 1e-15, "stop_time": 1.0}), 2, "steps, more than"),
     ("size_noise_sample_time", scenario({"excitations.ground": {"type": "white_noise", "power": 1, "seed": 1,
                                                                 "sample_time": 1e-300}, "stop_time": 1.0}), 2,
-     "GiB of memory"),
-    ("size_trajectory_rate", scenario({"excitations.trajectory.sample_rate": 1e300}), 2, "GiB of memory"),
+     "the white_noise computes 1e+300 samples over 1 s, more than"),
+    ("size_trajectory_rate", scenario({"excitations.trajectory.sample_rate": 1e300}), 2, "samples over 8 s, more than"),
     ("size_stop_1e7", scenario({"stop_time": 1e7}), 2, "steps, more than"),
-    ("size_stop_5e5", scenario({"stop_time": 5e5}), 2, "GiB of memory"),
+    ("size_stop_5e5", scenario({"stop_time": 5e5}), 2, "the excitations would hold 45.8 GiB of memory"),
     # connections
     ("connect_to_unknown_fmu", connect(**{"plant.u": {"from": "controller.u", "to": "plantt.u"}}), 2,
      "'plantt.u' is not fmu.variable of a known FMU"),

@@ -1,14 +1,21 @@
-"""Excitation sources: record readers and their checks, the chirp, white noise, Kanai-Tajimi, the trajectory."""
+"""Excitation sources: record readers and their checks, the chirp, white noise, Kanai-Tajimi, the trajectory;
+each made chunk by chunk equals the whole run computed at once, bit for bit."""
 
 import numpy as np
 import pytest
 import scipy.signal as sig
 
+import excitation_whole_run as whole_run
 from conftest import DATA, TAU
 from orchestrator import excitation as exc
 from orchestrator.excitation import ExcitationError
 
 GRID = np.arange(4096 * 10) * TAU
+
+
+def signal(kind, n, channel="", tau=TAU, **params):
+    """(values, slopes) of one channel of an excitation over n points."""
+    return exc.build(kind, params, tau, n).whole()[channel]
 
 
 def write_at2(path, values, dt=0.005, npts=None):
@@ -21,11 +28,11 @@ def write_at2(path, values, dt=0.005, npts=None):
 def test_csv_record_is_played_piecewise_linearly_with_exact_slopes(tmp_path):
     f = tmp_path / "r.csv"
     f.write_text("time_s,accel_m_s2\n0,0\n0.02,1\n0.04,-1\n0.06,0\n")
-    s = exc.record(GRID[:300], f, scale=0.4)
+    values, slopes = signal("record", 300, file=f, scale=0.4)
     t = GRID[:300]
-    np.testing.assert_allclose(s.values, 0.4 * np.interp(t, [0, 0.02, 0.04, 0.06], [0, 1, -1, 0]), atol=1e-15)
-    assert s.slopes[10] == pytest.approx(0.4 * 50) and s.slopes[100] == pytest.approx(-0.4 * 100)
-    assert s.slopes[-1] == 0.0 and s.duration == 0.06  # after the end: held at the last value
+    np.testing.assert_allclose(values, 0.4 * np.interp(t, [0, 0.02, 0.04, 0.06], [0, 1, -1, 0]), atol=1e-15)
+    assert slopes[10] == pytest.approx(0.4 * 50) and slopes[100] == pytest.approx(-0.4 * 100)
+    assert slopes[-1] == 0.0 and exc.natural_duration("record", {"file": f}) == 0.06  # after the end: held
 
 
 def test_peer_at2_record_in_g(tmp_path):
@@ -92,33 +99,33 @@ def test_benchmark_records_have_the_documented_peaks():
 
 
 def test_chirp_slope_is_its_derivative():
-    s = exc.chirp(GRID, 0.1, 40.0, 90.0, scale=0.4)
-    np.testing.assert_allclose(np.gradient(s.values, TAU)[1:-1], s.slopes[1:-1], atol=2e-3 * np.max(np.abs(s.slopes)))
-    assert s.values[0] == 0.0 and np.max(np.abs(s.values)) == pytest.approx(0.4, abs=1e-6)
+    values, slopes = signal("chirp", len(GRID), f1=0.1, f2=40.0, T=90.0, scale=0.4)
+    np.testing.assert_allclose(np.gradient(values, TAU)[1:-1], slopes[1:-1], atol=2e-3 * np.max(np.abs(slopes)))
+    assert values[0] == 0.0 and np.max(np.abs(values)) == pytest.approx(0.4, abs=1e-6)
 
 
 def test_white_noise_level_seed_and_band_limit():
-    held = exc.white_noise(GRID, power=2.0 * TAU, seed=3)
-    assert np.var(held.values) == pytest.approx(2.0, rel=0.03)  # variance power / Ts
-    assert np.all(held.slopes == 0)
-    assert np.array_equal(held.values, exc.white_noise(GRID, power=2.0 * TAU, seed=3).values)
-    assert not np.array_equal(held.values, exc.white_noise(GRID, power=2.0 * TAU, seed=4).values)
-    slow = exc.white_noise(GRID, power=1e-3, seed=3, sample_time=0.01)
-    assert np.all(slow.values[:40] == slow.values[0]) and slow.values[41] != slow.values[0]  # held for 0.01 s
-    smooth = exc.white_noise(GRID, power=2.0 * TAU, seed=3, cutoff=20.0)
-    f, p = sig.welch(smooth.values, fs=1 / TAU, nperseg=8192)
+    n = len(GRID)
+    held, slopes = signal("white_noise", n, power=2.0 * TAU, seed=3)
+    assert np.var(held) == pytest.approx(2.0, rel=0.03)  # variance power / Ts
+    assert np.all(slopes == 0)
+    assert np.array_equal(held, signal("white_noise", n, power=2.0 * TAU, seed=3)[0])
+    assert not np.array_equal(held, signal("white_noise", n, power=2.0 * TAU, seed=4)[0])
+    slow = signal("white_noise", n, power=1e-3, seed=3, sample_time=0.01)[0]
+    assert np.all(slow[:40] == slow[0]) and slow[41] != slow[0]  # held for 0.01 s
+    smooth = signal("white_noise", n, power=2.0 * TAU, seed=3, cutoff=20.0)[0]
+    f, p = sig.welch(smooth, fs=1 / TAU, nperseg=8192)
     assert np.mean(p[(f > 100) & (f < 200)]) < 1e-6 * np.mean(p[f < 10])
     with pytest.raises(ExcitationError, match="Nyquist"):
-        exc.white_noise(GRID, power=1.0, seed=1, cutoff=5000.0)
+        signal("white_noise", n, power=1.0, seed=1, cutoff=5000.0)
 
 
 def test_kanai_tajimi_peak_duration_and_dominant_frequency():
     omega_g = 2 * np.pi * 2.5
     grid = np.arange(4096 * 40) * TAU
-    s = exc.kanai_tajimi(grid, omega_g=omega_g, zeta_g=0.3, peak=3.0, duration=40.0, seed=7)
-    assert np.max(np.abs(s.values)) == pytest.approx(3.0)
-    assert s.duration == 40.0
-    strong = s.values[(grid > 4.0) & (grid < 20.0)]
+    values, _ = signal("kanai_tajimi", len(grid), omega_g=omega_g, zeta_g=0.3, peak=3.0, duration=40.0, seed=7)
+    assert np.max(np.abs(values)) == pytest.approx(3.0)
+    strong = values[(grid > 4.0) & (grid < 20.0)]
     f, p = sig.welch(strong, fs=1 / TAU, nperseg=16384)
     # |H|^2 of Kanai-Tajimi, the oracle, peaks near omega_g for moderate damping
     w = 2 * np.pi * f
@@ -127,21 +134,122 @@ def test_kanai_tajimi_peak_duration_and_dominant_frequency():
     assert abs(f[band][np.argmax(p[band])] - f[band][np.argmax(h2[band])]) < 1.0
     ratio = p[band] / h2[band]  # flat: the shape of the spectrum is the filter's
     assert np.std(np.log(ratio)) < 1.0
-    np.testing.assert_array_equal(s.values, exc.kanai_tajimi(grid, omega_g, 0.3, 3.0, 40.0, 7).values)
+    np.testing.assert_array_equal(values, signal("kanai_tajimi", len(grid), omega_g=omega_g, zeta_g=0.3, peak=3.0,
+                                                 duration=40.0, seed=7)[0])
 
 
 def test_tracking_trajectory_follows_the_seed_method_recipe():
     """The seed paper's Van der Pol trajectory: noise sqrt(P/Ts) N(0,1) at 1024 Hz, causal elliptic 3/6 Hz, cubic spline."""
-    traj = exc.tracking_trajectory(GRID[:8 * 4096 + 1], power=4e-4, seed=1, duration=8.0).channels
-    x, v, a = traj["x_d"], traj["v_d"], traj["a_d"]
-    np.testing.assert_array_equal(x.slopes, v.values)  # consistent: x' = v, v' = a
-    np.testing.assert_array_equal(v.slopes, a.values)
+    traj = exc.build("trajectory", {"power": 4e-4, "seed": 1, "duration": 8.0}, TAU, 8 * 4096 + 1).whole()
+    (x, x_slope), (v, v_slope), (a, _) = traj["x_d"], traj["v_d"], traj["a_d"]
+    np.testing.assert_array_equal(x_slope, v)  # consistent: x' = v, v' = a
+    np.testing.assert_array_equal(v_slope, a)
     # central differences carry tau^2/6 times the spline's piecewise-constant third derivative
-    np.testing.assert_allclose(np.gradient(x.values, TAU)[1:-1], v.values[1:-1], atol=2e-3 * np.max(np.abs(v.values)))
+    np.testing.assert_allclose(np.gradient(x, TAU)[1:-1], v[1:-1], atol=2e-3 * np.max(np.abs(v)))
     # through the filtered samples (every 4th grid point is a 1024 Hz sample)
     noise = np.sqrt(4e-4 * 1024) * np.random.default_rng(1).standard_normal(8 * 1024 + 1)
     order, wn = sig.ellipord(3.0, 6.0, 0.1, 80.0, fs=1024)
     filtered = sig.sosfilt(sig.ellip(order, 0.1, 80.0, wn, fs=1024, output="sos"), noise)
-    np.testing.assert_allclose(x.values[::4], filtered, rtol=0, atol=1e-12)
-    f, p = sig.welch(x.values, fs=1 / TAU, nperseg=8192)
+    np.testing.assert_allclose(x[::4], filtered, rtol=0, atol=1e-12)
+    f, p = sig.welch(x, fs=1 / TAU, nperseg=8192)
     assert np.max(p[f > 8]) < 1e-6 * np.max(p)
+
+
+# ---- chunk by chunk = the whole run at once, bit for bit ------------------------------------------------------
+
+def record_file(tmp_path):
+    f = tmp_path / "r.csv"
+    t = np.arange(400) * 0.005  # ends before the run: held after its end
+    f.write_text("t,a\n" + "".join(f"{a},{b}\n" for a, b in zip(t, np.sin(7 * t) * np.exp(-t))))
+    return f
+
+
+WHOLE_RUN = {  # kind, parameters, the oracle (the computation of the whole run that rths used before)
+    "record": ({"scale": 0.4}, lambda t, p: {"": whole_run.record(t, **p)}),
+    "chirp": ({"f1": 0.1, "f2": 40.0, "T": 3.0, "scale": 0.4}, lambda t, p: {"": whole_run.chirp(t, **p)}),
+    "white_noise": ({"power": 0.1, "seed": 5}, lambda t, p: {"": whole_run.white_noise(t, **p)}),
+    "white_noise_slow": ({"power": 0.1, "seed": 5, "sample_time": 0.0037},
+                         lambda t, p: {"": whole_run.white_noise(t, **p)}),
+    "white_noise_fast": ({"power": 0.1, "seed": 5, "sample_time": TAU / 3, "scale": -2.0},
+                         lambda t, p: {"": whole_run.white_noise(t, **p)}),
+    "white_noise_smooth": ({"power": 0.1, "seed": 5, "cutoff": 30.0, "sample_time": 0.001},
+                           lambda t, p: {"": whole_run.white_noise(t, **p)}),
+    "kanai_tajimi": ({"omega_g": 15.6, "zeta_g": 0.6, "peak": 3.0, "duration": 2.5, "seed": 7, "scale": 0.4},
+                     lambda t, p: {"": whole_run.kanai_tajimi(t, **p)}),
+    "trajectory": ({"power": 4e-4, "seed": 1, "duration": 2.0},
+                   lambda t, p: whole_run.tracking_trajectory(t, **p).channels),
+}
+
+
+@pytest.mark.parametrize("case", WHOLE_RUN)
+@pytest.mark.parametrize("size", [1, 7, 4095, 4096, 10007, 1 << 20])
+def test_chunks_equal_the_whole_run_bit_for_bit(tmp_path, case, size):
+    """3 s at tau (12,289 points, past a Kanai-Tajimi duration and a record's end): every chunk size gives the
+    same bytes as the whole run computed at once (signed zeros included)."""
+    params, oracle = WHOLE_RUN[case]
+    kind = case if case in exc.KINDS else case.rsplit("_", 1)[0]
+    if kind == "record":
+        params = dict(params, file=record_file(tmp_path))
+    n = 3 * 4096 + 1
+    source = exc.build(kind, params, TAU, n)
+    parts = list(source.chunks(size)) if size > 1 else list(source.chunks(1))[:3000] + list(source.chunks(4096))
+    expected = oracle(np.arange(n) * TAU, params)
+    for channel, want in expected.items():
+        if size == 1:  # single points for the first 3000, then the whole run again
+            got = [np.concatenate([p[channel][i] for p in parts[:3000]]) for i in range(2)]
+            want_values, want_slopes = want.values[:3000], want.slopes[:3000]
+        else:
+            got = [np.concatenate([p[channel][i] for p in parts]) for i in range(2)]
+            want_values, want_slopes = want.values, want.slopes
+        assert got[0].tobytes() == want_values.tobytes(), f"{case}.{channel} values"
+        assert got[1].tobytes() == want_slopes.tobytes(), f"{case}.{channel} slopes"
+
+
+@pytest.mark.parametrize("kind, params", [
+    ("chirp", {"f1": 0.1, "f2": 40.0, "T": 8.0, "scale": 1e308}),
+    ("white_noise", {"power": 1e300, "seed": 1, "scale": 1e160}),
+    ("white_noise", {"power": 1.0, "seed": 1, "scale": 1e306}),
+    ("kanai_tajimi", {"omega_g": 15.0, "zeta_g": 0.3, "peak": 1e306, "duration": 1.0, "seed": 1}),
+    ("chirp", {"f1": 0.1, "f2": 40.0, "T": 8.0, "scale": 1.0}),
+    ("white_noise", {"power": 1.0, "seed": 1, "cutoff": 20.0}),
+    ("kanai_tajimi", {"omega_g": 15.0, "zeta_g": 0.3, "peak": 3.0, "duration": 1.0, "seed": 1}),
+])
+def test_the_first_non_finite_point_is_found_and_a_finite_source_proven_so(kind, params):
+    """first_non_finite against numpy over the whole run: the first point where a value or a slope is not
+    finite, or None; a source whose bounds prove it finite needs no pass (surely_finite)."""
+    n = 2 * 4096 + 1
+    with np.errstate(all="ignore"):
+        source = exc.build(kind, params, TAU, n)
+        values, slopes = source.whole()[""]
+        bad = np.flatnonzero(~(np.isfinite(values) & np.isfinite(slopes)))
+        assert exc.first_non_finite(source) == (None if len(bad) == 0 else ("", int(bad[0])))
+        if len(bad):
+            assert not source.surely_finite()
+        elif params.get("scale", 1.0) == 1.0 and params.get("peak", 1.0) < 10:
+            assert source.surely_finite()
+
+
+def test_a_window_fills_in_blocks_and_never_overwrites_what_the_loop_has_not_passed():
+    """The window of a trajectory's three channels and a chirp, filled as a loop would consume it: every point
+    read equals the whole run's, and the feeder never runs further ahead than the window."""
+    from orchestrator import drivers
+    from orchestrator.excitation_window import Window
+    n = 70_001
+    trajectory = exc.build("trajectory", {"power": 4e-4, "seed": 1, "duration": 20.0}, TAU, n)
+    chirp = exc.build("chirp", {"f1": 0.1, "f2": 40.0, "T": 20.0}, TAU, n)
+    signals = {f"t.{c}": exc.Signal(trajectory, c) for c in trajectory.channels} | {"c": exc.Signal(chirp)}
+    want = np.array([trajectory.whole()[c][0] for c in trajectory.channels] + [chirp.whole()[""][0]])
+    outcome = np.zeros(drivers.OUTCOME_SLOTS, dtype=np.int64)
+    window = Window(signals, n, TAU, outcome, np.zeros(32, dtype=np.int64))
+    width = window.values.shape[1]
+    rng = np.random.default_rng(0)
+    done = 0
+    while done < n:
+        window.fill()
+        filled = int(outcome[drivers.FILLED])
+        assert done < filled <= done + width
+        step = int(rng.integers(1, filled - done + 1))
+        k = np.arange(done, done + step)
+        np.testing.assert_array_equal(window.values[:, k % width], want[:, k])
+        done += step
+        outcome[0] = done

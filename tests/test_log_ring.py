@@ -62,7 +62,7 @@ def test_the_drained_file_is_the_time_history(tmp_path, monkeypatch, isolate):
     monkeypatch.setattr(recover, "remove_parts", keep)
     scenario = load_scenario(DEFAULT, ["stop_time=0.5"])
     run_scenario(scenario, tmp_path / "run", isolate=isolate)
-    columns = scenario.wiring.fmu_log()
+    columns = scenario.wiring.log_columns()
     drained = np.fromfile(kept, dtype=np.float64).reshape(-1, len(columns))
     saved = timeseries(tmp_path / "run")
     assert len(drained) == len(saved) == scenario.system.n_points

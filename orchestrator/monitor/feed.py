@@ -126,7 +126,7 @@ class LiveFeed(Feed):
                          [{"signal": il.signal, "minus": il.minus, "limit": il.limit, "action": il.action}
                           for il in system.interlocks])
         self.system = system
-        self.columns = {ref: j for j, ref in enumerate(r for r in system.log if r not in system.excitations)}
+        self.columns = {ref: j for j, ref in enumerate(system.log)}
         self.progress = self.log = self.control = None
 
     def attach(self, ring: np.ndarray, progress: np.ndarray, stop) -> None:
@@ -152,11 +152,9 @@ class LiveFeed(Feed):
                 "last_lateness_us": self.control[rt.LAST_LATE_NS] / 1e3}
 
     def column(self, ref: str, start: int, stop: int) -> np.ndarray:
-        if ref in self.columns:
-            if self.log is None:
-                return np.zeros(stop - start)
-            return self.log[np.arange(start, stop) % len(self.log), self.columns[ref]]
-        return self.system.excitations[ref][0][::self.system.log_every][start:stop]
+        if self.log is None:
+            return np.zeros(stop - start)
+        return self.log[np.arange(start, stop) % len(self.log), self.columns[ref]]
 
 
 class ReplayFeed(Feed):
