@@ -19,6 +19,8 @@ QUAKE = {"type": "kanai_tajimi", "omega_g": 15.6, "zeta_g": 0.6, "peak": 3.0, "d
 SCENARIO = {"benchmark": {"structure": "damaged_with_damper", "case": 4, "controller": "adaptive_smc",
                           "excitation": QUAKE}, "stop_time": 0.5, "log": {"signals": ["ground"]}}
 PACED = dict(realtime.DEFAULTS, max_misses=10**9, max_lateness=1e3)  # a loaded machine's stall stops nothing
+FLAT_MIB = 4  # the bound on the growth of the FMUs' process's peak memory from a 20 s to a 160 s run
+WHOLE_RUN_MIB = 6 * (160 * 4096 + 1) * 8 / 2**20  # values, slopes and the generation's four arrays, computed whole
 MODES = pytest.mark.parametrize("isolate", [False, True], ids=["in process", "child"])
 
 
@@ -119,5 +121,12 @@ def test_the_excitations_memory_stays_flat_in_the_run_length(tmp_path):
         record = json.loads((tmp_path / str(seconds) / "run.json").read_text())
         assert record["status"] == "complete" and record["completed_points"] == seconds * 4096 + 1
         peaks[seconds] = record["timings"]["peak_rss_mib"]
-    whole_run_mib = 6 * (160 * 4096 + 1) * 8 / 2**20
-    assert peaks[160] - peaks[20] < 4 < whole_run_mib / 7, peaks
+    assert peaks[160] - peaks[20] < FLAT_MIB < WHOLE_RUN_MIB / 7, peaks
+
+
+def test_the_documented_figures_are_the_code_s():
+    doc = (REPO / "docs" / "reliability.md").read_text()
+    assert (f"**{excitation_window.WINDOW_SECONDS:g} s** of the run and at least "
+            f"**{excitation_window.MIN_POINTS:,} points**") in doc
+    assert (f"peaks within **{FLAT_MIB} MiB** of each other, where the 160 s excitation computed\nup front was "
+            f"{WHOLE_RUN_MIB:.0f} MiB of arrays") in doc
