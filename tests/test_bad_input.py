@@ -12,6 +12,7 @@ import subprocess
 import sys
 import warnings
 import zipfile
+from pathlib import Path
 
 import pytest
 
@@ -648,3 +649,22 @@ def test_a_valid_run_in_a_path_with_spaces_and_non_ascii(tmp_path):
                           str(folder / "résultats"), "--quiet", "--no-plots"], capture_output=True, text=True, cwd=REPO)
     assert out.returncode == 0, out.stderr
     assert json.loads((folder / "résultats" / "run.json").read_text())["status"] == "complete"
+
+
+def test_the_reliability_page_gives_the_corpus_counts():
+    """docs/reliability.md's table: the cases of each family (the comment lines that head them in CASES)."""
+    import re
+    source = Path(__file__).read_text()
+    counts, family = {}, None
+    for line in source[source.index("CASES = ["):source.index("PERMISSIONS = [")].splitlines():
+        heading = re.match(r"    # (.*)", line)
+        if heading:
+            family = heading.group(1)
+            counts[family] = 0
+        elif re.match(r'    \("', line):
+            counts[family] += 1
+    assert sum(counts.values()) == len(CASES)
+    doc = (REPO / "docs" / "reliability.md").read_text()
+    assert f"a corpus of\n**{len(CASES)} cases** (and {len(PERMISSIONS)} more" in doc
+    for family, n in counts.items():
+        assert f"| {family} | {n} |" in doc, family
