@@ -10,8 +10,8 @@ loop stops through the stop path (``stop.LOG_BEHIND``; with R worth seconds it n
 The ring is anonymous memory (shared with the forked FMU process; the writer runs in the rths process, or
 in a thread for a run in process): the loop's memory is never file-backed, its size does not grow with the
 run, and it is what the pacing faults in and locks before the clock. The log file holds the rows as raw
-float64 (row after row, the columns of ``wiring.log_columns()``, excitations included); the results are read from it memory-mapped,
-read-only. The live monitor reads the ring (``monitor/feed.py``).
+float64 (row after row, the columns of ``wiring.log_columns()``: every logged signal, excitations included);
+the results are read from it memory-mapped, read-only. The live monitor reads the ring (``monitor/feed.py``).
 """
 
 from __future__ import annotations

@@ -20,9 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from . import drivers, excitation_window, log_ring, realtime as rt, safe_stop, stop
-from .excitation import initial_values
+from .excitation import Signal, initial_values
 from .fmu import FMUError, LoadedFMU, exit_initialisation, free, get_value, instantiate, read_fmu, set_value
-from .excitation import Signal
 from .safe_stop import SafeStop
 from .wiring import LOOP_DEFAULTS, Wiring, WiringError  # noqa: F401  (WiringError: the master's public name)
 
@@ -271,7 +270,7 @@ def _step_all(step, args, system: System, outcome, control, pacing, progress, wr
                 step(k, system.n_points if pacing else min(k + CHUNK, system.n_points), system.n_points, 0.0,
                      system.tau, *args)
                 k = int(outcome[0])
-                if outcome[1] == drivers.WAIT:  # unpaced: the feeder fills before the next call
+                if outcome[1] == drivers.WAIT:  # the log ring was full, or point k not filled yet (filled above)
                     if k < outcome[drivers.FILLED]:
                         log_ring.wait_for_writer(outcome, control, writer)
                     outcome[1] = drivers.DONE

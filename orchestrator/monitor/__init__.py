@@ -20,8 +20,6 @@ class LiveMonitor:
     def __init__(self, scenario, host: str = "127.0.0.1", port: int = 8765):
         system = scenario.system
         self.feed = LiveFeed(system, groups_for(list(system.log), scenario.output.get("monitor")))
-        if scenario.wiring is not None:  # the log's columns, in the loop's order
-            self.feed.columns = {ref: j for j, ref in enumerate(scenario.wiring.log_columns())}
         title = scenario.data.get("description") or (scenario.path.stem if scenario.path else "scenario")
         self.server = MonitorServer(self.feed, title, host, port)
         self.state = recover.state_block()  # the run's outcome and stop flag, shared with the FMU process

@@ -126,7 +126,7 @@ class LiveFeed(Feed):
                          [{"signal": il.signal, "minus": il.minus, "limit": il.limit, "action": il.action}
                           for il in system.interlocks])
         self.system = system
-        self.columns = {ref: j for j, ref in enumerate(system.log)}
+        self.columns = {ref: j for j, ref in enumerate(system.log)}  # the log ring's columns (wiring.log_table)
         self.progress = self.log = self.control = None
 
     def attach(self, ring: np.ndarray, progress: np.ndarray, stop) -> None:
