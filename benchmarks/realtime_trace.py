@@ -171,7 +171,7 @@ def _hook(argv: list[str]) -> int:
     summary = realtime.Pacing.summary
 
     def saving_summary(self, done):
-        np.savez(folder / STEPS_FILE, steps=self.step_times[:done], start_ns=int(self.control[realtime.START_NS]),
+        np.savez(folder / STEPS_FILE, steps=np.array(self.record.steps(done)), start_ns=int(self.control[realtime.START_NS]),
                  pid=os.getpid())
         return summary(self, done)
     realtime.Pacing.summary = saving_summary

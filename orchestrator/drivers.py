@@ -325,21 +325,20 @@ _numba_loop = None
 def _compile_numba():
     global _numba_loop
     if _numba_loop is None:
-        import types as pytypes
+        import sys
 
-        from numba import njit
-
-        from . import _intrinsics
-        from .realtime import compiled_pace
+        from . import _intrinsics, _rt_intrinsics, realtime
+        from ._compiled import compile_cached
         namespace = dict(globals(), call_set=_intrinsics.call_set, call_der=_intrinsics.call_der,
-                         call_step=_intrinsics.call_step, call_status=_intrinsics.call_status, pace=compiled_pace())
+                         call_step=_intrinsics.call_step, call_status=_intrinsics.call_status,
+                         pace=realtime.compiled_pace())
+        here = (sys.modules[__name__], _intrinsics)
         # the same code objects, with globals in which the callers are intrinsics (helpers first: the loop
         # calls them through the same globals)
         for helper in (_get, _get_finite, _set, _step_ended):
-            namespace[helper.__name__] = njit(cache=True)(pytypes.FunctionType(helper.__code__, namespace,
-                                                                                helper.__name__))
+            namespace[helper.__name__] = compile_cached(helper, namespace, here)
         # nogil: a writer thread drains the log while a paced in-process loop runs (one call for the whole run)
-        _numba_loop = njit(cache=True, nogil=True)(pytypes.FunctionType(_loop.__code__, namespace, "_loop"))
+        _numba_loop = compile_cached(_loop, namespace, (*here, realtime, _rt_intrinsics), nogil=True)
     return _numba_loop
 
 

@@ -224,7 +224,8 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
 def _run_loop(system: System, driver: str, realtime, wiring: Wiring, ring, writer, window, outcome, control, trips,
               warnings, progress, timings) -> tuple[str, str, str, int, dict | None]:
     """Compile, prepare the pacing, step (the writer drains the ring in a thread meanwhile; paced, a feeder
-    thread fills the excitations' window), then the safe stop's ramp of the plant. Returns (status, reason,
+    thread fills the excitations' window and one drains the step record), then the safe stop's ramp of the
+    plant. Returns (status, reason,
     stopped_by, points completed, the ramp's record)."""
     step = drivers.DRIVERS[driver]
     if driver == "numba":
@@ -236,7 +237,8 @@ def _run_loop(system: System, driver: str, realtime, wiring: Wiring, ring, write
                        pacing.step_times if pacing else None)
     # the threads start before the pacing pins this thread and raises its priority: they keep neither
     with writer.in_thread() if writer else contextlib.nullcontext(), \
-            window.in_thread() if pacing else contextlib.nullcontext():
+            window.in_thread() if pacing else contextlib.nullcontext(), \
+            pacing.record.in_thread(outcome) if pacing else contextlib.nullcontext():
         if pacing:
             step(0, 0, system.n_points, 0.0, system.tau, *args)  # no step: loads the compiled loop before the clock
             rt.warm_calls(args.functions, args.components, args.ops, args.log_vars)

@@ -19,12 +19,12 @@ import gc
 import os
 import resource
 import time
-import types as pytypes
 
 import numpy as np
 
 from . import stop
 from .fmu import STEP_FUNCTIONS
+from .step_record import StepRecord
 from .stop import LOST_LATENESS, LOST_MISSES, STOP
 
 # control block slots of the pacing (slot 0 is the stop flag, stop.STOP)
@@ -37,15 +37,17 @@ EDGES_US = [0, 5, 10, 20, 50, 100, 150, 200, 250, 500, 1000, 1e12]
 
 
 def _pace(k, control, step_times):
-    """After the work of communication point k: record its compute time and lateness, apply the stop rule,
-    wait for its deadline. Written once: run as Python with ctypes callers or compiled (``compiled_pace``)."""
+    """After the work of communication point k: record its compute time and lateness (row k % R of the ring
+    ``step_times``, ``step_record.py``), apply the stop rule, wait for its deadline. Written once: run as
+    Python with ctypes callers or compiled (``compiled_pace``)."""
     timespec = control.ctypes.data + 8 * TIMESPEC
     call_gettime(control[GETTIME], CLOCK_MONOTONIC, timespec)
     now = control[TIMESPEC] * 1_000_000_000 + control[TIMESPEC + 1]
     deadline = control[START_NS] + (k + 1) * control[TAU_PS] // 1000
-    step_times[k, 0] = now - control[WOKE_NS]
+    row = k % step_times.shape[0]
+    step_times[row, 0] = now - control[WOKE_NS]
     if now > deadline:
-        step_times[k, 1] = now - deadline
+        step_times[row, 1] = now - deadline
         control[CONSECUTIVE] += 1
         control[LAST_LATE_NS] = now - deadline
         if control[STOP] == 0 and control[CONSECUTIVE] >= control[MAX_MISSES]:
@@ -54,7 +56,7 @@ def _pace(k, control, step_times):
             control[STOP] = LOST_LATENESS
         control[WOKE_NS] = now
         return
-    step_times[k, 1] = 0
+    step_times[row, 1] = 0
     control[CONSECUTIVE] = 0
     wake = deadline - control[SPIN_NS]
     if wake > now:
@@ -87,11 +89,12 @@ _compiled = None
 def compiled_pace():
     global _compiled
     if _compiled is None:
-        from numba import njit
+        import sys
 
         from . import _rt_intrinsics
+        from ._compiled import compile_cached
         namespace = dict(globals(), call_gettime=_rt_intrinsics.call_gettime, call_sleep=_rt_intrinsics.call_sleep)
-        _compiled = njit(cache=True)(pytypes.FunctionType(_pace.__code__, namespace, "_pace"))
+        _compiled = compile_cached(_pace, namespace, (sys.modules[__name__], _rt_intrinsics))
     return _compiled
 
 
@@ -104,7 +107,8 @@ class Pacing:
     def __init__(self, options: dict, tau: float, n_points: int, control: np.ndarray):
         self.options = {**DEFAULTS, **{k: v for k, v in options.items() if v is not None}}
         self.tau, self.control = tau, control
-        self.step_times = np.ones((n_points, 2), dtype=np.int64)  # written, so its pages are faulted in now
+        self.record = StepRecord(n_points, tau)  # a ring drained to a file: bounded whatever the run's length
+        self.step_times = self.record.ring
         self.granted: list[str] = []
         self.counts: dict[str, int] = {}  # of the paced section, from getrusage
         self._restore = self._usage = None
@@ -185,9 +189,11 @@ class Pacing:
                 gc.enable()
 
     def summary(self, done: int) -> dict:
-        compute, late = self.step_times[:done, 0] / 1e3, self.step_times[:done, 1] / 1e3
-        first_second = min(done, int(round(1.0 / self.tau)))
-        return {"steps": done, "missed": int(np.count_nonzero(late)),
+        steps = self.record.steps(done)
+        compute, late = steps[:, 0] / 1e3, steps[:, 1] / 1e3
+        first_second = min(len(steps), int(round(1.0 / self.tau)))
+        lost = {"steps_not_recorded": self.record.not_recorded} if self.record.not_recorded else {}
+        return {"steps": done, **lost, "missed": int(np.count_nonzero(late)),
                 "missed_first_second": int(np.count_nonzero(late[:first_second])),
                 "longest_miss_run": longest_run(late > 0),
                 "max_consecutive_allowed": self.options["max_misses"],

@@ -234,3 +234,73 @@ def test_the_report_lists_the_causes_the_trace_found():
     assert "- missed deadlines by cause (`--trace`), child: 4 vCPU not running, 1 page fault" in lines
     assert not report.realtime_jitter({"stop_time": None, "modes": {"child": {**mode, "missed_by_cause": {}}},
                                        "runs": [{"completed": True}]})[-1].startswith("- missed")
+
+
+def test_the_step_record_is_a_ring_drained_to_a_file():
+    """The pacing's per-step record: a ring of R rows (16 s of steps, no more than the run), drained at irregular
+    points while steps are written row k % R; the file holds every step in order. A drain that comes later than
+    R steps counts the overwritten ones as not recorded and keeps the rest."""
+    from orchestrator.step_record import StepRecord
+    assert len(StepRecord(10**9, 1 / 4096).ring) == 65536 and len(StepRecord(1000, 1 / 4096).ring) == 1024
+    record = StepRecord(1000, 1 / 4096)
+    rows = len(record.ring)
+    written = np.random.default_rng(1).integers(0, 10**6, size=(20_000, 2))
+    drains = {int(k) for k in np.random.default_rng(2).integers(1, 20_000, size=50) if True}
+    for k in range(len(written)):
+        record.ring[k % rows] = written[k]
+        if k + 1 in drains and (k + 1) % 7:  # drain between some steps, never more than R behind
+            record.drain(k + 1)
+        if k % (rows // 2) == 0:
+            record.drain(k + 1)
+    np.testing.assert_array_equal(record.steps(len(written)), written)
+    assert record.not_recorded == 0
+    stalled = StepRecord(1000, 1 / 4096)
+    for k in range(3 * rows):
+        stalled.ring[k % rows] = written[k]
+    kept = stalled.steps(3 * rows)
+    assert stalled.not_recorded == 2 * rows
+    np.testing.assert_array_equal(kept, written[2 * rows:3 * rows])
+
+
+def test_a_long_paced_run_records_every_step_through_a_small_ring(tmp_path, monkeypatch):
+    """A paced run of 3 s with a step record of 1024 rows (0.25 s): the drain thread keeps up; the statistics
+    count every step, and the steps recorded are as many as the run's."""
+    from orchestrator import master, step_record
+    from orchestrator.runner import load_scenario
+    monkeypatch.setattr(step_record, "RING_SECONDS", 0.25)
+    seen = {}
+    summary = realtime.Pacing.summary
+
+    def kept(self, done):
+        seen["rows"], seen["ring"] = len(self.record.steps(done)), len(self.step_times)
+        return summary(self, done)
+    monkeypatch.setattr(realtime.Pacing, "summary", kept)
+    scenario = load_scenario(REPO / "scenarios" / "default.yaml", ["stop_time=3"])
+    result = master.run(scenario.system, realtime=dict(realtime.DEFAULTS, max_misses=10**9, max_lateness=1e3),
+                        wiring=scenario.wiring)
+    assert result.status == "complete", result.reason
+    rt = result.timings["realtime"]
+    assert seen == {"rows": 3 * 4096 + 1, "ring": 1024}
+    assert rt["steps"] == 3 * 4096 + 1 and "steps_not_recorded" not in rt
+    assert sum(rt["compute_histogram"]) == sum(rt["lateness_histogram"]) == rt["steps"]
+
+
+def test_a_compiled_function_is_cached_under_the_digest_of_every_file_it_depends_on(tmp_path, monkeypatch):
+    """numba keys its cache on a function's own file: the loop's cached machine code inlines the pacing of
+    another file, so its cache name carries a digest of every file it depends on (here: a changed dependency
+    gives another name, and the compiled function runs)."""
+    import types
+    from orchestrator._compiled import compile_cached
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cache"))
+    dependency = tmp_path / "dependency.py"
+    module = types.SimpleNamespace(__file__=str(dependency))
+
+    def twice(x):
+        return 2 * x
+    names = []
+    for text in ("a = 1\n", "a = 2\n"):
+        dependency.write_text(text)
+        compiled = compile_cached(twice, {}, (module,))
+        assert compiled(21) == 42
+        names.append(compiled.py_func.__qualname__)
+    assert names[0] != names[1] and all(n.startswith("twice_") for n in names)
