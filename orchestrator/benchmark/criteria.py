@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import chunked
 from ..tables import markdown_table
 
 MAX_LAG = 50
@@ -28,20 +29,29 @@ def matlab_round(value: float, decimals: int) -> float:
 
 def correlation_by_lag(x_exp: np.ndarray, x_d: np.ndarray, lags: int = MAX_LAG) -> np.ndarray:
     """rho_j = corr(x_exp[j:], x_d[:N-j]) for j = 0 .. lags-1, as np.corrcoef computes it, from running sums
-    (one dot product per lag instead of a covariance matrix)."""
-    x = np.asarray(x_exp, float) - np.mean(x_exp)  # centred once: the running sums then lose no digits
-    y = np.asarray(x_d, float) - np.mean(x_d)
-    n = len(y)
-    sx, sxx = np.concatenate([[0.0], np.cumsum(x)]), np.concatenate([[0.0], np.cumsum(x * x)])
-    sy, syy = np.concatenate([[0.0], np.cumsum(y)]), np.concatenate([[0.0], np.cumsum(y * y)])
-    rho = np.empty(lags)
-    for j in range(lags):
-        m = n - j
-        a, aa = sx[n] - sx[j], sxx[n] - sxx[j]
-        b, bb = sy[m], syy[m]
-        cov = np.dot(x[j:], y[:m]) - a * b / m
-        rho[j] = cov / np.sqrt((aa - a * a / m) * (bb - b * b / m))
-    return rho
+    (one dot product per lag instead of a covariance matrix), in chunks of the run (orchestrator/chunked.py)."""
+    n = len(x_d)
+    if n <= lags:
+        raise ValueError(f"{n} points are too few for the lag search over {lags} lags")
+    x_mean, y_mean = chunked.mean(chunked.column(x_exp), n), chunked.mean(chunked.column(x_d), n)
+
+    def x(lo, hi):  # centred once: the running sums then lose no digits
+        return chunked.column(x_exp)(lo, hi) - x_mean
+
+    def y(lo, hi):
+        return chunked.column(x_d)(lo, hi) - y_mean
+
+    def squares(signal):
+        return lambda lo, hi: np.square(signal(lo, hi))
+    j = np.arange(lags)
+    ends_x, ends_y = np.append(j, n), n - j  # x's sums run from j to n, y's from 0 to n - j
+    sx, sxx = chunked.running_sums(x, n, ends_x), chunked.running_sums(squares(x), n, ends_x)
+    sy, syy = chunked.running_sums(y, n, ends_y), chunked.running_sums(squares(y), n, ends_y)
+    dots = chunked.lagged_dots(x, y, n, lags)
+    m = n - j
+    a, aa = sx[-1] - sx[:-1], sxx[-1] - sxx[:-1]
+    cov = dots - a * sy / m
+    return cov / np.sqrt((aa - a * a / m) * (syy - sy * sy / m))
 
 
 def tracking_lag(x_exp: np.ndarray, x_d: np.ndarray) -> int:
@@ -49,28 +59,30 @@ def tracking_lag(x_exp: np.ndarray, x_d: np.ndarray) -> int:
     return int(np.argmax(correlation_by_lag(x_exp, x_d)))  # the first maximum, as MATLAB's max returns
 
 
-def _std_ratio(a, b):
-    return np.std(a, ddof=1) / np.std(b, ddof=1)
+def _std_ratio(a, b, n):
+    """std(a - b) / std(b), ddof 1, of the signals a and b (b: the normalising one)."""
+    return chunked.std(chunked.difference(a, b), n) / chunked.std(chunked.column(b), n)
 
 
-def _peak_ratio(a, b):
-    return np.max(np.abs(a)) / np.max(np.abs(b))
+def _peak_ratio(a, b, n):
+    return chunked.peak(chunked.difference(a, b), n) / chunked.peak(chunked.column(b), n)
 
 
 def unrounded(x_exp, designated, reference, tau: float) -> dict[str, float]:
     """J1 (ms) .. J9 (%) for the experimental interface displacement x_exp.
 
     designated: the numerical substructure's floor displacements (xd1, xd2, xd3);
-    reference: the reference structure's (r1, r2, r3)."""
-    xd1, xd2, xd3 = (np.asarray(x, float) for x in designated)
-    r1, r2, r3 = (np.asarray(x, float) for x in reference)
-    x_exp = np.asarray(x_exp, float)
+    reference: the reference structure's (r1, r2, r3). Each is read in chunks (orchestrator/chunked.py): the
+    values are those of the whole-array numpy expressions (J2-J9 bit for bit; J1's dot products to the last
+    ulps), and no temporary grows with the run."""
+    (xd1, xd2, xd3), (r1, r2, r3) = designated, reference
+    n = len(x_exp)
     values = [
         1000.0 * tracking_lag(x_exp, xd1) * tau,
-        100 * _std_ratio(x_exp - xd1, xd1), 100 * _peak_ratio(x_exp - xd1, xd1),
-        100 * _std_ratio(x_exp - r1, r1), 100 * _peak_ratio(x_exp - r1, r1),
-        100 * _std_ratio(xd2 - r2, r2), 100 * _std_ratio(xd3 - r3, r3),
-        100 * _peak_ratio(xd2 - r2, r2), 100 * _peak_ratio(xd3 - r3, r3),
+        100 * _std_ratio(x_exp, xd1, n), 100 * _peak_ratio(x_exp, xd1, n),
+        100 * _std_ratio(x_exp, r1, n), 100 * _peak_ratio(x_exp, r1, n),
+        100 * _std_ratio(xd2, r2, n), 100 * _std_ratio(xd3, r3, n),
+        100 * _peak_ratio(xd2, r2, n), 100 * _peak_ratio(xd3, r3, n),
     ]
     return {name: float(v) for name, v in zip(NAMES, values)}
 
