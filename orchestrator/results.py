@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import chunked
 from .plots import plot_run
 from .report import write as write_report
 from .validity import verdict
@@ -89,39 +90,80 @@ def discard(folder: Path, created: bool) -> None:
 
 TIMESERIES_FILES = {"parquet": "timeseries.parquet", "csv": "timeseries.csv", "mat": "timeseries.mat"}
 MATLAB_NAME_LENGTH = 63  # MATLAB's namelengthmax
+CHUNK_BYTES = 16 << 20  # the rows the writers hold at a time (a Parquet row group), at least CHUNK_MIN_ROWS
+CHUNK_MIN_ROWS = 1 << 12
 
 
-def write_timeseries(folder: Path, columns: dict[str, np.ndarray], fmt: str, precision: str = "float64") -> str:
-    """The time histories as Parquet, CSV with every digit, or a MATLAB .mat file, the signals in float64 or
-    float32 (time stays float64: float32 would blur tau at 90 s); written to a .part file and renamed, so a
-    file that exists is whole. Returns the file name."""
+class StoredRows:
+    """The rows of the time history: every ``every``-th row of the columns (views of the memory-mapped log),
+    the signals in float64 or float32 (time stays float64: float32 would blur tau at 90 s), Integer and Boolean
+    signals in their type; read in chunks of about CHUNK_BYTES, so that no copy grows with the run."""
+
+    def __init__(self, columns: dict[str, np.ndarray], every: int = 1, precision: str = "float64"):
+        self.columns, self.every = columns, every
+        self.dtypes = {k: np.dtype("float64" if k == "time" else precision if v.dtype.kind == "f" else v.dtype)
+                       for k, v in columns.items()}
+        self.n = (len(next(iter(columns.values()))) + every - 1) // every if columns else 0
+        self.chunk_rows = max(CHUNK_MIN_ROWS, CHUNK_BYTES // (8 * max(len(columns), 1)))
+
+    def rows(self, lo: int, hi: int) -> dict[str, np.ndarray]:
+        return {k: np.array(v[lo * self.every:hi * self.every:self.every], dtype=self.dtypes[k])
+                for k, v in self.columns.items()}
+
+    def chunks(self):
+        """Each chunk's rows; one empty chunk for no rows (the writers write the columns all the same)."""
+        for lo, hi in chunked.spans(self.n, self.chunk_rows) if self.n else [(0, 0)]:
+            yield self.rows(lo, hi)
+
+    def column(self, name: str) -> np.ndarray:
+        return np.array(self.columns[name][::self.every], dtype=self.dtypes[name])
+
+
+def write_timeseries(folder: Path, columns: dict[str, np.ndarray], fmt: str, precision: str = "float64",
+                     every: int = 1) -> str:
+    """The time histories (every ``every``-th row of ``columns``) as Parquet, CSV with every digit, or a MATLAB
+    .mat file (StoredRows); written to a .part file and renamed, so a file that exists is whole. Returns the
+    file name."""
     name = TIMESERIES_FILES[fmt]
     tmp = folder / (name + ".part")
-    arrays = {k: np.ascontiguousarray(v, dtype="float64" if k == "time" else precision if v.dtype.kind == "f" else None)
-              for k, v in columns.items()}  # Integer and Boolean signals keep their type
-    {"parquet": _write_parquet, "csv": _write_csv, "mat": _write_mat}[fmt](tmp, arrays)
+    {"parquet": _write_parquet, "csv": _write_csv, "mat": _write_mat}[fmt](tmp, StoredRows(columns, every, precision))
     os.replace(tmp, folder / name)
     return name
 
 
-def _write_parquet(path: Path, arrays: dict[str, np.ndarray]) -> None:
-    """zstd over byte-stream-split floats (the bytes of each significance together compress well); no
-    dictionary encoding: floats rarely repeat and encoding them costs 10x the write."""
+def _arrow_table(arrays: dict[str, np.ndarray]):
     import pyarrow as pa
-    import pyarrow.parquet as pq
     # from_buffers: pa.array(ndarray) would import pandas, a third of a second for nothing; Arrow's Booleans are bits
-    table = pa.Table.from_arrays([pa.Array.from_buffers(pa.bool_(), len(a), [None, pa.py_buffer(np.packbits(
+    return pa.Table.from_arrays([pa.Array.from_buffers(pa.bool_(), len(a), [None, pa.py_buffer(np.packbits(
         a, bitorder="little"))]) if a.dtype == np.bool_ else pa.Array.from_buffers(pa.from_numpy_dtype(a.dtype), len(a),
         [None, pa.py_buffer(a)]) for a in arrays.values()], names=list(arrays))
-    pq.write_table(table, path, compression="zstd", use_dictionary=False,
-                   use_byte_stream_split=[k for k, a in arrays.items() if a.dtype.kind == "f"])
 
 
-def _write_csv(path: Path, arrays: dict[str, np.ndarray]) -> None:
-    digits = ["%d" if a.dtype.kind in "biu" else "%.9g" if a.dtype == np.float32 else "%.17g"  # enough to round-trip
-              for a in arrays.values()]
-    np.savetxt(path, np.column_stack(list(arrays.values())) if arrays else np.empty((0, 0)), delimiter=",",
-               fmt=digits or "%.17g", header=",".join(arrays), comments="")
+def _write_parquet(path: Path, stored: StoredRows) -> None:
+    """One row group per chunk; zstd over byte-stream-split floats (the bytes of each significance together
+    compress well); no dictionary encoding: floats rarely repeat and encoding them costs 10x the write."""
+    import pyarrow.parquet as pq
+    writer = None
+    try:
+        for arrays in stored.chunks():
+            table = _arrow_table(arrays)
+            if writer is None:
+                writer = pq.ParquetWriter(path, table.schema, compression="zstd", use_dictionary=False,
+                                          use_byte_stream_split=[k for k, t in stored.dtypes.items() if t.kind == "f"])
+            writer.write_table(table)
+    finally:
+        if writer is not None:
+            writer.close()
+
+
+def _write_csv(path: Path, stored: StoredRows) -> None:
+    digits = ["%d" if t.kind in "biu" else "%.9g" if t == np.float32 else "%.17g"  # enough to round-trip
+              for t in stored.dtypes.values()]
+    with open(path, "w") as f:
+        f.write(",".join(stored.columns) + "\n")
+        for arrays in stored.chunks():
+            np.savetxt(f, np.column_stack(list(arrays.values())) if arrays else np.empty((0, 0)), delimiter=",",
+                       fmt=digits or "%.17g")
 
 
 def matlab_names(signals) -> dict[str, str]:
@@ -138,20 +180,23 @@ def matlab_names(signals) -> dict[str, str]:
     return out
 
 
-def _write_mat(path: Path, arrays: dict[str, np.ndarray]) -> None:
-    """One column vector per signal and ``signal_names``, an N x 2 cell {MATLAB name, signal name}."""
+def _write_mat(path: Path, stored: StoredRows) -> None:
+    """One column vector per signal and ``signal_names``, an N x 2 cell {MATLAB name, signal name}. A MAT v5
+    variable is one compressed block: the signals are written one at a time (savemat appends to an open
+    file), so the writer holds one signal's stored history (and scipy its uncompressed bytes), not all."""
     from scipy.io import savemat
-    names = matlab_names(arrays)
+    names = matlab_names(stored.columns)
     table = np.array([[m, s] for s, m in names.items()], dtype=object).reshape(-1, 2)
     with open(path, "wb") as f:
-        savemat(f, {**{names[k]: v for k, v in arrays.items()}, "signal_names": table}, do_compression=True,
-                oned_as="column")
+        for signal, matlab in names.items():
+            savemat(f, {matlab: stored.column(signal)}, do_compression=True, oned_as="column")
+        savemat(f, {"signal_names": table}, do_compression=True, oned_as="column")
 
 
 def write(folder: Path, scenario, result, criteria: dict | None, fmus_info: dict) -> dict:
     every = scenario.output["every"]
-    columns = {"time": result.time[::every], **{k: v[::every] for k, v in result.signals.items()}}
-    name = write_timeseries(folder, columns, scenario.output["format"], scenario.output.get("precision", "float64"))
+    name = write_timeseries(folder, {"time": result.time, **result.signals}, scenario.output["format"],
+                            scenario.output.get("precision", "float64"), every)
     if criteria is not None:
         _write_json(folder / "criteria.json", criteria)
     safe_stop = _write_safe_stop(folder, result.safe_stop)
@@ -188,5 +233,5 @@ def _write_safe_stop(folder: Path, record: dict | None) -> dict | None:
     """The plant's ramp after a stop (safe_stop.py): its steps in safe_stop.csv, the rest for run.json."""
     if not record or "signals" not in record:
         return record
-    _write_csv(folder / "safe_stop.csv", {k: np.asarray(v, dtype=np.float64) for k, v in record["signals"].items()})
+    _write_csv(folder / "safe_stop.csv", StoredRows({k: np.asarray(v, dtype=np.float64) for k, v in record["signals"].items()}))
     return dict({k: v for k, v in record.items() if k != "signals"}, file="safe_stop.csv")

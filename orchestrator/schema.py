@@ -121,7 +121,19 @@ SECTIONS = {
             k: OneOf(alternatives=(SIGNAL, Null()), description=f"the {k} displacement (null: none)")
             for k in ("estimated", "measured", "true")}),
         "tracking": Mapping(description="label: [response signal, desired signal]; peak tracking errors",
-                            values=ListOf(item=SIGNAL, exact=2), key_meaning="label")}),
+                            values=ListOf(item=SIGNAL, exact=2), key_meaning="label"),
+        "validity": Mapping(description="what the validity verdict checks besides the tracking pairs (the benchmark "
+                            "block writes its own)", fields={
+            "tracking": Mapping(description="label: a pair that must track (its peak error under the desired "
+                                "signal's peak, or under floor)", key_meaning="label", values=Mapping(
+                                    required=("response", "desired"), fields={
+                                        "response": SIGNAL, "desired": SIGNAL,
+                                        "floor": Number(description="an error below it passes (e.g. sensor noise)",
+                                                        minimum=0, default=0.0)})),
+            "saturations": ListOf(description="a warn interlock on signal at limit or above counts saturated points; "
+                                  "they must stay under 1 % of the run", item=Mapping(
+                                      required=("signal", "limit"), fields={
+                                          "signal": SIGNAL, "limit": Number(description="the saturation's limit")}))})}),
     "interlocks": ListOf(description="limits watched at every communication point", item=INTERLOCK),
     "safe_stop": Mapping(description="after a stop of any cause (but a failure of the command's own FMU), that FMU "
                          "keeps stepping alone while its command is ramped or held, then the run terminates; the "

@@ -245,6 +245,8 @@ def log_and_evaluation(ctx: Context) -> tuple[list[str], list[str], dict]:
         evaluation["experimental"] = {k: ctx.rename(v) for k, v in (evaluation["experimental"] or {}).items()}
     if evaluation.get("tracking"):
         evaluation["tracking"] = {k: [ctx.rename(x) for x in v] for k, v in evaluation["tracking"].items()}
+    if evaluation.get("validity"):
+        evaluation["validity"] = _validity(ctx, evaluation["validity"])
     signals = [ctx.rename(x) for x in log.get("signals", [])]
     optional = [ctx.rename(x) for x in log.get("optional", [])]  # where the FMU has them
     optional += [part for refs in monitor(ctx).values() for ref in refs for part in ref.split(" - ")]
@@ -254,7 +256,16 @@ def log_and_evaluation(ctx: Context) -> tuple[list[str], list[str], dict]:
             ctx.problem("evaluation", "criteria need three 'designated' and three 'reference' floor displacements")
         signals += [s for s in evaluation["designated"] + evaluation["reference"] if s not in signals]
     signals += [s for pair in (evaluation.get("tracking") or {}).values() for s in pair if s not in signals]
+    optional += [pair[k] for pair in (evaluation.get("validity") or {}).get("tracking", {}).values()
+                 for k in ("response", "desired")]  # the verdict skips a pair the FMUs lack
     return signals, optional, evaluation
+
+
+def _validity(ctx: Context, validity: dict) -> dict:
+    """evaluation.validity in the FMUs' own names."""
+    return {"tracking": {label: dict(pair, response=ctx.rename(pair["response"]), desired=ctx.rename(pair["desired"]))
+                         for label, pair in (validity.get("tracking") or {}).items()},
+            "saturations": [dict(s, signal=ctx.rename(s["signal"])) for s in validity.get("saturations") or []]}
 
 
 def interlocks(ctx: Context) -> list[tuple[Interlock, bool]]:

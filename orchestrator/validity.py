@@ -7,16 +7,19 @@ bounded runs to the end. The default rule, judged from what the run produced:
 - every logged signal is finite;
 - every tracking pair (response, desired) tracks: peak |response - desired| < peak |desired| (or below the
   pair's floor, e.g. the sensor noise, where one is given). The pairs are the scenario's
-  ``evaluation.tracking`` and, for the benchmark's criteria, the pair the benchmark defines;
-- a saturation the run goes through (the benchmark's actuator force clip, counted by its warn interlock) was
-  reached at fewer than 1 % of the communication points. Other warn interlocks are alarms, not rules.
+  ``evaluation.tracking`` and ``evaluation.validity.tracking`` (which gives a floor);
+- a saturation the run goes through (``evaluation.validity.saturations``: a warn interlock on that signal at
+  that limit or above counts the saturated points, e.g. the benchmark's actuator force clip) was reached at
+  fewer than 1 % of the communication points. Other warn interlocks are alarms, not rules.
 
-What is the benchmark's (its tracking pair, its clip) is in orchestrator/benchmark/validity.py.
+The benchmark's expansion writes its pair and its clip into ``evaluation.validity``
+(orchestrator/benchmark/validity.py). The signals are read in chunks (orchestrator/chunked.py): no temporary
+grows with the run.
 """
 
 from __future__ import annotations
 
-import numpy as np
+from . import chunked
 
 WARN_SHARE = 0.01
 RULE = ("valid = the run completed, no abort interlock tripped, every logged signal finite, in every tracking pair "
@@ -25,20 +28,19 @@ RULE = ("valid = the run completed, no abort interlock tripped, every logged sig
 
 
 def tracking_pairs(evaluation: dict) -> dict[str, tuple]:
-    """label -> (response, desired, floor): the scenario's own pairs and, with the J criteria, the benchmark's."""
+    """label -> (response, desired, floor): the scenario's tracking pairs and those of evaluation.validity."""
     pairs = {label: (*pair, 0.0) for label, pair in (evaluation.get("tracking") or {}).items()}
-    if evaluation.get("criteria"):
-        from .benchmark.validity import tracking_pairs as benchmark_pairs
-        pairs.update(benchmark_pairs(evaluation))
+    for label, pair in ((evaluation.get("validity") or {}).get("tracking") or {}).items():
+        pairs[label] = (pair["response"], pair["desired"], float(pair.get("floor", 0.0)))
     return pairs
 
 
 def saturations(evaluation: dict, interlocks: list[dict]) -> list[dict]:
-    """The warn interlocks that count a saturation: with the J criteria, the benchmark's force clip."""
-    if not evaluation.get("criteria"):
-        return []
-    from .benchmark.validity import clip_counters
-    return clip_counters(interlocks)
+    """The warn interlocks that count a saturation of evaluation.validity.saturations (at its limit or above:
+    a lower one is a user's alarm)."""
+    counted = (evaluation.get("validity") or {}).get("saturations") or []
+    return [il for il in interlocks if il["action"] == "warn"
+            and any(il["signal"] == s["signal"] and il["limit"] >= s["limit"] for s in counted)]
 
 
 def _check(name: str, ok: bool, detail: str) -> dict:
@@ -62,8 +64,9 @@ def _tracking_checks(signals: dict, pairs: dict[str, tuple]) -> list[dict]:
     for label, (response, desired, floor) in pairs.items():
         if response not in signals or desired not in signals or not len(signals[desired]):
             continue  # an optional signal the FMUs do not have
-        peak_error = float(np.max(np.abs(np.asarray(signals[response]) - signals[desired])))
-        peak_desired = float(np.max(np.abs(signals[desired])))
+        n = len(signals[desired])
+        peak_error = chunked.peak(chunked.difference(signals[response], signals[desired]), n)
+        peak_desired = chunked.peak(chunked.column(signals[desired]), n)
         checks.append(_check(f"tracking {label}", peak_error < max(peak_desired, floor),
                              f"peak |{response} - {desired}| = {peak_error:.4g} against peak |{desired}| = "
                              f"{peak_desired:.4g}" + (f" (floor {floor:g})" if floor else "")))
@@ -74,7 +77,7 @@ def verdict(result, evaluation: dict) -> dict:
     """{valid, rule, failed: [one line per failed check], checks: [{check, ok, detail}]}."""
     checks = [_check("completed", result.status == "complete", result.reason or "the run reached its stop time")]
     checks += _interlock_checks(result.interlocks, saturations(evaluation, result.interlocks), result.completed_points)
-    bad = [name for name, values in result.signals.items() if not np.all(np.isfinite(values))]
+    bad = [name for name, values in result.signals.items() if not chunked.all_finite(values)]
     checks.append(_check("finite signals", not bad, "all finite" if not bad else "non-finite: " + ", ".join(bad)))
     checks += _tracking_checks(result.signals, tracking_pairs(evaluation))
     failed = [f"{c['check']}: {c['detail']}" for c in checks if not c["ok"]]

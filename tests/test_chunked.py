@@ -86,3 +86,32 @@ def test_criteria_over_a_memory_mapped_log_of_several_chunks_equal_the_whole_arr
 def test_the_lag_search_refuses_a_record_shorter_than_its_lags():
     with pytest.raises(ValueError, match="too few for the lag search"):
         correlation_by_lag(np.ones(MAX_LAG), np.ones(MAX_LAG))
+
+
+def test_criteria_verdict_and_time_history_allocate_less_than_one_column_of_the_run(tmp_path, monkeypatch):
+    """tracemalloc sees every numpy allocation: over a memory-mapped log of 2^21 rows, J1-J9, the validity
+    verdict and the Parquet writer together never hold half a column (a whole-array temporary is one)."""
+    import tracemalloc
+
+    from orchestrator import results
+    from orchestrator.master import RunResult
+    from orchestrator.validity import verdict
+    monkeypatch.setattr(results, "CHUNK_BYTES", 1 << 20)
+    n = (1 << 21) + 123
+    t = np.arange(n) * TAU
+    np.column_stack([np.sin(t + 0.001), np.sin(t), np.sin(2 * t), np.sin(3 * t)]).tofile(tmp_path / "log.f64")
+    log = np.memmap(tmp_path / "log.f64", dtype=np.float64, mode="r", shape=(n, 4))
+    signals = {name: log[:, j] for j, name in enumerate(["plant.x_m", "ns.x[1]", "ns.x[2]", "ns.x[3]"])}
+    run = RunResult(time=t, signals=signals, completed_points=n, status="complete", reason="", interlocks=[])
+    del t
+    tracemalloc.start()
+    try:
+        J = unrounded(signals["plant.x_m"], [signals["ns.x[1]"], signals["ns.x[2]"], signals["ns.x[3]"]],
+                      [signals["ns.x[2]"], signals["ns.x[3]"], signals["ns.x[1]"]], TAU)
+        valid = verdict(run, {"tracking": {"x": ["plant.x_m", "ns.x[1]"]}})["valid"]
+        results.write_timeseries(tmp_path, {"time": run.time, **signals}, "parquet")
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert valid and J["J3"] > 0
+    assert peak < 8 * n / 2

@@ -145,3 +145,32 @@ def test_the_size_of_a_90_s_chirp_run_in_float64_and_float32(tmp_path):
     pq.write_table(table, tmp_path / "previous.parquet", compression="zstd", use_dictionary=False)
     assert (tmp_path / "previous.parquet").stat().st_size / 1e6 == pytest.approx(55.3, rel=0.05)
     assert sizes["float64"] == pytest.approx(46.3, rel=0.05) and sizes["float32"] == pytest.approx(20.7, rel=0.05)
+
+
+@pytest.mark.parametrize("fmt", ["parquet", "csv", "mat"])
+def test_the_writers_in_chunks_store_every_nth_row_of_a_memory_mapped_log(tmp_path, fmt, monkeypatch):
+    """Chunks of 7 rows (an odd size, and a last chunk cut short) over strided views of a log file: what is
+    read back is numpy's slice [::every] of each column, in its stored type."""
+    from orchestrator import results
+    monkeypatch.setattr(results, "CHUNK_BYTES", 1)
+    monkeypatch.setattr(results, "CHUNK_MIN_ROWS", 7)
+    n, every = 1003, 3
+    rng = np.random.default_rng(2)
+    np.column_stack([rng.standard_normal(n), rng.integers(-5, 5, n)]).tofile(tmp_path / "log.f64")
+    log = np.memmap(tmp_path / "log.f64", dtype=np.float64, mode="r", shape=(n, 2))
+    columns = {"time": np.arange(n) * 0.25, "x": log[:, 0], "count": log[:, 1].astype(np.int32)}
+    name = write_timeseries(tmp_path, columns, fmt, "float32", every)
+    expected = {"time": columns["time"][::every], "x": np.float32(log[::every, 0]), "count": columns["count"][::every]}
+    if fmt == "parquet":
+        assert pq.ParquetFile(tmp_path / name).metadata.num_row_groups == -(-len(expected["x"]) // 7)
+        table = pq.read_table(tmp_path / name)
+        stored = {k: table[k].to_numpy() for k in table.column_names}
+    elif fmt == "csv":
+        data = np.loadtxt(tmp_path / name, delimiter=",", skiprows=1)
+        stored = {"time": data[:, 0], "x": np.float32(data[:, 1]), "count": data[:, 2]}
+    else:
+        mat = loadmat(tmp_path / name)
+        stored = {k: mat[k].ravel() for k in columns}
+    for k, values in expected.items():
+        np.testing.assert_array_equal(stored[k], values, err_msg=k)
+    assert {k: v.dtype for k, v in stored.items()} == {k: v.dtype for k, v in expected.items()} or fmt == "csv"

@@ -12,12 +12,14 @@ import pytest
 
 from conftest import REPO, TAU
 from orchestrator.compare import compare, invalid_runs
+from orchestrator.benchmark import validity as benchmark_validity
 from orchestrator.master import RunResult
 from orchestrator.validity import verdict
 
 BENCHMARK = {"criteria": True, "designated": ["ns.x[1]", "ns.x[2]", "ns.x[3]"],
              "reference": ["ref.x[1]", "ref.x[2]", "ref.x[3]"],
-             "experimental": {"estimated": "c.x_hat", "measured": "plant.x_m", "true": "plant.x"}}
+             "experimental": {"estimated": "c.x_hat", "measured": "plant.x_m", "true": "plant.x"},
+             "validity": benchmark_validity.section("plant.x_m", "ns.x[1]")}
 
 
 def result(signals, interlocks=(), status="complete", points=1000):

@@ -36,6 +36,7 @@ from fmus.model import TAU
 from .building_cases import BUILDING_CASES
 
 from .perturbation import draw
+from . import validity
 
 PACKAGE_DATA = Path(__file__).resolve().parent / "data"  # the benchmark's records and building cases (data/README.md)
 STRUCTURES = {
@@ -143,12 +144,13 @@ def _perturbation_seed(plant) -> int | None:
 
 
 def _evaluation(controller: str) -> dict:
-    """J1-J9 of the three floors against the reference structure, for each experimental displacement."""
-    return {"criteria": True,
-            "designated": ["numerical_substructure.x[1]", "numerical_substructure.x[2]", "numerical_substructure.x[3]"],
-            "reference": ["reference.x[1]", "reference.x[2]", "reference.x[3]"],
+    """J1-J9 of the three floors against the reference structure, for each experimental displacement, and what
+    the validity verdict checks of the benchmark (benchmark/validity.py)."""
+    designated = ["numerical_substructure.x[1]", "numerical_substructure.x[2]", "numerical_substructure.x[3]"]
+    return {"criteria": True, "designated": designated, "reference": ["reference.x[1]", "reference.x[2]", "reference.x[3]"],
             "experimental": {"estimated": None if controller == "pi_p" else "controller.x_hat", "measured": "plant.x_m",
-                             "true": "plant.x"}}
+                             "true": "plant.x"},
+            "validity": validity.section("plant.x_m", designated[0])}
 
 
 def expand(spec: dict, tau: float = TAU, base_dir: Path | None = None) -> dict:  # base_dir: the scenario's folder (tune)
@@ -224,7 +226,7 @@ def expand(spec: dict, tau: float = TAU, base_dir: Path | None = None) -> dict: 
         "connections": connections,
         "log": {"signals": log, "optional": optional, "monitor": MONITOR},
         # the benchmark's behaviour: the plant clips the actuator force and the run goes on; clips are counted
-        "interlocks": [{"signal": "plant.f_a", "limit": 8900.0, "action": "warn", "optional": True}],
+        "interlocks": [{"signal": validity.CLIP_SIGNAL, "limit": validity.FORCE_CLIP, "action": "warn", "optional": True}],
         "evaluation": _evaluation(controller),
         "provenance": {"benchmark": dict(spec), "perturbation": drawn if seed is not None else "nominal",
                        "reference": dict(structure, structure=spec.get("structure", "damaged_with_damper")), **tuning},

@@ -1,4 +1,5 @@
-"""The benchmark's part of the validity verdict (orchestrator/validity.py holds the generic rule):
+"""The benchmark's part of the validity verdict, written by its expansion into the scenario's
+``evaluation.validity`` (orchestrator/validity.py holds the generic rule and reads only that section):
 
 - tracking: the measured interface displacement x_m against the designated first-floor displacement x_d
   (the pair that J2 and J3 normalise), with a floor of ten times the LVDT noise: at the start of a record,
@@ -14,12 +15,7 @@ FORCE_CLIP = 8900.0  # N, the plant's force_limit and the limit of the benchmark
 CLIP_SIGNAL = "plant.f_a"
 
 
-def tracking_pairs(evaluation: dict) -> dict[str, tuple[str, str, float]]:
-    measured = (evaluation.get("experimental") or {}).get("measured")
-    return {"x_m - x_d": (measured, evaluation["designated"][0], TRACKING_FLOOR)} if measured else {}
-
-
-def clip_counters(interlocks: list[dict]) -> list[dict]:
-    """The warn interlocks that count force clips (at the clip or above it: a lower one is a user's alarm)."""
-    return [il for il in interlocks if il["signal"] == CLIP_SIGNAL and il["action"] == "warn"
-            and il["limit"] >= FORCE_CLIP]
+def section(measured: str, designated: str) -> dict:
+    """evaluation.validity of a benchmark scenario."""
+    return {"tracking": {"x_m - x_d": {"response": measured, "desired": designated, "floor": TRACKING_FLOOR}},
+            "saturations": [{"signal": CLIP_SIGNAL, "limit": FORCE_CLIP}]}
