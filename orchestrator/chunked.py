@@ -95,3 +95,16 @@ def lagged_dots(x: Segment, y: Segment, n: int, lags: int, rows: int = CHUNK_ROW
             if top > lo:
                 dots[j] += np.dot(xs[j:j + top - lo], ys[:top - lo])
     return dots
+
+
+def argmax_abs(a: np.ndarray, rows: int = CHUNK_ROWS) -> int:
+    """np.argmax(np.abs(a)): the first peak of |a| (the first NaN, if any, as numpy's)."""
+    best, where = -np.inf, 0
+    for lo, hi in spans(len(a), rows):
+        magnitude = np.abs(np.asarray(a[lo:hi], dtype=np.float64))
+        k = int(np.argmax(magnitude))
+        if np.isnan(magnitude[k]):
+            return lo + k
+        if magnitude[k] > best:
+            best, where = magnitude[k], lo + k
+    return where

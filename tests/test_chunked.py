@@ -115,3 +115,12 @@ def test_criteria_verdict_and_time_history_allocate_less_than_one_column_of_the_
         tracemalloc.stop()
     assert valid and J["J3"] > 0
     assert peak < 8 * n / 2
+
+
+@pytest.mark.parametrize("rows", [1, 8, 13, 1024])
+def test_the_first_peak_is_numpys_argmax(rows):
+    a = signal(4099, 9)
+    a[[100, 3000]] = 5.0  # two equal peaks: the first one
+    assert chunked.argmax_abs(a, rows) == int(np.argmax(np.abs(a))) == 100
+    a[2000] = np.nan
+    assert chunked.argmax_abs(a, rows) == int(np.argmax(np.abs(a))) == 2000

@@ -160,3 +160,26 @@ def test_report_html_renders_in_headless_chromium(van_der_pol_run, tmp_path):
     colours = {tuple(c) for c in np.round(rgb[ink] * 255).astype(int)[::7]}
     assert len(colours) > 100
     assert np.any(np.all(np.abs(rgb - np.array([0xff, 0x7f, 0x0e]) / 255) < 0.08, axis=-1))
+
+
+def test_a_long_run_is_drawn_decimated_and_its_zoom_at_every_point():
+    """Over PLOT_POINTS points, the whole-run panels draw every stride-th point; the zoom keeps the full rate."""
+    from orchestrator.plots import PLOT_POINTS
+    scenario = load_scenario(REPO / "scenarios" / "default.yaml")
+    ev = scenario.evaluation
+    result = fake_run(ev["designated"] + ev["reference"], seconds=40.0)
+    fig = figures_for(result, scenario)["floors.png"]
+    labels = axes_by_ylabel(fig)
+    t, r = result.time, result.signals[ev["reference"][0]]
+    stride = -(-len(t) // PLOT_POINTS)
+    assert stride > 1
+    whole = labels["x₁ (mm)"].lines[0]
+    np.testing.assert_array_equal(whole.get_xdata(), t[::stride])
+    np.testing.assert_allclose(whole.get_ydata(), 1e3 * r[::stride], rtol=1e-15)
+    zoom = next(ax for ax in fig.axes if ax.get_title() == "zoom on the peak"
+                and abs(ax.get_position().y0 - labels["x₁ (mm)"].get_position().y0) < 1e-6)
+    x = zoom.lines[0].get_xdata()
+    inside = (t >= x[0]) & (t <= x[-1])
+    np.testing.assert_array_equal(x, t[inside])  # every point of the window
+    np.testing.assert_allclose(zoom.lines[0].get_ydata(), 1e3 * r[inside], rtol=1e-15)
+    assert x[0] <= t[np.argmax(np.abs(r))] <= x[-1] and x[-1] - x[0] == pytest.approx(1.0, abs=2 * TAU)

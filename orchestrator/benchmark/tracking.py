@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import chunked
 from ..tables import markdown_table
 
 
 def peak_error(response: np.ndarray, desired: np.ndarray) -> float:
-    """max|y - y_d| / max|y_d| in %."""
-    return float(100.0 * np.max(np.abs(response - desired)) / np.max(np.abs(desired)))
+    """max|y - y_d| / max|y_d| in %, read in chunks (no temporary of the run's length)."""
+    n = len(desired)
+    return float(100.0 * chunked.peak(chunked.difference(response, desired), n) / chunked.peak(chunked.column(desired), n))
 
 
 def evaluate(signals: dict[str, np.ndarray], pairs: dict[str, list[str]]) -> dict[str, float]:
