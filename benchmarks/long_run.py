@@ -1,13 +1,15 @@
-"""Memory of long runs: a synthetic (Kanai-Tajimi) ground motion of 1 and 10 minutes through the benchmark loop.
+"""Memory of long runs: a synthetic (Kanai-Tajimi) ground motion of 1, 10 and 30 minutes through the benchmark loop.
 
-    python benchmarks/long_run.py [--minutes 1 10]
+    python benchmarks/long_run.py [--minutes 1 10 30]
 
-Each run is a fresh `rths run`, which steps the FMUs and holds the log in a forked child. Every process of
+Each run is a fresh `rths run` (with its plots), which steps the FMUs in a forked child. Every process of
 that tree is sampled from /proc every 20 ms: peak anonymous memory (the heap: what must stay bounded) and
 peak resident file pages (the memory-mapped full-rate log, which the kernel can write back and drop), for the
-parent (`rths run` itself) and for the child that holds the data. The kernel's own high-water mark of the
-largest process of the tree (getrusage(RUSAGE_CHILDREN).ru_maxrss of a wrapper that only waits for it)
-bounds the samples from above. Histories are stored every 64th point; criteria use the full rate.
+parent (`rths run` itself) and for the child that steps the FMUs. The parent also samples itself every 5 ms
+per stage (benchmarks/memory_stages.py): its anonymous memory when the loop starts and its peak in each stage
+after it (criteria, time history, validity, plots, report). The kernel's own high-water mark of the largest
+process of the tree (getrusage(RUSAGE_CHILDREN).ru_maxrss of a wrapper that only waits for it) bounds the
+samples from above. Histories are stored every 64th point; criteria use the full rate.
 Results: printed, and written to benchmarks/results/long_run.json.
 """
 
@@ -27,6 +29,9 @@ from report import save  # noqa: E402
 # waits for `rths run` and reports the kernel's peak RSS of its largest descendant, in kB (Linux)
 WRAPPER = ("import resource, subprocess, sys; subprocess.run(sys.argv[1:], check=False, stdout=subprocess.DEVNULL); "
            "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)")
+
+
+AFTER_THE_LOOP = ("criteria", "timeseries", "plots", "validity", "report")  # in the order the run goes through them
 
 
 def status(pid: int) -> dict[str, int]:
@@ -59,8 +64,9 @@ def scenario_file(minutes: float, folder: Path) -> Path:
 
 
 def run(minutes: float, folder: Path) -> dict:
-    command = [sys.executable, "-m", "orchestrator.cli", "run", str(scenario_file(minutes, folder)),
-               "--out", str(folder / "run"), "--no-plots", "--quiet"]
+    stages = folder / "stages.json"
+    command = [sys.executable, str(Path(__file__).resolve().parent / "memory_stages.py"), str(stages), "run",
+               str(scenario_file(minutes, folder)), "--out", str(folder / "run"), "--quiet"]
     t0 = time.perf_counter()
     wrapper = subprocess.Popen([sys.executable, "-c", WRAPPER, *command], cwd=REPO, stdout=subprocess.PIPE, text=True)
     peaks: dict[str, dict[str, int]] = {"parent": {}, "child": {}}
@@ -81,7 +87,14 @@ def run(minutes: float, folder: Path) -> dict:
             "parent_peak_anon_MB": peaks["parent"].get("RssAnon"),
             "parent_peak_file_MB": peaks["parent"].get("RssFile"), "tree_max_rss_MB": max_rss_MB,
             "results_on_disk_MB": disk,
-            "full_rate_log_MB": record["points"] * logged_columns(folder / "run") * 8 >> 20}
+            "full_rate_log_MB": record["points"] * logged_columns(folder / "run") * 8 >> 20,
+            "parent_stages_MB": parent_stages(json.loads(stages.read_text()))}
+
+
+def parent_stages(stages: dict) -> dict[str, int]:
+    """The parent's anonymous memory as the loop starts, and its peak in each stage after the loop."""
+    return {"loop start": stages["loop"]["start_MB"],
+            **{stage: stages[stage]["peak_MB"] for stage in AFTER_THE_LOOP if stage in stages}}
 
 
 def logged_columns(run_folder: Path) -> int:
@@ -92,7 +105,7 @@ def logged_columns(run_folder: Path) -> int:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--minutes", type=float, nargs="+", default=[1, 10])
+    ap.add_argument("--minutes", type=float, nargs="+", default=[1, 10, 30])
     args = ap.parse_args()
     report = []
     for minutes in args.minutes:

@@ -1,8 +1,8 @@
 """The run's figures: floor responses, tracking and adaptation, each only where the run logged its signals.
 
 Each figure pairs a whole-run view with a zoom on the peak, and draws differences in their own panel: at the
-scale of a 90 s record, two curves that agree to a percent are one line. A long run is drawn from a decimated
-view (PlotView): the figures' memory does not grow with the run.
+scale of a 90 s record, two curves that agree to a percent are one line. A long run's whole-run panels draw
+its envelope (PlotView): the figures' memory does not grow with the run.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from .signal_labels import SignalLabels, display_scale, pretty_unit
 
 ZOOM_SECONDS = 1.0
 DPI = 110
-PLOT_POINTS = 1 << 15  # a whole-run panel draws at most about this many points of a curve
+PLOT_POINTS = 1 << 14  # a whole-run curve has at most this many points: every sample, or the envelope
 
 
 def _pyplot():
@@ -35,23 +35,51 @@ def zoom_window(t: np.ndarray, peak: int, width: float = ZOOM_SECONDS) -> tuple[
     return start, start + width
 
 
+def envelope(segment: chunked.Segment, n: int, points: int = PLOT_POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """(indices, values) of the samples a whole-run curve draws: all of them, or, for more than ``points``,
+    the least and the greatest of each of points/2 equal stretches, in time order (what a pixel column shows,
+    the peaks included), read in chunks."""
+    if n <= points:
+        return np.arange(n), segment(0, n)
+    stride = -(-n // (points // 2))
+    indices, values = [], []
+    for lo, hi in chunked.spans(n, stride * max(1, chunked.CHUNK_ROWS // stride)):
+        chunk = segment(lo, hi)
+        picked = _extremes(chunk, stride)
+        indices.append(lo + picked)
+        values.append(chunk[picked])
+    return np.concatenate(indices), np.concatenate(values)
+
+
+def _extremes(values: np.ndarray, stride: int) -> np.ndarray:
+    """Indices of the least and the greatest value of each stretch of ``stride`` values, in order."""
+    whole = len(values) // stride * stride
+    stretches = [values[:whole].reshape(-1, stride)] + ([values[whole:][None, :]] if whole < len(values) else [])
+    out = []
+    for first, block in zip((0, whole), stretches):
+        starts = first + np.arange(len(block)) * block.shape[1]
+        low, high = starts + np.argmin(block, axis=1), starts + np.argmax(block, axis=1)
+        out.append(np.column_stack([np.minimum(low, high), np.maximum(low, high)]).ravel())
+    return np.concatenate(out)
+
+
 class PlotView:
-    """What the figures draw of a run's signals (columns of the memory-mapped log): every stride-th point over
-    the whole run, at most about PLOT_POINTS (a long run's full rate would cost memory and drawing time for
-    detail no pixel shows), and every point of a zoom window on a peak."""
+    """What the figures draw of a run's signals (columns of the memory-mapped log): over the whole run, every
+    sample or the envelope (``envelope``: a long run's full rate would cost memory and drawing time for detail
+    no pixel shows), and every sample of a zoom window on a peak."""
 
     def __init__(self, time: np.ndarray, signals: dict[str, np.ndarray], points: int = PLOT_POINTS):
-        self.time, self.signals = time, signals
-        self.stride = max(1, -(-len(time) // points))
+        self.time, self.signals, self.points = time, signals, points
 
-    def whole_time(self) -> np.ndarray:
-        return self.time[::self.stride]
-
-    def whole(self, ref: str) -> np.ndarray:
-        return np.asarray(self.signals[ref][::self.stride], dtype=np.float64)
-
-    def part(self, ref: str, where: slice) -> np.ndarray:
-        return np.asarray(self.signals[ref][where], dtype=np.float64)
+    def curve(self, ref: str, minus: str | None = None, scale: float = 1.0, where: slice | None = None):
+        """(time, scale * (ref - minus)): over the whole run (where None) or at every point of ``where``."""
+        def values(lo, hi):
+            y = chunked.column(self.signals[ref])(lo, hi)
+            return scale * (y - chunked.column(self.signals[minus])(lo, hi) if minus else y)
+        if where is not None:
+            return self.time[where], values(where.start, where.stop)
+        picked, y = envelope(values, len(self.time), self.points)
+        return self.time[picked], y
 
     def peak(self, ref: str) -> float:
         return chunked.peak(chunked.column(self.signals[ref]), len(self.signals[ref]))
@@ -62,13 +90,6 @@ class PlotView:
         return window, slice(int(np.searchsorted(self.time, window[0])),
                              int(np.searchsorted(self.time, window[1], side="right")))
 
-    def pair(self, where: slice, desired: tuple[str, str], responses: dict[str, str], scale: float):
-        """(whole run, zoom) of a desired signal (label, signal) and its responses {label: signal}, each as
-        (time, (label, scaled desired), {label: scaled response})."""
-        def data(t, values):
-            return t, (desired[0], scale * values(desired[1])), {k: scale * values(y) for k, y in responses.items()}
-        return data(self.whole_time(), self.whole), data(self.time[where], lambda ref: self.part(ref, where))
-
 
 def _pair_axes(fig, rows: int):
     """rows x (whole run | zoom) grid; each row a signal panel over a difference panel."""
@@ -78,16 +99,18 @@ def _pair_axes(fig, rows: int):
     return [[[fig.add_subplot(g[k, c]) for c in (0, 1)] for k in (0, 1)] for g in grids]
 
 
-def _draw_pair(axes, whole, zoomed, window, unit, error_label):
-    """One signal panel (desired and responses) and its difference panel, whole run and zoomed (PlotView.pair)."""
+def _draw_pair(axes, view: PlotView, zoom_on, desired, responses, scale, unit, error_label):
+    """One signal panel (desired and responses) and its difference panel, whole run and zoomed on the peak of
+    ``zoom_on``. desired: (label, signal); responses: {label: signal}; drawn times ``scale``."""
     (full, zoom), (full_error, zoom_error) = axes
-    for ax, (t, desired, responses) in ((full, whole), (zoom, zoomed)):
-        ax.plot(t, desired[1], "k-", lw=1.2, label=desired[0])
+    window, inside = view.zoom(zoom_on)
+    for ax, where in ((full, None), (zoom, inside)):
+        ax.plot(*view.curve(desired[1], scale=scale, where=where), "k-", lw=1.2, label=desired[0])
         for i, (label, y) in enumerate(responses.items()):
-            ax.plot(t, y, f"C{i + 1}--", lw=0.9, label=label)
-    for ax, (t, desired, responses) in ((full_error, whole), (zoom_error, zoomed)):
-        for i, (label, y) in enumerate(responses.items()):
-            ax.plot(t, y - desired[1], f"C{i + 1}-", lw=0.7)
+            ax.plot(*view.curve(y, scale=scale, where=where), f"C{i + 1}--", lw=0.9, label=label)
+    for ax, where in ((full_error, None), (zoom_error, inside)):
+        for i, y in enumerate(responses.values()):
+            ax.plot(*view.curve(y, minus=desired[1], scale=scale, where=where), f"C{i + 1}-", lw=0.7)
         ax.axhline(0.0, color="0.6", lw=0.5)
     full.axvspan(*window, facecolor="0.88", edgecolor="0.5", lw=0.6, zorder=0)
     full.set_ylabel(unit)
@@ -108,9 +131,8 @@ def floors(view: PlotView, evaluation, labels: SignalLabels):
     axes = _pair_axes(fig, len(designated))
     for row, (d, r) in zip(axes, list(zip(designated, reference))[::-1]):  # the top floor on top
         unit, k = display_scale(labels.unit(d), view.peak(r))
-        window, where = view.zoom(r)
-        _draw_pair(row, *view.pair(where, ("reference", r), {"RTHS": d}, k), window,
-                   f"{labels.symbol(d)} ({pretty_unit(unit)})", f"RTHS − ref. ({pretty_unit(unit)})")
+        _draw_pair(row, view, r, ("reference", r), {"RTHS": d}, k, f"{labels.symbol(d)} ({pretty_unit(unit)})",
+                   f"RTHS − ref. ({pretty_unit(unit)})")
         row[0][0].set_title(f"{labels.symbol(d)}: {d} (RTHS) against {r} (reference)", fontsize=9, loc="left")
     fig.suptitle("Floor displacements: hybrid test (RTHS) against the reference structure")
     fig.subplots_adjust(left=0.08, right=0.98, top=1 - 0.6 / fig.get_figheight(), bottom=0.35 / fig.get_figheight())
@@ -124,8 +146,7 @@ def tracking(view: PlotView, groups, labels: SignalLabels):
     for row, (title, desired_label, desired, responses) in zip(_pair_axes(fig, len(groups)), groups):
         first = next(iter(responses.values()))
         unit, k = display_scale(labels.unit(first) or labels.unit(desired), view.peak(desired))
-        window, where = view.zoom(desired)
-        _draw_pair(row, *view.pair(where, (desired_label, desired), responses, k), window, pretty_unit(unit),
+        _draw_pair(row, view, desired, (desired_label, desired), responses, k, pretty_unit(unit),
                    f"error ({pretty_unit(unit)})")
         row[0][0].set_title(title, fontsize=9, loc="left")
     fig.suptitle("Tracking: response against the desired signal, and the error (response − desired)")
@@ -137,11 +158,10 @@ def adaptation(view: PlotView, adaptive, truths, note, labels: SignalLabels):
     """Each estimate (and boundary layer) over time, with its true value where the scenario has one."""
     plt = _pyplot()
     fig, axes = plt.subplots(len(adaptive), 1, sharex=True, figsize=(10, 2.0 * len(adaptive) + 0.9), squeeze=False)
-    t = view.whole_time()
     for ax, ref in zip(axes[:, 0], adaptive):
-        ax.plot(t, view.whole(ref), "C0-", lw=1.0, label=f"estimate {labels.symbol(ref)}")
+        ax.plot(*view.curve(ref), "C0-", lw=1.0, label=f"estimate {labels.symbol(ref)}")
         if truths.get(ref) in view.signals:
-            ax.plot(t, view.whole(truths[ref]), "k--", lw=0.9, label=f"true {labels.symbol(truths[ref])}")
+            ax.plot(*view.curve(truths[ref]), "k--", lw=0.9, label=f"true {labels.symbol(truths[ref])}")
             ax.legend(loc="upper right", fontsize=7)
         ax.set_ylabel(labels.axis(ref))
         ax.set_title((labels.description(ref) or ref).capitalize() + f" ({ref})", fontsize=9, loc="left")

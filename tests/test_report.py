@@ -162,8 +162,9 @@ def test_report_html_renders_in_headless_chromium(van_der_pol_run, tmp_path):
     assert np.any(np.all(np.abs(rgb - np.array([0xff, 0x7f, 0x0e]) / 255) < 0.08, axis=-1))
 
 
-def test_a_long_run_is_drawn_decimated_and_its_zoom_at_every_point():
-    """Over PLOT_POINTS points, the whole-run panels draw every stride-th point; the zoom keeps the full rate."""
+def test_a_long_run_is_drawn_as_its_envelope_and_its_zoom_at_every_point():
+    """Over PLOT_POINTS samples, a whole-run curve is the least and the greatest sample of each of
+    PLOT_POINTS/2 equal stretches, in time order (numpy, stretch by stretch); the zoom keeps every sample."""
     from orchestrator.plots import PLOT_POINTS
     scenario = load_scenario(REPO / "scenarios" / "default.yaml")
     ev = scenario.evaluation
@@ -171,15 +172,20 @@ def test_a_long_run_is_drawn_decimated_and_its_zoom_at_every_point():
     fig = figures_for(result, scenario)["floors.png"]
     labels = axes_by_ylabel(fig)
     t, r = result.time, result.signals[ev["reference"][0]]
-    stride = -(-len(t) // PLOT_POINTS)
-    assert stride > 1
+    stride = -(-len(t) // (PLOT_POINTS // 2))
+    expected = []
+    for start in range(0, len(r), stride):
+        stretch = r[start:start + stride]
+        expected += sorted([start + int(np.argmin(stretch)), start + int(np.argmax(stretch))])
     whole = labels["x₁ (mm)"].lines[0]
-    np.testing.assert_array_equal(whole.get_xdata(), t[::stride])
-    np.testing.assert_allclose(whole.get_ydata(), 1e3 * r[::stride], rtol=1e-15)
+    assert stride > 1 and len(whole.get_xdata()) == len(expected) <= PLOT_POINTS
+    np.testing.assert_array_equal(whole.get_xdata(), t[expected])
+    np.testing.assert_allclose(whole.get_ydata(), 1e3 * r[expected], rtol=1e-15)
+    assert np.max(np.abs(whole.get_ydata())) == pytest.approx(1e3 * np.max(np.abs(r)), rel=1e-15)  # the peak is drawn
     zoom = next(ax for ax in fig.axes if ax.get_title() == "zoom on the peak"
                 and abs(ax.get_position().y0 - labels["x₁ (mm)"].get_position().y0) < 1e-6)
     x = zoom.lines[0].get_xdata()
     inside = (t >= x[0]) & (t <= x[-1])
-    np.testing.assert_array_equal(x, t[inside])  # every point of the window
+    np.testing.assert_array_equal(x, t[inside])  # every sample of the window
     np.testing.assert_allclose(zoom.lines[0].get_ydata(), 1e3 * r[inside], rtol=1e-15)
     assert x[0] <= t[np.argmax(np.abs(r))] <= x[-1] and x[-1] - x[0] == pytest.approx(1.0, abs=2 * TAU)
