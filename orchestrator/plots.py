@@ -17,6 +17,8 @@ from .signal_labels import SignalLabels, display_scale, pretty_unit
 ZOOM_SECONDS = 1.0
 DPI = 110
 PLOT_POINTS = 1 << 14  # a whole-run curve has at most this many points: every sample, or the envelope
+AGG_CHUNK = 1000  # Agg renders a path in pieces of this many vertices: an envelope's tall strokes then cost
+# a few MB instead of tens (a long run's envelope spans the whole band at every stretch)
 
 
 def _pyplot():
@@ -118,6 +120,8 @@ def _draw_pair(axes, view: PlotView, zoom_on, desired, responses, scale, unit, e
     zoom.set_title("zoom on the peak", fontsize=8)
     for ax in (full, zoom):
         ax.tick_params(labelbottom=False)
+    for ax in (zoom, zoom_error):
+        ax.locator_params(axis="x", nbins=4)  # the zoom's times of a long run are long numbers
     full_error.set_xlabel("time (s)", fontsize=8, labelpad=1)
     zoom_error.set_xlabel("time (s)", fontsize=8, labelpad=1)
     full.legend(loc="upper left", fontsize=7, ncol=len(responses) + 1)
@@ -208,7 +212,8 @@ def plot_run(folder: Path, result, scenario) -> list[str]:
     plt = _pyplot()
     made = []
     for name, fig in figures_for(result, scenario).items():
-        fig.savefig(folder / name, dpi=DPI)
+        with plt.rc_context({"agg.path.chunksize": AGG_CHUNK}):
+            fig.savefig(folder / name, dpi=DPI)
         plt.close(fig)
         made.append(name)
     return made

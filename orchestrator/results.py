@@ -90,7 +90,7 @@ def discard(folder: Path, created: bool) -> None:
 
 TIMESERIES_FILES = {"parquet": "timeseries.parquet", "csv": "timeseries.csv", "mat": "timeseries.mat"}
 MATLAB_NAME_LENGTH = 63  # MATLAB's namelengthmax
-CHUNK_BYTES = 4 << 20  # the rows the writers hold at a time (a Parquet row group), at least CHUNK_MIN_ROWS
+CHUNK_BYTES = 2 << 20  # the rows the writers hold at a time (a Parquet row group), at least CHUNK_MIN_ROWS
 CHUNK_MIN_ROWS = 1 << 12
 
 
