@@ -92,8 +92,8 @@ def run(minutes: float, folder: Path) -> dict:
 
 
 def parent_stages(stages: dict) -> dict[str, int]:
-    """The parent's anonymous memory as the loop starts, and its peak in each stage after the loop."""
-    return {"loop start": stages["loop"]["start_MB"],
+    """The parent's anonymous memory as the loop starts and as it ends, and its peak in each stage after it."""
+    return {"loop start": stages["loop"]["start_MB"], "loop end": stages["criteria"]["start_MB"],
             **{stage: stages[stage]["peak_MB"] for stage in AFTER_THE_LOOP if stage in stages}}
 
 

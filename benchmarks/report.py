@@ -87,15 +87,34 @@ def long_run(runs) -> list[str]:
     if runs is None:
         return out + not_measured("long_run.py")
     out += ["`python benchmarks/long_run.py`: a synthetic Kanai–Tajimi record through the benchmark loop, histories "
-            "stored every 64th point. Memory is sampled in the forked child that steps the FMUs and holds the log, "
-            "and in the `rths run` process; the kernel's high-water mark of the largest process bounds the samples.",
-            ""]
+            "stored every 64th point, criteria at the full rate, plots made. Memory is sampled in the forked child "
+            "that steps the FMUs and fills the log ring, and in the `rths run` process (the parent), which drains the "
+            "ring to the log file and reads it memory-mapped (file pages the kernel can drop); the kernel's "
+            "high-water mark of the largest process bounds the samples.", ""]
     rows = [[number(r["minutes"], 1), f"{r['points']:,}", r["status"], number(r["wall_s"]), number(r["loop_s"]),
-             r["child_peak_anon_MB"], r["child_peak_file_MB"], r["parent_peak_anon_MB"], r["tree_max_rss_MB"],
-             r["full_rate_log_MB"], r["results_on_disk_MB"]] for r in runs]
+             r["child_peak_anon_MB"], r["child_peak_file_MB"], r["parent_peak_anon_MB"], r["parent_peak_file_MB"],
+             r["tree_max_rss_MB"], r["full_rate_log_MB"], r["results_on_disk_MB"]] for r in runs]
     header = ["minutes", "steps", "status", "wall s", "loop s", "child heap MB", "child file pages MB",
-              "parent heap MB", "max RSS MB", "full-rate log MB", "results on disk MB"]
-    return out + table(header, rows) + [""]
+              "parent heap MB", "parent file pages MB", "max RSS MB", "full-rate log MB", "results on disk MB"]
+    out += table(header, rows) + [""]
+    staged = [r for r in runs if r.get("parent_stages_MB")]
+    if not staged:
+        return out
+    stages = list(staged[0]["parent_stages_MB"])
+    loop = [r["parent_stages_MB"]["loop end"] - r["parent_stages_MB"]["loop start"] for r in staged]
+    after = [max(r["parent_stages_MB"].values()) - r["parent_stages_MB"]["loop end"] for r in staged]
+    minutes = ", ".join(number(r["minutes"], 0) for r in staged)
+    time_axis = [r["points"] * 8 >> 20 for r in staged]
+    out += ["The parent's heap (MB) as the loop starts (the scenario and its excitations loaded) and as it ends, "
+            "and its peak in each stage after it. The stages read the log in chunks (criteria, validity: 2^17 "
+            "rows; the time history: 2 MiB of rows per Parquet row group; plots: the envelope of 8192 stretches "
+            f"of the run). From the loop's end to the last stage the heap grows by {', '.join(map(str, after))} MB "
+            f"for {minutes} minutes: the libraries the stages load (pyarrow, matplotlib) and their chunks, not the "
+            "run's length (less where the loader left freed heap to reuse). During the loop it grows by "
+            f"{', '.join(map(str, loop))} MB: the log's time axis ({', '.join(map(str, time_axis))} MB, 8 bytes a "
+            "step), which the master still builds whole, where freed heap does not already hold it.", ""]
+    out += table(["minutes", *stages], [[number(r["minutes"], 1), *r["parent_stages_MB"].values()] for r in staged])
+    return out + [""]
 
 
 def monte_carlo(m) -> list[str]:
