@@ -114,7 +114,10 @@ def long_run(runs) -> list[str]:
             f"{', '.join(map(str, loop))} MB: the log's time axis ({', '.join(map(str, time_axis))} MB, 8 bytes a "
             "step), which the master still builds whole, where freed heap does not already hold it.", ""]
     out += table(["minutes", *stages], [[number(r["minutes"], 1), *r["parent_stages_MB"].values()] for r in staged])
-    return out + [""]
+    return out + ["", "The time history in CSV is written in the same chunks as Parquet. A MATLAB file cannot be: "
+                  "each variable of a MAT v5 file is one compressed block, so the signals are written one at a "
+                  "time, under 6 times the stored history of one signal at once (8 bytes a stored row, in "
+                  "float64; `tests/test_output_files.py`); store every n-th point (`log.every`) to bound it.", ""]
 
 
 def monte_carlo(m) -> list[str]:

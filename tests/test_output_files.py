@@ -174,3 +174,21 @@ def test_the_writers_in_chunks_store_every_nth_row_of_a_memory_mapped_log(tmp_pa
     for k, values in expected.items():
         np.testing.assert_array_equal(stored[k], values, err_msg=k)
     assert {k: v.dtype for k, v in stored.items()} == {k: v.dtype for k, v in expected.items()} or fmt == "csv"
+
+
+def test_a_mat_file_is_written_one_signal_at_a_time(tmp_path):
+    """tracemalloc: writing 8 signals of a memory-mapped log to a .mat file holds under 6 times one signal's
+    stored history (the signal, scipy's uncompressed copy of it and the compressed block), not all 8."""
+    import tracemalloc
+    n, k = 1 << 18, 8
+    np.random.default_rng(3).standard_normal((n, k)).tofile(tmp_path / "log.f64")
+    log = np.memmap(tmp_path / "log.f64", dtype=np.float64, mode="r", shape=(n, k))
+    columns = {f"s{j}": log[:, j] for j in range(k)}
+    tracemalloc.start()
+    try:
+        write_timeseries(tmp_path, columns, "mat")
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 6 * 8 * n
+    assert np.array_equal(loadmat(tmp_path / "timeseries.mat")["s7"][:, 0], log[:, 7])
