@@ -1,7 +1,8 @@
 """The run's figures: floor responses, tracking and adaptation, each only where the run logged its signals.
 
 Each figure pairs a whole-run view with a zoom on the peak, and draws differences in their own panel: at the
-scale of a 90 s record, two curves that agree to a percent are one line.
+scale of a 90 s record, two curves that agree to a percent are one line. A long run's whole-run panels draw
+its envelope (PlotView): the figures' memory does not grow with the run.
 """
 
 from __future__ import annotations
@@ -10,10 +11,14 @@ from pathlib import Path
 
 import numpy as np
 
+from . import chunked
 from .signal_labels import SignalLabels, display_scale, pretty_unit
 
 ZOOM_SECONDS = 1.0
 DPI = 110
+PLOT_POINTS = 1 << 14  # a whole-run curve has at most this many points: every sample, or the envelope
+AGG_CHUNK = 1000  # Agg renders a path in pieces of this many vertices: an envelope's tall strokes then cost
+# a few MB instead of tens (a long run's envelope spans the whole band at every stretch)
 
 
 def _pyplot():
@@ -23,14 +28,69 @@ def _pyplot():
     return plt
 
 
-def zoom_window(t: np.ndarray, y: np.ndarray, width: float = ZOOM_SECONDS) -> tuple[float, float]:
-    """[start, end] of ``width`` seconds centred on the peak of |y|, inside the run."""
+def zoom_window(t: np.ndarray, peak: int, width: float = ZOOM_SECONDS) -> tuple[float, float]:
+    """[start, end] of ``width`` seconds centred on t[peak], inside the run."""
     if len(t) < 2:
         return (0.0, 1.0)
     width = min(width, t[-1] - t[0])
-    centre = t[int(np.argmax(np.abs(y)))]
-    start = min(max(centre - width / 2, t[0]), t[-1] - width)
+    start = min(max(t[peak] - width / 2, t[0]), t[-1] - width)
     return start, start + width
+
+
+def envelope(segment: chunked.Segment, n: int, points: int = PLOT_POINTS) -> tuple[np.ndarray, np.ndarray]:
+    """(indices, values) of the samples a whole-run curve draws: all of them, or, for more than ``points``,
+    the least and the greatest of each of points/2 equal stretches, in time order (what a pixel column shows,
+    the peaks included), read in chunks."""
+    if n <= points:
+        return np.arange(n), segment(0, n)
+    stride = -(-n // (points // 2))
+    indices, values = [], []
+    for lo, hi in chunked.spans(n, stride * max(1, chunked.CHUNK_ROWS // stride)):
+        chunk = segment(lo, hi)
+        picked = _extremes(chunk, stride)
+        indices.append(lo + picked)
+        values.append(chunk[picked])
+    return np.concatenate(indices), np.concatenate(values)
+
+
+def _extremes(values: np.ndarray, stride: int) -> np.ndarray:
+    """Indices of the least and the greatest value of each stretch of ``stride`` values, in order."""
+    whole = len(values) // stride * stride
+    stretches = [values[:whole].reshape(-1, stride)] + ([values[whole:][None, :]] if whole < len(values) else [])
+    out = []
+    for first, block in zip((0, whole), stretches):
+        starts = first + np.arange(len(block)) * block.shape[1]
+        low, high = starts + np.argmin(block, axis=1), starts + np.argmax(block, axis=1)
+        out.append(np.column_stack([np.minimum(low, high), np.maximum(low, high)]).ravel())
+    return np.concatenate(out)
+
+
+class PlotView:
+    """What the figures draw of a run's signals (columns of the memory-mapped log): over the whole run, every
+    sample or the envelope (``envelope``: a long run's full rate would cost memory and drawing time for detail
+    no pixel shows), and every sample of a zoom window on a peak."""
+
+    def __init__(self, time: np.ndarray, signals: dict[str, np.ndarray], points: int = PLOT_POINTS):
+        self.time, self.signals, self.points = time, signals, points
+
+    def curve(self, ref: str, minus: str | None = None, scale: float = 1.0, where: slice | None = None):
+        """(time, scale * (ref - minus)): over the whole run (where None) or at every point of ``where``."""
+        def values(lo, hi):
+            y = chunked.column(self.signals[ref])(lo, hi)
+            return scale * (y - chunked.column(self.signals[minus])(lo, hi) if minus else y)
+        if where is not None:
+            return self.time[where], values(where.start, where.stop)
+        picked, y = envelope(values, len(self.time), self.points)
+        return self.time[picked], y
+
+    def peak(self, ref: str) -> float:
+        return chunked.peak(chunked.column(self.signals[ref]), len(self.signals[ref]))
+
+    def zoom(self, ref: str, width: float = ZOOM_SECONDS) -> tuple[tuple[float, float], slice]:
+        """The zoom window on the peak of |ref| (zoom_window) and the points inside it."""
+        window = zoom_window(self.time, chunked.argmax_abs(self.signals[ref]), width)
+        return window, slice(int(np.searchsorted(self.time, window[0])),
+                             int(np.searchsorted(self.time, window[1], side="right")))
 
 
 def _pair_axes(fig, rows: int):
@@ -41,17 +101,18 @@ def _pair_axes(fig, rows: int):
     return [[[fig.add_subplot(g[k, c]) for c in (0, 1)] for k in (0, 1)] for g in grids]
 
 
-def _draw_pair(axes, t, desired, responses, window, unit, error_label):
-    """One signal panel (desired and responses) and its difference panel, whole run and zoomed."""
+def _draw_pair(axes, view: PlotView, zoom_on, desired, responses, scale, unit, error_label):
+    """One signal panel (desired and responses) and its difference panel, whole run and zoomed on the peak of
+    ``zoom_on``. desired: (label, signal); responses: {label: signal}; drawn times ``scale``."""
     (full, zoom), (full_error, zoom_error) = axes
-    inside = (t >= window[0]) & (t <= window[1])
-    for ax, mask in ((full, slice(None)), (zoom, inside)):
-        ax.plot(t[mask], desired[1][mask], "k-", lw=1.2, label=desired[0])
+    window, inside = view.zoom(zoom_on)
+    for ax, where in ((full, None), (zoom, inside)):
+        ax.plot(*view.curve(desired[1], scale=scale, where=where), "k-", lw=1.2, label=desired[0])
         for i, (label, y) in enumerate(responses.items()):
-            ax.plot(t[mask], y[mask], f"C{i + 1}--", lw=0.9, label=label)
-    for ax, mask in ((full_error, slice(None)), (zoom_error, inside)):
-        for i, (label, y) in enumerate(responses.items()):
-            ax.plot(t[mask], (y - desired[1])[mask], f"C{i + 1}-", lw=0.7)
+            ax.plot(*view.curve(y, scale=scale, where=where), f"C{i + 1}--", lw=0.9, label=label)
+    for ax, where in ((full_error, None), (zoom_error, inside)):
+        for i, y in enumerate(responses.values()):
+            ax.plot(*view.curve(y, minus=desired[1], scale=scale, where=where), f"C{i + 1}-", lw=0.7)
         ax.axhline(0.0, color="0.6", lw=0.5)
     full.axvspan(*window, facecolor="0.88", edgecolor="0.5", lw=0.6, zorder=0)
     full.set_ylabel(unit)
@@ -59,50 +120,52 @@ def _draw_pair(axes, t, desired, responses, window, unit, error_label):
     zoom.set_title("zoom on the peak", fontsize=8)
     for ax in (full, zoom):
         ax.tick_params(labelbottom=False)
+    for ax in (zoom, zoom_error):
+        ax.locator_params(axis="x", nbins=4)  # the zoom's times of a long run are long numbers
     full_error.set_xlabel("time (s)", fontsize=8, labelpad=1)
     zoom_error.set_xlabel("time (s)", fontsize=8, labelpad=1)
     full.legend(loc="upper left", fontsize=7, ncol=len(responses) + 1)
 
 
-def floors(t, s, evaluation, labels: SignalLabels):
+def floors(view: PlotView, evaluation, labels: SignalLabels):
     """RTHS (numerical substructure) against the reference structure, floor by floor, with the difference."""
     designated, reference = evaluation["designated"], evaluation["reference"]
     plt = _pyplot()
     fig = plt.figure(figsize=(10, 2.6 * len(designated) + 0.6))
     axes = _pair_axes(fig, len(designated))
     for row, (d, r) in zip(axes, list(zip(designated, reference))[::-1]):  # the top floor on top
-        unit, k = display_scale(labels.unit(d), float(np.max(np.abs(s[r]))))
-        _draw_pair(row, t, ("reference", k * s[r]), {"RTHS": k * s[d]}, zoom_window(t, s[r]),
-                   f"{labels.symbol(d)} ({pretty_unit(unit)})", f"RTHS − ref. ({pretty_unit(unit)})")
+        unit, k = display_scale(labels.unit(d), view.peak(r))
+        _draw_pair(row, view, r, ("reference", r), {"RTHS": d}, k, f"{labels.symbol(d)} ({pretty_unit(unit)})",
+                   f"RTHS − ref. ({pretty_unit(unit)})")
         row[0][0].set_title(f"{labels.symbol(d)}: {d} (RTHS) against {r} (reference)", fontsize=9, loc="left")
     fig.suptitle("Floor displacements: hybrid test (RTHS) against the reference structure")
     fig.subplots_adjust(left=0.08, right=0.98, top=1 - 0.6 / fig.get_figheight(), bottom=0.35 / fig.get_figheight())
     return fig
 
 
-def tracking(t, s, groups, labels: SignalLabels):
+def tracking(view: PlotView, groups, labels: SignalLabels):
     """Each group: the desired signal and its responses, and response − desired over time."""
     plt = _pyplot()
     fig = plt.figure(figsize=(10, 3.2 * len(groups) + 0.6))
     for row, (title, desired_label, desired, responses) in zip(_pair_axes(fig, len(groups)), groups):
         first = next(iter(responses.values()))
-        unit, k = display_scale(labels.unit(first) or labels.unit(desired), float(np.max(np.abs(s[desired]))))
-        _draw_pair(row, t, (desired_label, k * s[desired]), {label: k * s[y] for label, y in responses.items()},
-                   zoom_window(t, s[desired]), pretty_unit(unit), f"error ({pretty_unit(unit)})")
+        unit, k = display_scale(labels.unit(first) or labels.unit(desired), view.peak(desired))
+        _draw_pair(row, view, desired, (desired_label, desired), responses, k, pretty_unit(unit),
+                   f"error ({pretty_unit(unit)})")
         row[0][0].set_title(title, fontsize=9, loc="left")
     fig.suptitle("Tracking: response against the desired signal, and the error (response − desired)")
     fig.subplots_adjust(left=0.08, right=0.98, top=1 - 0.6 / fig.get_figheight(), bottom=0.35 / fig.get_figheight())
     return fig
 
 
-def adaptation(t, s, adaptive, truths, note, labels: SignalLabels):
+def adaptation(view: PlotView, adaptive, truths, note, labels: SignalLabels):
     """Each estimate (and boundary layer) over time, with its true value where the scenario has one."""
     plt = _pyplot()
     fig, axes = plt.subplots(len(adaptive), 1, sharex=True, figsize=(10, 2.0 * len(adaptive) + 0.9), squeeze=False)
     for ax, ref in zip(axes[:, 0], adaptive):
-        ax.plot(t, s[ref], "C0-", lw=1.0, label=f"estimate {labels.symbol(ref)}")
-        if truths.get(ref) in s:
-            ax.plot(t, s[truths[ref]], "k--", lw=0.9, label=f"true {labels.symbol(truths[ref])}")
+        ax.plot(*view.curve(ref), "C0-", lw=1.0, label=f"estimate {labels.symbol(ref)}")
+        if truths.get(ref) in view.signals:
+            ax.plot(*view.curve(truths[ref]), "k--", lw=0.9, label=f"true {labels.symbol(truths[ref])}")
             ax.legend(loc="upper right", fontsize=7)
         ax.set_ylabel(labels.axis(ref))
         ax.set_title((labels.description(ref) or ref).capitalize() + f" ({ref})", fontsize=9, loc="left")
@@ -125,22 +188,22 @@ def adaptive_signals(names) -> list[str]:
 def figures_for(result, scenario) -> dict:
     """file name -> figure, for the figures this run's signals allow."""
     from .benchmark import figures
-    s, t, ev = result.signals, result.time, scenario.evaluation
-    if not len(t):
+    s, ev = result.signals, scenario.evaluation
+    if not len(result.time):
         return {}
-    labels, out = SignalLabels(scenario), {}
+    view, labels, out = PlotView(result.time, s), SignalLabels(scenario), {}
     if ev.get("designated") and ev.get("reference") and all(k in s for k in ev["designated"] + ev["reference"]):
-        out["floors.png"] = floors(t, s, ev, labels)
+        out["floors.png"] = floors(view, ev, labels)
     groups = figures.tracking_groups(ev) + [(label.capitalize(), labels.symbol(desired), desired, {labels.symbol(y): y})
                                             for label, (y, desired) in (ev.get("tracking") or {}).items()]
     groups = [(title, dl, d, {k: y for k, y in r.items() if y in s}) for title, dl, d, r in groups if d in s]
     groups = [g for g in groups if g[3]]
     if groups:
-        out["tracking.png"] = tracking(t, s, groups, labels)
+        out["tracking.png"] = tracking(view, groups, labels)
     adaptive = adaptive_signals(s)
     if adaptive:
         note = figures.figure_note(scenario.data, lambda ref: pretty_unit(labels.unit(ref)))
-        out["adaptation.png"] = adaptation(t, s, adaptive, figures.true_values(scenario.data), note, labels)
+        out["adaptation.png"] = adaptation(view, adaptive, figures.true_values(scenario.data), note, labels)
     return out
 
 
@@ -149,7 +212,8 @@ def plot_run(folder: Path, result, scenario) -> list[str]:
     plt = _pyplot()
     made = []
     for name, fig in figures_for(result, scenario).items():
-        fig.savefig(folder / name, dpi=DPI)
+        with plt.rc_context({"agg.path.chunksize": AGG_CHUNK}):
+            fig.savefig(folder / name, dpi=DPI)
         plt.close(fig)
         made.append(name)
     return made
