@@ -104,16 +104,15 @@ def long_run(runs) -> list[str]:
     loop = [r["parent_stages_MB"]["loop end"] - r["parent_stages_MB"]["loop start"] for r in staged]
     after = [max(r["parent_stages_MB"].values()) - r["parent_stages_MB"]["loop end"] for r in staged]
     minutes = ", ".join(number(r["minutes"], 0) for r in staged)
-    time_axis = [r["points"] * 8 >> 20 for r in staged]
-    out += ["The parent's heap (MB) as the loop starts (the scenario and its excitations loaded) and as it ends, "
-            "and its peak in each stage after it. The stages read the log in chunks (criteria, validity: 2^17 "
-            "rows; the time history: 2 MiB of rows per Parquet row group; plots: the envelope of 8192 stretches "
-            "of the run). The criteria are those of the whole-array computation: J2–J9 bit for bit, J1's lag "
-            "correlations to the last ulps (`tests/test_chunked.py`). From the loop's end to the last stage the heap grows by {', '.join(map(str, after))} MB "
-            f"for {minutes} minutes: the libraries the stages load (pyarrow, matplotlib) and their chunks, not the "
-            "run's length (less where the loader left freed heap to reuse). During the loop it grows by "
-            f"{', '.join(map(str, loop))} MB: the log's time axis ({', '.join(map(str, time_axis))} MB, 8 bytes a "
-            "step), which the master still builds whole, where freed heap does not already hold it.", ""]
+    out += ["The parent's heap (MB) as the loop starts (the scenario loaded, its excitations built: a Kanai–Tajimi "
+            "motion's peak found by a pass over the run) and as it ends, and its peak in each stage after it. The "
+            "stages read the log in chunks (criteria, validity: 2^17 rows; the time history: 2 MiB of rows per "
+            "Parquet row group; plots: the envelope of 8192 stretches of the run). The criteria are those of the "
+            "whole-array computation: J2–J9 bit for bit, J1's lag correlations to the last ulps "
+            f"(`tests/test_chunked.py`). For {minutes} minutes the heap grows during the loop by "
+            f"{', '.join(map(str, loop))} MB and from the loop's end to the last stage by "
+            f"{', '.join(map(str, after))} MB: the libraries the stages load (pyarrow, matplotlib) and their "
+            "chunks, not the run's length.", ""]
     out += table(["minutes", *stages], [[number(r["minutes"], 1), *r["parent_stages_MB"].values()] for r in staged])
     return out + ["", "The time history in CSV is written in the same chunks as Parquet. A MATLAB file cannot be: "
                   "each variable of a MAT v5 file is one compressed block, so the signals are written one at a "

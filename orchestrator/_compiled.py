@@ -13,10 +13,15 @@ import types
 from pathlib import Path
 
 
+def cache_name(function, depends_on: tuple) -> str:
+    """The compiled copy's name: the function's, and a digest of every file it depends on."""
+    digest = hashlib.sha256(b"".join(Path(module.__file__).read_bytes() for module in depends_on)).hexdigest()
+    return f"{function.__name__}_{digest[:16]}"
+
+
 def compile_cached(function, namespace: dict, depends_on: tuple, **options):
     """``function``'s code compiled with the globals ``namespace`` (numba njit, cache=True, ``options``)."""
     from numba import njit
-    digest = hashlib.sha256(b"".join(Path(module.__file__).read_bytes() for module in depends_on)).hexdigest()
     copy = types.FunctionType(function.__code__, namespace, function.__name__)
-    copy.__qualname__ = f"{function.__name__}_{digest[:16]}"  # numba's cache files are named after it
+    copy.__qualname__ = cache_name(function, depends_on)  # numba's cache files are named after it
     return njit(cache=True, **options)(copy)

@@ -153,7 +153,18 @@ def signals(system, wiring, log: np.ndarray, completed: int) -> tuple[np.ndarray
     """(time, signals) of the communication points that completed, from the drained log (each point is logged
     before its step; a log the disk refused holds fewer rows)."""
     rows = min(len(log), (completed + system.log_every - 1) // system.log_every)
-    return np.arange(rows) * system.log_every * system.tau, wiring.typed_columns(log, rows, copy=False)
+    return time_axis(rows, system.log_every, system.tau), wiring.typed_columns(log, rows, copy=False)
+
+
+def time_axis(rows: int, every: int, tau: float, chunk: int = 1 << 17) -> np.ndarray:
+    """t = k every tau of each row, in a memory-mapped temporary file written chunk by chunk: like the log's
+    columns, file pages the kernel can drop, not memory that grows with the run."""
+    if rows <= chunk:
+        return np.arange(rows) * every * tau
+    time_ = np.memmap(tempfile.TemporaryFile(prefix="rths-time-"), dtype=np.float64, mode="w+", shape=(rows,))
+    for first in range(0, rows, chunk):
+        time_[first:first + chunk] = np.arange(first, min(first + chunk, rows)) * every * tau
+    return time_
 
 
 def read_log(path: Path, n_columns: int) -> np.ndarray:

@@ -189,3 +189,10 @@ def test_the_fmu_process_memory_stays_flat_in_the_run_length(tmp_path, faulty):
         peaks[seconds] = record["timings"]["peak_rss_mib"]
     whole_log_mib = 5 * (160 * 4096 + 1) * 8 / 2**20
     assert peaks[160] - peaks[10] < FLAT_MIB < whole_log_mib / 6, peaks
+
+
+def test_the_time_axis_is_the_whole_run_s_bit_for_bit_and_file_backed():
+    for rows, every in ((10, 1), (1 << 17, 3), ((1 << 17) * 3 + 4099, 64)):
+        time = log_ring.time_axis(rows, every, 1 / 4096)
+        assert time.tobytes() == (np.arange(rows) * every * (1 / 4096)).tobytes()
+        assert isinstance(time, np.memmap) == (rows > 1 << 17)

@@ -285,22 +285,21 @@ def test_a_long_paced_run_records_every_step_through_a_small_ring(tmp_path, monk
     assert sum(rt["compute_histogram"]) == sum(rt["lateness_histogram"]) == rt["steps"]
 
 
-def test_a_compiled_function_is_cached_under_the_digest_of_every_file_it_depends_on(tmp_path, monkeypatch):
+def test_a_compiled_function_is_cached_under_the_digest_of_every_file_it_depends_on(tmp_path):
     """numba keys its cache on a function's own file: the loop's cached machine code inlines the pacing of
-    another file, so its cache name carries a digest of every file it depends on (here: a changed dependency
-    gives another name, and the compiled function runs)."""
+    another file, so its cache name carries a digest of every file it depends on; a changed dependency gives
+    another name."""
+    import sys
     import types
-    from orchestrator._compiled import compile_cached
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cache"))
+    from orchestrator import _intrinsics, _rt_intrinsics, drivers
+    from orchestrator._compiled import cache_name
     dependency = tmp_path / "dependency.py"
     module = types.SimpleNamespace(__file__=str(dependency))
-
-    def twice(x):
-        return 2 * x
     names = []
     for text in ("a = 1\n", "a = 2\n"):
         dependency.write_text(text)
-        compiled = compile_cached(twice, {}, (module,))
-        assert compiled(21) == 42
-        names.append(compiled.py_func.__qualname__)
-    assert names[0] != names[1] and all(n.startswith("twice_") for n in names)
+        names.append(cache_name(drivers._loop, (sys.modules["orchestrator.drivers"], module)))
+    assert names[0] != names[1] and all(n.startswith("_loop_") for n in names)
+    compiled = drivers._compile_numba()
+    assert compiled.py_func.__qualname__ == cache_name(
+        drivers._loop, (sys.modules["orchestrator.drivers"], _intrinsics, realtime, _rt_intrinsics))
