@@ -112,7 +112,8 @@ def long_run(runs) -> list[str]:
             f"(`tests/test_chunked.py`). For {minutes} minutes the heap grows during the loop by "
             f"{', '.join(map(str, loop))} MB and from the loop's end to the last stage by "
             f"{', '.join(map(str, after))} MB: the libraries the stages load (pyarrow, matplotlib) and their "
-            "chunks, not the run's length.", ""]
+            f"chunks; the parent's peak differs by {staged[-1]['parent_peak_anon_MB'] - staged[0]['parent_peak_anon_MB']} "
+            f"MB between the shortest and the longest run.", ""]
     out += table(["minutes", *stages], [[number(r["minutes"], 1), *r["parent_stages_MB"].values()] for r in staged])
     return out + ["", "The time history in CSV is written in the same chunks as Parquet. A MATLAB file cannot be: "
                   "each variable of a MAT v5 file is one compressed block, so the signals are written one at a "
