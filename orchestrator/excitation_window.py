@@ -18,6 +18,7 @@ import threading
 import numpy as np
 
 from . import drivers, stop
+from .periodic import periodic
 
 WINDOW_SECONDS = 8.0       # the window holds this much of the run: what the paced feeder may fall behind
 MIN_POINTS = 1 << 14       # ... and at least this many points (four calls of the unpaced loop)
@@ -67,24 +68,13 @@ class Window:
                 self.feeds = []
                 stop.request_stop(self.control, stop.EXCITATIONS_BEHIND)
 
-    @contextlib.contextmanager
     def in_thread(self):
         """Fill from a thread while the body runs (a paced loop: one call for the whole run), until the run is
         filled (a run the window holds whole starts no thread)."""
-        done = threading.Event()
-
-        def work():
-            while not done.wait(FILL_PERIOD_S) and self.outcome[drivers.FILLED] < self.n_points:
-                self.fill()
-        thread = threading.Thread(target=work, name="rths excitation feeder", daemon=True)
-        if self.outcome[drivers.FILLED] < self.n_points:
-            thread.start()
-        try:
-            yield self
-        finally:
-            done.set()
-            if thread.is_alive():
-                thread.join()
+        if self.outcome[drivers.FILLED] >= self.n_points:
+            return contextlib.nullcontext()
+        return periodic(lambda: self.fill() or self.outcome[drivers.FILLED] < self.n_points, FILL_PERIOD_S,
+                        "rths excitation feeder")
 
 
 def describe(k: int, tau: float, error: str) -> str:

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from . import drivers, stop
+from .periodic import periodic
 
 RING_SECONDS = 16.0         # the ring holds this much of the log: the writer may stall that long (the monitor shows 10 s)
 RING_MAX_BYTES = 32 << 20   # ... but no more memory than this (a log of many signals holds fewer seconds)
@@ -94,22 +95,9 @@ class Writer:
     @contextlib.contextmanager
     def in_thread(self):
         """Drain from a thread while the body runs (the loop releases the GIL: numba's nogil), then once more."""
-        done = threading.Event()
-
-        def work():
-            while not done.is_set():
-                self.wake.wait(DRAIN_PERIOD_S)
-                self.wake.clear()
-                self.drain()
-        thread = threading.Thread(target=work, name="rths log writer", daemon=True)
-        thread.start()
-        try:
+        with periodic(self.drain, DRAIN_PERIOD_S, "rths log writer", self.wake):
             yield self
-        finally:
-            done.set()
-            self.wake.set()
-            thread.join()
-            self.drain()
+        self.drain()
 
     def drained(self) -> np.ndarray:
         """The rows drained so far, memory-mapped read-only from the log file."""

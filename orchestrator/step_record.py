@@ -10,11 +10,12 @@ memory-mapped. The pacing never waits for the drain: rows overwritten before a s
 
 from __future__ import annotations
 
-import contextlib
 import tempfile
 import threading
 
 import numpy as np
+
+from .periodic import periodic
 
 RING_SECONDS = 16.0
 DRAIN_PERIOD_S = 0.01
@@ -42,22 +43,10 @@ class StepRecord:
                 self.drained += last - first
             self.file.flush()
 
-    @contextlib.contextmanager
     def in_thread(self, outcome: np.ndarray):
         """Drain from a thread while the body runs (the paced loop: one call for the whole run; outcome[0]: the
         points it has done)."""
-        done = threading.Event()
-
-        def work():
-            while not done.wait(DRAIN_PERIOD_S):
-                self.drain(int(outcome[0]))
-        thread = threading.Thread(target=work, name="rths step record", daemon=True)
-        thread.start()
-        try:
-            yield self
-        finally:
-            done.set()
-            thread.join()
+        return periodic(lambda: self.drain(int(outcome[0])), DRAIN_PERIOD_S, "rths step record")
 
     def steps(self, done: int) -> np.ndarray:
         """(compute ns, lateness ns) of the steps recorded, after a last drain: memory-mapped, read-only."""
