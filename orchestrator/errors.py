@@ -18,4 +18,8 @@ class ScenarioError(ValueError):
 def suggest(key, known) -> str:
     """" (did you mean 'x'?)" for the closest known name, or ""."""
     close = difflib.get_close_matches(str(key), sorted(map(str, known)), n=1)
+    if close and close[0] == str(key):  # '4' for the number 4: the type is what is wrong
+        same = next(k for k in known if str(k) == str(key))
+        return f" (a text: write {same!r} without quotes)" if isinstance(key, str) else \
+            f" (a number: write '{same}' in quotes)"
     return f" (did you mean '{close[0]}'?)" if close else ""

@@ -149,11 +149,12 @@ class WhiteNoise(Source):
         if cutoff is not None and not 0 < cutoff < 0.5 / self.ts:
             raise ExcitationError(f"white noise: cutoff {cutoff} Hz must lie between 0 and the Nyquist frequency "
                                   f"{0.5 / self.ts:g} Hz of the sample time")
+        from scipy.signal import butter
+        self.sos = None if cutoff is None else butter(4, cutoff, fs=1.0 / self.ts, output="sos")
 
     def _samples(self, size: int) -> Iterator[np.ndarray]:
-        from scipy.signal import butter, sosfilt
-        rng = np.random.default_rng(self.seed)
-        sos = None if self.cutoff is None else butter(4, self.cutoff, fs=1.0 / self.ts, output="sos")
+        from scipy.signal import sosfilt
+        rng, sos = np.random.default_rng(self.seed), self.sos
         state = None if sos is None else np.zeros((sos.shape[0], 2))
         for i0 in range(0, self.n, size):
             samples = np.sqrt(self.power / self.ts) * rng.standard_normal(min(size, self.n - i0))
@@ -211,8 +212,9 @@ class KanaiTajimi(Source):
         for k0 in range(0, self.n_points, size):
             t = np.arange(k0, min(k0 + size, self.n_points)) * self.tau
             filtered, state = lfilter(self.b, self.a, rng.standard_normal(len(t)) / np.sqrt(self.tau), zi=state)
-            envelope = np.where(t < self.rise, (t / self.rise) ** 2,
-                                np.where(t <= t2, 1.0, np.exp(-decay * (t - t2))))
+            with np.errstate(over="ignore"):  # np.where computes both branches: (t / rise)^2 where it is not used
+                envelope = np.where(t < self.rise, (t / self.rise) ** 2,
+                                    np.where(t <= t2, 1.0, np.exp(-decay * (t - t2))))
             yield envelope * filtered * (t <= self.duration)
 
     def chunks(self, size):

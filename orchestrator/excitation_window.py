@@ -51,7 +51,7 @@ class Window:
 
     def fill(self) -> None:
         """Fill every block the loop has freed (all of the window before the loop starts)."""
-        with self._lock:
+        with self._lock, np.errstate(all="ignore"):  # the loader checked the values: no warning from this copy
             filled, width = int(self.outcome[drivers.FILLED]), self.values.shape[1]
             try:
                 while filled < self.n_points and filled + min(self.block, self.n_points - filled) <= \

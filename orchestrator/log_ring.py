@@ -88,8 +88,8 @@ class Writer:
                     _write_all(self.file.fileno(), self.ring[first:last])
                     drained += last - first
                     self.outcome[drivers.DRAINED] = drained  # after the write: the loop may reuse the slots
-            except OSError as e:
-                self.error = e.strerror or str(e)
+            except Exception as e:  # a full disk (OSError), or any failure: the run stops, nothing hangs on it
+                self.error = (e.strerror or str(e)) if isinstance(e, OSError) else f"{type(e).__name__}: {e}"
                 stop.request_stop(self.control, stop.LOG_FAILED)
 
     @contextlib.contextmanager
@@ -111,6 +111,8 @@ class Writer:
 
 
 def _write_all(fd: int, rows: np.ndarray) -> None:
+    if rows.size == 0:  # a run that logs no signal: rows of no column
+        return
     view = memoryview(np.ascontiguousarray(rows)).cast("B")
     while view:
         view = view[os.write(fd, view):]

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import contextlib
+import warnings
 from pathlib import Path
+
+import numpy as np
 
 from . import drivers, log_ring, recover, results, stop
 from .benchmark import criteria as j_criteria, tracking
@@ -81,6 +84,9 @@ def run_scenario(scenario: Scenario, out: Path | None = None, driver: str = "num
             except (WiringError, FMUError) as e:
                 results.discard(folder, created)  # input that cannot run: nothing written
                 raise ScenarioError([f"{scenario.path or '<scenario>'}: {e}"]) from None
+            except Exception as e:  # a failure of rths itself: run.json says so (not "running"), the log stays
+                results.mark_incomplete(folder, scenario, f"rths failed during the run ({type(e).__name__}: {e})")
+                raise
             criteria = _criteria(scenario, result)
             return _write(folder, scenario, result, criteria, fmus_info, block), criteria
     except (WiringError, FMUError) as e:
@@ -88,18 +94,19 @@ def run_scenario(scenario: Scenario, out: Path | None = None, driver: str = "num
 
 
 def _no_room(folder: Path, scenario: Scenario) -> str | None:
-    """The log (drained to the folder as the run goes) and the time history it becomes must fit on the disk."""
+    """The log (every point, drained to the folder as the run goes) and the time history it becomes (every
+    ``log.every``-th point) must fit on the disk."""
     import shutil
     system = scenario.system
-    rows = (system.n_points - 1) // system.log_every + 1
-    needed = 8 * rows * (2 * len(system.log) + 1)  # the log file, then the time history (at most)
+    stored = (system.n_points - 1) // scenario.output.get("every", 1) + 1
+    needed = 8 * len(system.log) * (system.n_points + stored) + 8 * stored  # the log, the history and its time
     existing = next(p for p in (folder, *folder.parents) if p.exists())
     free = shutil.disk_usage(existing).free
     if needed <= free:
         return None
-    return (f"{folder}: the run logs {rows:,} rows of {len(system.log)} signals, {needed / 2**30:,.3g} GiB with its "
-            f"time history, more than the {free / 2**30:,.3g} GiB free on this disk: shorten stop_time, log fewer "
-            f"signals or log.every more, or use another --out")
+    return (f"{folder}: the run logs {system.n_points:,} points of {len(system.log)} signals, "
+            f"{needed / 2**30:,.3g} GiB with its time history, more than the {free / 2**30:,.3g} GiB free on this "
+            f"disk: shorten stop_time, log fewer signals, or use another --out")
 
 
 def _criteria(scenario: Scenario, result) -> dict | None:
@@ -109,12 +116,15 @@ def _criteria(scenario: Scenario, result) -> dict | None:
         return None
     criteria = {}
     try:
-        if scenario.evaluation.get("criteria"):
-            criteria.update(j_criteria.evaluate(result.signals, scenario.evaluation, scenario.system.tau))
-        if scenario.evaluation.get("tracking"):
-            criteria["tracking"] = tracking.evaluate(result.signals, scenario.evaluation["tracking"])
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")  # a run too short for them: one reason below, not numpy's warnings
+            if scenario.evaluation.get("criteria"):
+                criteria.update(j_criteria.evaluate(result.signals, scenario.evaluation, scenario.system.tau))
+            if scenario.evaluation.get("tracking"):
+                criteria["tracking"] = tracking.evaluate(result.signals, scenario.evaluation["tracking"])
     except Exception as e:  # any failure of the evaluation: the run itself is kept
-        result.reason = f"the criteria could not be computed ({type(e).__name__}: {e})"
+        result.reason = (f"the criteria could not be computed from {result.completed_points} communication "
+                         f"points ({type(e).__name__}: {e})")
         return None
     return criteria or None
 

@@ -98,7 +98,11 @@ def _grid(tau: float, stop_time, durations: dict, quiet: bool, problems: list[st
         return tau, tau, 2
     if stop_time is None:  # the excitations' natural end, rounded down to the grid
         stop_time = max(durations.values())
-        return tau, stop_time, int(math.floor(stop_time / tau + 1e-9)) + 1
+        if stop_time / tau <= MAX_STEPS:
+            return tau, stop_time, int(math.floor(stop_time / tau + 1e-9)) + 1
+        problems.append(f"stop_time: the longest excitation's duration {stop_time:g} s at tau = {tau:g} s is "
+                        f"{stop_time / tau:.3g} steps, more than {MAX_STEPS:.3g}: set stop_time")
+        return tau, tau, 2
     steps = stop_time / tau
     if steps < 1 - 1e-9:
         problems.append(f"stop_time: expected at least one step ({tau!r} s), got {stop_time!r}")
@@ -110,6 +114,18 @@ def _grid(tau: float, stop_time, durations: dict, quiet: bool, problems: list[st
         problems.append(f"stop_time: {stop_time!r} s is not a multiple of tau ({tau!r} s): the nearest are "
                         f"{below!r} and {above!r}")
     return tau, stop_time, (round(steps) + 1 if 1 <= steps <= MAX_STEPS else 2)
+
+
+def _sub_steps(data: dict, options: dict, n_points: int, tau: float) -> list[str]:
+    """An FMU stepped N times per tau (``rate``, or a ``step`` of tau / N) makes n_points N steps: a sane count."""
+    problems = []
+    for name, entry in (data.get("fmus") or {}).items():
+        step = options.get("steps", {}).get(name)
+        per_tau = entry.get("rate", 1) if step is None or step >= tau else tau / step
+        if n_points * per_tau > MAX_STEPS:
+            problems.append(f"fmus.{name}: {per_tau:.3g} steps per tau over {n_points:,} communication points "
+                            f"is {n_points * per_tau:.3g} FMU steps, more than {MAX_STEPS:.3g}")
+    return problems
 
 
 def _memory_limit() -> int:
@@ -151,6 +167,10 @@ def _build(exc_params: dict, tau: float, n_points: int) -> tuple[dict, list[str]
         except exc.ExcitationError as e:
             problems.append(f"excitations.{name}: {e}")
             continue
+        except (ArithmeticError, ValueError, np.linalg.LinAlgError) as e:  # parameters scipy cannot compute with
+            problems.append(f"excitations.{name}: the {kind} cannot be computed with these parameters "
+                            f"({type(e).__name__}: {e})")
+            continue
         if bad:
             channel, first = bad
             problems.append(f"excitations.{name}{'.' + channel if channel else ''}: the {kind} is not finite "
@@ -189,7 +209,7 @@ def load(source: Path | str | dict, sets=(), builtin_fmu=None) -> Scenario:
     if problems:
         refuse(problems)
     sections.array_shapes(ctx, fmu_files, variables_of)
-    problems += _sizes(exc_params, n_points, tau)
+    problems += _sizes(exc_params, n_points, tau) + _sub_steps(ctx.data, options, n_points, tau)
     if problems:
         refuse(problems)
     signals += [x for x in optional if x.partition(".")[0] in fmu_files

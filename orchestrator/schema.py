@@ -166,7 +166,8 @@ SWEEP = Mapping(description="an rths sweep file", required=("matrix",), fields={
                     meaning="a mapping coordinate: [values], or a non-empty list of them"),
     "perturbations": Mapping(description="Monte Carlo: count plants drawn with seeds from SeedSequence(seed)",
                              mergeable=False, required=("count", "seed"), fields={
-                                 "count": Number(integer=True, minimum=1, description="number of plants"),
+                                 "count": Number(integer=True, minimum=1, maximum=100_000,
+                                                 description="number of plants"),
                                  "seed": Number(integer=True, minimum=0, description="seed of the seed sequence")}),
 })
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 import copy
 import csv
 import itertools
+import math
 import os
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
@@ -34,6 +35,7 @@ from .yamlio import read_yaml
 
 CHOICES = ("estimated", "measured", "true")
 DEFAULT_LOG_EVERY = 16  # sweeps store decimated histories; criteria are computed at full rate
+MAX_RUNS = 100_000  # runs of one sweep (its matrix and perturbations): more is a mistake in the matrix
 
 
 def criteria_columns() -> list[str]:
@@ -54,6 +56,9 @@ def load_sweep(path: Path) -> tuple[list[str], list[dict]]:
     if drawn is not None:  # Monte Carlo: every block's plants are the nominal one (if listed) and the drawn ones
         blocks = [dict(b, plant=[p for p in b.get("plant", []) if p == "nominal"] + drawn) for b in blocks]
     names: list[str] = list(dict.fromkeys(k for block in blocks for k in block))
+    count = sum(math.prod(len(values) for values in block.values()) for block in blocks)
+    if count > MAX_RUNS:
+        raise ScenarioError([f"{path}: matrix: {count:,} runs, more than {MAX_RUNS:,}: split the sweep"])
     runs: list[dict] = []
     for block in blocks:
         for combo in itertools.product(*block.values()):
@@ -69,6 +74,7 @@ def load_sweep(path: Path) -> tuple[list[str], list[dict]]:
         dup = next(r["coords"] for r, i in zip(runs, ids) if ids.count(i) > 1)
         raise ScenarioError([f"{path}: matrix: the run {coordinates_text(dup)} appears twice (blocks overlap)"])
     _check_runs(path, runs)
+    _load_first(path, runs)
     return names, runs
 
 
@@ -87,6 +93,19 @@ def _check_runs(path: Path, runs: list[dict]) -> None:
             problems.setdefault(line, f"{path}: run {label}: {line}")
     if problems:
         raise ScenarioError(list(problems.values()))
+
+
+def _load_first(path: Path, runs: list[dict]) -> None:
+    """The first run loaded whole (sections, sizes, FMUs, excitations), as its run will: what the runs share
+    (the ``scenario:`` section, files, FMUs) is refused before any run starts."""
+    from .runner import load_scenario
+    if runs:
+        try:
+            load_scenario(runs[0]["scenario"])  # as _run_one loads it
+        except ScenarioError as e:
+            label = ", ".join(f"{k}={v}" for k, v in runs[0]["coords"].items())
+            raise ScenarioError([f"{path}: run {label}: {p.split(': ', 1)[1] if p.startswith('<scenario>: ') else p}"
+                                 for p in e.problems]) from None
 
 
 def _perturbation_seeds(spec) -> list[int] | None:

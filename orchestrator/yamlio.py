@@ -24,6 +24,11 @@ class _Loader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):
 def _mapping_without_duplicates(loader, node, deep=False):
     keys = set()
     for key_node, _ in node.value:
+        if not isinstance(key_node, yaml.ScalarNode):  # "? [a, b]": a key that is a list or a mapping
+            mark = key_node.start_mark
+            raise yaml.constructor.ConstructorError(None, None, f"a key must be a name or a number, not a "
+                                                    f"{'list' if isinstance(key_node, yaml.SequenceNode) else 'mapping'}",
+                                                    mark)
         key = loader.construct_object(key_node, deep=deep)
         if key in keys:
             mark = key_node.start_mark

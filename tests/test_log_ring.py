@@ -134,7 +134,7 @@ def test_a_log_the_disk_cannot_hold_is_refused_before_anything_is_written(tmp_pa
     monkeypatch.setattr(shutil, "disk_usage", lambda path: usage._replace(free=10**6))
     scenario = load_scenario(DEFAULT, ["stop_time=8"])
     rows = scenario.system.n_points
-    with pytest.raises(ScenarioError, match=f"logs {rows:,} rows of .* GiB free on this disk") as caught:
+    with pytest.raises(ScenarioError, match=f"logs {rows:,} points of .* GiB free on this disk") as caught:
         run_scenario(scenario, tmp_path / "run")
     assert len(str(caught.value).splitlines()) == 1 and not (tmp_path / "run").exists()
 
@@ -196,3 +196,35 @@ def test_the_time_axis_is_the_whole_run_s_bit_for_bit_and_file_backed():
         time = log_ring.time_axis(rows, every, 1 / 4096)
         assert time.tobytes() == (np.arange(rows) * every * (1 / 4096)).tobytes()
         assert isinstance(time, np.memmap) == (rows > 1 << 17)
+
+
+@MODES
+def test_a_run_that_logs_no_signal_completes(tmp_path, isolate):
+    """A log of no column: rows of nothing, drained and read back as such."""
+    scenario = load_scenario({"stop_time": 0.0625, "fmus": {"p": {"model": "plant"}}})
+    assert scenario.system.log == []
+    record, _ = run_scenario(scenario, tmp_path / "run", isolate=isolate)
+    assert record["status"] == "complete" and record["completed_points"] == 257
+    assert not (tmp_path / "run" / recover.LOG_FILE).exists()
+
+
+def test_a_failure_of_rths_itself_leaves_run_json_incomplete_with_the_reason(tmp_path, monkeypatch):
+    def broken(*args):
+        raise RuntimeError("boom")
+    monkeypatch.setattr(log_ring, "signals", broken)
+    with pytest.raises(RuntimeError, match="boom"):
+        run_scenario(load_scenario(DEFAULT, ["stop_time=0.0625"]), tmp_path / "run")
+    record = json.loads((tmp_path / "run" / "run.json").read_text())
+    assert record["status"] == "incomplete"
+    assert record["reason"] == "rths failed during the run (RuntimeError: boom)"
+
+
+def test_a_writer_that_fails_in_any_way_stops_the_run_instead_of_hanging(tmp_path, monkeypatch):
+    small_ring(monkeypatch, 64)
+
+    def broken(fd, rows):
+        raise RuntimeError("the writer broke")
+    monkeypatch.setattr(log_ring, "_write_all", broken)
+    record, _ = run_scenario(load_scenario(DEFAULT, ["stop_time=0.5"]), tmp_path / "run")
+    assert record["status"] == "incomplete" and record["stopped_by"] == "log not written"
+    assert "the log could not be written to disk (RuntimeError: the writer broke)" in record["reason"]
