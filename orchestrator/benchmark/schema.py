@@ -17,7 +17,8 @@ FIELDS = {
                         default="damaged_with_damper"),
     "case": Choice(description="partitioning (building) case", options=tuple(BUILDING_CASES), default=4),
     "excitation": OneOf(description=f"ground motion: a record ({', '.join(RECORDS)}, or <name>.csv in "
-                        f"$RTHS_DATA_DIR/ground_motions), a chirp ({', '.join(CHIRPS)}) or an excitation entry",
+                        f"$RTHS_DATA_DIR/ground_motions), a chirp ({', '.join(CHIRPS)}) or an excitation entry; "
+                        f"every one is scaled by the benchmark's 0.4 unless the entry gives its own scale",
                         alternatives=(Text(meaning="the name of a record or a chirp"),
                                       Tagged(variants={k: v.schema(k) for k, v in KINDS.items()})),
                         default="chirp_0.1_40"),
