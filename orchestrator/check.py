@@ -168,11 +168,12 @@ def check_fmu(name: str, path: Path, parameters: dict, uses: dict[str, set], tau
         else:
             problems += [f"FMU '{name}': parameter '{var}' {p}" for p in value_problems(v, value)]
     connected = {var for var, roles in uses.items() if "input" in roles}
-    for v in md.modelVariables:
-        if v.causality == "input" and v.name not in connected and v.name not in parameters \
-                and v.name not in optional_inputs(path):
-            problems.append(f"FMU '{name}': input '{v.name}' is not connected (connect it, or give its value under "
-                            f"the FMU's parameters)")
+    loose = [v.name for v in md.modelVariables if v.causality == "input" and v.name not in connected
+             and v.name not in parameters and v.name not in optional_inputs(path)]
+    if loose:  # one line per FMU however many
+        problems.append(f"FMU '{name}': input{'s' if len(loose) > 1 else ''} "
+                        f"{', '.join(repr(n) for n in loose)} {'are' if len(loose) > 1 else 'is'} not connected "
+                        f"(connect {'them' if len(loose) > 1 else 'it'}, or give the value under the FMU's parameters)")
     cs = md.coSimulation
     step = md.defaultExperiment.stepSize if md.defaultExperiment else None
     if not cs.canHandleVariableCommunicationStepSize and step and abs(float(step) - tau) > 1e-12 * tau:
