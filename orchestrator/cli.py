@@ -34,8 +34,9 @@ def cmd_export_ssp(args) -> int:
 def cmd_sweep(args) -> int:
     from .cliargs import output_folder
     from .sweep import run_sweep
-    out = Path(args.out) if args.out else Path("runs") / Path(args.sweep).stem
-    output_folder(out)
+    out = args.out if args.out is not None else Path("runs") / Path(args.sweep).stem
+    output_folder(out)  # before any work; an empty --out is refused, not read as the working folder
+    out = Path(out)
     rows, failed = run_sweep(Path(args.sweep), out, args.jobs,
                              progress=None if args.quiet else progress_display(Path(args.sweep).stem, unit="run", delay=0),
                              executor=args.executor, address=args.address)
@@ -47,8 +48,11 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_map(args) -> int:
+    from .cliargs import output_folder
     from .robustness import run_map
-    out = Path(args.out) if args.out else Path("runs") / Path(args.map).stem
+    out = args.out if args.out is not None else Path("runs") / Path(args.map).stem
+    output_folder(out)  # before any work; an empty --out is refused, not read as the working folder
+    out = Path(out)
     rows, failed = run_map(Path(args.map), out, args.jobs,
                            progress=None if args.quiet else progress_display(Path(args.map).stem, unit="run", delay=0))
     print(f"{len(rows) - failed} of {len(rows)} cells complete (the others are marked on the maps); "
@@ -115,6 +119,8 @@ def cmd_schema(args) -> int:
 
 def cmd_fmus_build(args) -> int:
     from fmus.build import build_all
+    from .cliargs import output_folder
+    output_folder(args.out)
     failed = False
     for model, path, rebuilt, warnings in build_all(Path(args.out) if args.out else None, args.names or None,
                                                     args.force):
@@ -178,7 +184,9 @@ def cmd_fmus_cache(args) -> int:
 
 def cmd_scenarios(args) -> int:
     from .project_files import builtin_files, copy_builtin, scenarios_dir
-    if args.copy:
+    from .cliargs import output_folder
+    if args.copy is not None:
+        output_folder(args.copy, "scenarios --copy")
         if Path(args.copy).exists():
             print(f"rths: scenarios --copy: {args.copy} exists; give a new folder", file=sys.stderr)
             return EXIT_BAD_INPUT
@@ -203,9 +211,9 @@ class _Parser(argparse.ArgumentParser):
 
 
 def add_rig_emulator(sub) -> None:
-    from .cliargs import positive_seconds
+    from .cliargs import port, positive_seconds
     rig = sub.add_parser("rig-emulator", help="serve a virtual plant behind the rig_bridge UDP protocol")
-    rig.add_argument("--port", type=int, default=47000, help="UDP port (default 47000; 0 picks a free one)")
+    rig.add_argument("--port", type=port, default=47000, help="UDP port (default 47000; 0 picks a free one)")
     rig.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
     rig.add_argument("--scenario", type=file_or_builtin, default="default",
                      help="the scenario whose plant entry is served (default: the built-in default)")

@@ -19,6 +19,8 @@ def cmd_run(args) -> int:
     from .runner import load_scenario, run_scenario
     output_folder(args.out)
     scenario = load_scenario(Path(args.scenario), args.set)
+    if args.out is None:  # the scenario's folder: the same check, before anything runs
+        output_folder(scenario.output["folder"], f"{args.scenario}: output.folder")
     for line in shared_value_warnings(scenario.data, {n: p for n, (_, p) in scenario.system.fmus.items()}):
         print(f"rths: warning: {line}", file=sys.stderr)
     if args.csv:
@@ -141,7 +143,8 @@ def cmd_monitor(args) -> int:
 
 
 def _monitor_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--port", type=int, default=8765, metavar="P", help="the monitor's port (default 8765; 0: any free)")
+    from .cliargs import port
+    p.add_argument("--port", type=port, default=8765, metavar="P", help="the monitor's port (default 8765; 0: any free)")
     p.add_argument("--bind", default="127.0.0.1", metavar="ADDRESS",
                    help="the address the monitor listens on (default 127.0.0.1, this machine only; "
                         "0.0.0.0 exposes it to the network)")

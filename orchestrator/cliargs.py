@@ -4,7 +4,7 @@ after the run)."""
 from __future__ import annotations
 
 import argparse
-import os
+import tempfile
 from pathlib import Path
 
 from .errors import ScenarioError
@@ -32,37 +32,68 @@ def positive_seconds(text: str) -> float:
     return value
 
 
-def _writable_parent(path: Path, option: str) -> None:
-    parent = path.absolute().parent
-    while not parent.exists() and parent != parent.parent:  # folders that do not exist yet are created
-        parent = parent.parent
-    if not parent.is_dir():
-        raise ScenarioError([f"{option} {path}: {parent} is not a folder"])
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise ScenarioError([f"{option} {path}: cannot write in {parent} (permission denied)"])
+def port(text: str) -> int:
+    """argparse type: a TCP or UDP port, 0 (any free one) to 65535."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a port 0..65535, got {text!r}") from None
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"expected a port 0..65535 (0: any free one), got {value}")
+    return value
+
+
+def _cannot_create_in(folder: Path) -> str | None:
+    """Why no file can be made in ``folder`` (None: it can). A temporary file made and removed at once is the
+    only test that does not lie: os.access says yes to root, and /proc or a read-only mount refuse even root."""
+    try:
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".rths-write-test-"):
+            return None
+    except OSError as e:
+        return (e.strerror or str(e)).lower()
+
+
+def _given(path: Path | str, option: str, kind: str) -> Path:
+    if not str(path).strip():  # Path("") is the working folder: an empty text is never meant as one
+        raise ScenarioError([f"{option} {str(path)!r}: expected the path of a {kind}, got an empty text"])
+    return Path(path)
+
+
+def _writable(folder: Path, path: Path, option: str) -> None:
+    """Files can be made in ``folder``, or in the nearest existing folder above it (the rest is created)."""
+    folder = folder.absolute()
+    existing = next(p for p in (folder, *folder.parents) if p.exists())
+    if not existing.is_dir():
+        raise ScenarioError([f"{option} {path}: {existing} is not a folder"])
+    why = _cannot_create_in(existing)
+    if why:
+        raise ScenarioError([f"{option} {path}: cannot write in {existing} ({why})"])
 
 
 def output_folder(path: Path | str | None, option: str = "--out") -> None:
-    """A results folder that can be created or written: not a file, in a writable place."""
+    """A results folder that can be created or written: not a file, in a writable place. Every command that
+    writes a folder calls this before any work (bad input, exit 2)."""
     if path is None:
         return
-    path = Path(path)
+    path = _given(path, option, "folder")
     if path.exists() and not path.is_dir():
         raise ScenarioError([f"{option} {path}: is a file, not a folder"])
-    if path.is_dir() and not os.access(path, os.W_OK | os.X_OK):
-        raise ScenarioError([f"{option} {path}: cannot write in this folder (permission denied)"])
-    _writable_parent(path, option)
+    _writable(path, path, option)
 
 
 def output_file(path: Path | str | None, option: str, must_have_parent: bool = True) -> None:
-    """A file to write: its folder exists (or, without must_have_parent, can be created) and is writable."""
+    """A file to write: its folder exists (or, without must_have_parent, can be created) and is writable, and
+    an existing file can be overwritten. Every command that writes a file calls this before any work."""
     if path is None:
         return
-    path = Path(path)
+    path = _given(path, option, "file")
     if path.is_dir():
         raise ScenarioError([f"{option} {path}: is a folder, not a file"])
     if must_have_parent and not path.absolute().parent.is_dir():
         raise ScenarioError([f"{option} {path}: the folder {path.absolute().parent} does not exist"])
-    if path.exists() and not os.access(path, os.W_OK):
-        raise ScenarioError([f"{option} {path}: cannot overwrite (permission denied)"])
-    _writable_parent(path, option)
+    _writable(path.parent, path, option)
+    if path.exists():
+        try:
+            open(path, "r+b").close()  # opened for writing, not changed
+        except OSError as e:
+            raise ScenarioError([f"{option} {path}: cannot overwrite ({(e.strerror or str(e)).lower()})"]) from None

@@ -33,7 +33,12 @@ def add_parser(sub, func) -> None:
 
 def identify_command(args) -> int:
     from .benchmark.tune import IDENTIFY_PLANT
+    from .cliargs import output_file, output_folder
     from .runner import load_scenario
+    out = args.out if args.out is not None else Path("runs") / "identify" / Path(args.scenario).stem
+    output_folder(out)
+    out = Path(out)
+    output_file(args.write_scenario, "--write-scenario", must_have_parent=False)
     scenario = load_scenario(Path(args.scenario), args.set)
     benchmark = "benchmark" in (scenario.data.get("provenance") or {})
     if args.write_scenario and not benchmark:
@@ -41,7 +46,6 @@ def identify_command(args) -> int:
                              "section); set the controller's parameters from identification.json by hand"])
     settings = Settings(signal=args.signal, amplitude=args.amplitude, band=tuple(args.band), duration=args.duration,
                         seed=args.seed, delay=args.fit_delay)
-    out = Path(args.out) if args.out else Path("runs") / "identify" / Path(args.scenario).stem
     record = identify(scenario, settings, out, IDENTIFY_PLANT if benchmark else {})
     if record["status"] != "complete":
         print(f"rths: the identification test stopped early: {record['reason']}", file=sys.stderr)
