@@ -25,10 +25,8 @@ def builtin_fmu(name: str) -> Path:
 def load_scenario(source, sets=()) -> Scenario:
     """A scenario YAML file, a mapping, or an SSP package (.ssp, e.g. one that rths export-ssp wrote)."""
     if isinstance(source, (str, Path)) and Path(source).suffix.lower() == ".ssp":
-        from .ssp import import_ssp
-        scenario = load(import_ssp(Path(source)), sets, builtin_fmu=builtin_fmu)
-        scenario.path = Path(source)
-        return scenario
+        from .ssp import load_ssp
+        return load_ssp(Path(source), lambda data: load(data, sets, builtin_fmu=builtin_fmu))
     return load(source, sets, builtin_fmu=builtin_fmu)
 
 

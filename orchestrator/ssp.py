@@ -11,6 +11,7 @@ reproduces the original run bit for bit.
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import tempfile
 import zipfile
@@ -172,12 +173,58 @@ def _parameter(p, path: Path):
                          f"with a value, got {kind} {text!r}"])
 
 
-def import_ssp(path: Path) -> dict:
-    """A scenario (mapping) from an .ssp. The package is read and checked in memory first; only then are its
-    FMUs extracted, into <name>.ssp.d/ beside it (nothing is written for a package with a problem)."""
+def load_ssp(path: Path, load) -> "Scenario":  # noqa: F821
+    """The scenario of an .ssp package; ``load`` validates the mapping (scenario.load with the --set values).
+
+    The package is read and checked in memory, its files extracted to a temporary folder (under the FMU
+    temporary root, extracted.root(): removed when this process ends, left alone by the forked FMU process that
+    runs from it) and the scenario validated. Nothing is ever written beside the package; on a problem the
+    folder goes at once, and the problems name the package and its member (resources/plant.fmu), not the
+    temporary folder."""
+    from . import extracted
     from .errors import ScenarioError
     path = Path(path)
-    folder = path.with_name(path.name + ".d")
+    folder = Path(tempfile.mkdtemp(prefix="ssp-", dir=extracted.root()))
+    try:
+        data = import_ssp(path, folder)  # it extracts the files only once the package reads well
+        _check_fmus(data, path)
+        scenario = load(data)
+    except ScenarioError as e:
+        shutil.rmtree(folder, ignore_errors=True)
+        raise ScenarioError([_in_package(line, path, folder) for line in e.problems]) from None
+    except BaseException:
+        shutil.rmtree(folder, ignore_errors=True)
+        raise
+    scenario.path = path
+    return scenario
+
+
+def _check_fmus(data: dict, path: Path) -> None:
+    """Every component's FMU is an FMU: the real problem of a package, before what follows from it (a
+    duration its description cannot give, variables it cannot have)."""
+    from .check import describe
+    from .errors import ScenarioError
+    problems = []
+    for name, entry in data["fmus"].items():
+        description, lines = describe(Path(entry["fmu"]))
+        if description is None:
+            problems += [f"<scenario>: component {name!r}: {line}" for line in lines]
+    if problems:
+        raise ScenarioError(problems)
+
+
+def _in_package(line: str, path: Path, folder: Path) -> str:
+    """A problem of the loaded mapping, told in the package's terms."""
+    line = line.replace(f"{folder}{os.sep}", "")
+    return f"{path}{line.removeprefix('<scenario>')}" if line.startswith("<scenario>") else line
+
+
+def import_ssp(path: Path, folder: Path) -> dict:
+    """A scenario (mapping) from an .ssp whose files go to ``folder`` (an empty folder). The package is read
+    and checked in memory first; only then are its files extracted (nothing is written for a package that
+    cannot be read)."""
+    from .errors import ScenarioError
+    path = Path(path)
     try:
         with zipfile.ZipFile(path) as z:
             names = set(z.namelist())
@@ -229,15 +276,10 @@ def import_ssp(path: Path) -> dict:
 
 
 def _extract(path: Path, folder: Path) -> None:
-    """The package's files into ``folder``, replacing an earlier extraction whole (a .part folder renamed)."""
     from .errors import ScenarioError
-    part = folder.with_name(folder.name + ".part")
     try:
-        shutil.rmtree(part, ignore_errors=True)
         with zipfile.ZipFile(path) as z:
-            z.extractall(part)
-        shutil.rmtree(folder, ignore_errors=True)
-        part.rename(folder)
-    except OSError as e:
-        shutil.rmtree(part, ignore_errors=True)
-        raise ScenarioError([f"{path}: cannot extract the package into {folder} ({e.strerror})"]) from None
+            z.extractall(folder)
+    except (OSError, zipfile.BadZipFile) as e:
+        raise ScenarioError([f"{path}: cannot extract the package into {folder} "
+                             f"({getattr(e, 'strerror', None) or e})"]) from None

@@ -133,6 +133,19 @@ COMPONENT = ('<ssd:System name="s"><ssd:Elements><ssd:Component name="plant" sou
              '</ssd:System>')
 
 
+EXPERIMENT = '<ssd:DefaultExperiment startTime="0" stopTime="{stop}"/>'
+
+
+def ssp_with_fmu(value, name="x0", stop="0.25"):
+    """A package of one built FMU (van_der_pol_plant) with one parameter value."""
+    def make(tmp):
+        from fmus.build import fmu_path
+        body = COMPONENT.format(value=value).replace('name="mu"', f'name="{name}"') + EXPERIMENT.format(stop=stop)
+        return ssp({"SystemStructure.ssd": SSD.format(body=body),
+                    "resources/p.fmu": fmu_path("van_der_pol_plant").read_bytes()})(tmp)
+    return make
+
+
 def out_exists_as_file(tmp):
     (tmp / "taken").write_text("x")
     return scenario()(tmp)[:-3] + ["--out", str(tmp / "taken"), "--quiet"]
@@ -580,6 +593,20 @@ CASES = [  # id, builder (tmp folder -> argv), exit code, the phrase the message
                                "resources/p.fmu": "x"}), 2, "parameter 'mu': expected"),
     ("ssp_no_value_element", ssp({"SystemStructure.ssd": SSD.format(body=COMPONENT.format(value="")),
                                   "resources/p.fmu": "x"}), 2, "parameter 'mu': expected"),
+    ("ssp_junk_fmu", ssp({"SystemStructure.ssd": SSD.format(body=COMPONENT.format(value='<ssv:Real value="1"/>')),
+                          "resources/p.fmu": "junk"}), 2, "p.ssp: component 'plant': resources/p.fmu: not an FMU"),
+    ("ssp_empty_zip_fmu", ssp({"SystemStructure.ssd": SSD.format(body=COMPONENT.format(value='<ssv:Real value="1"/>')),
+                               "resources/p.fmu": b"PK\x05\x06" + b"\0" * 18}), 2,
+     "resources/p.fmu: not an FMU (no modelDescription.xml"),
+    ("ssp_parameter_nan", ssp_with_fmu('<ssv:Real value="nan"/>'), 2, "parameter 'x0' is nan"),
+    ("ssp_parameter_inf", ssp_with_fmu('<ssv:Real value="-inf"/>'), 2, "parameter 'x0' is -inf"),
+    ("ssp_parameter_unknown", ssp_with_fmu('<ssv:Real value="1"/>', name="x00"), 2, "has no parameter 'x00'"),
+    ("ssp_stop_time_text", ssp_with_fmu('<ssv:Real value="1"/>', stop="soon"), 2, "stopTime 'soon' is not a number"),
+    ("ssp_stop_time_off_grid", ssp_with_fmu('<ssv:Real value="1"/>', stop="0.3"), 2, "not a multiple of tau"),
+    ("ssp_annotation_not_json", ssp({"SystemStructure.ssd": SSD.format(body=COMPONENT.format(
+        value='<ssv:Real value="1"/>') + '<ssd:DefaultExperiment><ssd:Annotations><ssc:Annotation type="org.rths">{'
+        '</ssc:Annotation></ssd:Annotations></ssd:DefaultExperiment>'), "resources/p.fmu": "x"}), 2,
+     "is not a JSON object"),
 ]
 PERMISSIONS = [  # cases that need a folder this user cannot write
     ("out_unwritable_parent", lambda tmp: _read_only(tmp / "ro") or scenario()(tmp)[:-3] +

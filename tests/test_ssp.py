@@ -74,3 +74,48 @@ def test_an_independent_engine_runs_the_package(package):
     # the same FMUs: the trajectories agree to the coupling's effect (inputs held, one step of delay on the
     # controller's feedthrough path), not to rounding: 0.17 % of the peaks (README), to +-0.01 pp
     assert np.all(np.abs(difference - 0.0017) <= 0.0001 + 1e-12), difference
+
+
+def test_a_package_runs_from_a_temporary_folder_and_leaves_nothing_behind(tmp_path):
+    """rths run pkg.ssp (its FMUs in the forked FMU process): the same time history as the scenario it was
+    exported from, nothing written beside the package, and the temporary folder gone when rths ends."""
+    import os
+    import subprocess
+    import sys
+    scenario = tmp_path / "vdp.yaml"
+    scenario.write_text(f"extends: {REPO / 'scenarios' / 'van_der_pol.yaml'}\nstop_time: 0.25\n")
+    (tmp_path / "pkg").mkdir()
+    (tmp_path / "tmp").mkdir()
+    env = dict(os.environ, TMPDIR=str(tmp_path / "tmp"))
+
+    def rths(*argv):
+        out = subprocess.run([sys.executable, "-m", "orchestrator.cli", *argv], capture_output=True, text=True,
+                             cwd=REPO, env=env)
+        assert out.returncode == 0, out.stderr
+
+    rths("export-ssp", str(scenario), "--out", str(tmp_path / "pkg" / "p.ssp"))
+    rths("run", str(tmp_path / "pkg" / "p.ssp"), "--out", str(tmp_path / "from_package"), "--quiet", "--no-plots")
+    rths("run", str(scenario), "--out", str(tmp_path / "from_yaml"), "--quiet", "--no-plots")
+    assert os.listdir(tmp_path / "pkg") == ["p.ssp"]
+    assert os.listdir(tmp_path / "tmp") == []
+    from_package, from_yaml = (pd.read_parquet(tmp_path / name / "timeseries.parquet")
+                               for name in ("from_package", "from_yaml"))
+    assert len(from_package.columns) == len(from_yaml.columns)  # excitation trajectory.x_d is trajectory_x_d.y
+    assert np.array_equal(from_package.to_numpy(), from_yaml.to_numpy())  # bit for bit
+
+
+def test_a_package_with_a_problem_leaves_no_extracted_files(tmp_path):
+    import zipfile
+    from orchestrator import extracted
+    from orchestrator.errors import ScenarioError
+    with zipfile.ZipFile(tmp_path / "p.ssp", "w") as z:
+        z.writestr("SystemStructure.ssd", '<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/'
+                   'SystemStructureDescription" name="x" version="1.0"><ssd:System name="s"><ssd:Elements>'
+                   '<ssd:Component name="plant" source="resources/plant.fmu"/></ssd:Elements></ssd:System>'
+                   '</ssd:SystemStructureDescription>')
+        z.writestr("resources/plant.fmu", "not a zip")
+    before = set(extracted.root().glob("ssp-*"))
+    with pytest.raises(ScenarioError, match=r"p\.ssp: component 'plant': resources/plant\.fmu: not an FMU"):
+        load_scenario(tmp_path / "p.ssp")
+    assert set(extracted.root().glob("ssp-*")) == before
+    assert [p.name for p in tmp_path.iterdir()] == ["p.ssp"]
