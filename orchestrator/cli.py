@@ -61,16 +61,16 @@ def cmd_map(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from .compare import compare, invalid_runs, parse_tolerances, read_table
+    from .compare import check_selects, compare, invalid_runs, parse_selects, parse_tolerances, read_table
     from .compare_report import junit, markdown, output_problems, plot, summary
     from .scenario import ScenarioError
     problems = output_problems({"--junit": args.junit, "--markdown": args.markdown, "--plot": args.plot})
     if problems:
         raise ScenarioError(problems)
-    select = dict(item.partition("=")[::2] for item in args.select)
-    results = read_table(Path(args.results))
-    checks, problems = compare(results, read_table(Path(args.baseline)), parse_tolerances(args.tol), args.on, select,
-                               where=args.baseline)
+    select, tolerances = parse_selects(args.select), parse_tolerances(args.tol)
+    results, baseline = read_table(Path(args.results)), read_table(Path(args.baseline))
+    check_selects(select, {str(args.results): results, str(args.baseline): baseline})
+    checks, problems = compare(results, baseline, tolerances, args.on, select, where=args.baseline)
     invalid = invalid_runs(results)
     print(markdown(checks, problems, invalid))
     title = f"rths compare: {args.results} against {args.baseline}"

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .benchmark.criteria import NAMES
-from .errors import ScenarioError
+from .errors import ScenarioError, suggest
 
 NON_COORDINATES = {"status", "valid", "reason"}
 
@@ -45,7 +45,58 @@ def read_table(path: Path) -> list[dict]:
         raise ScenarioError([f"{path}: the criteria table has no rows"])
     if not any(c.partition("_")[0] in NAMES for c in rows[0]):
         raise ScenarioError([f"{path}: not a criteria table (no J1..J9 columns; has {', '.join(rows[0])})"])
+    _numbers_only(rows, path)
     return rows
+
+
+def _numbers_only(rows: list[dict], path: Path) -> None:
+    """The criteria of every row that is compared are finite numbers (or empty: not computed)."""
+    criteria = [c for c in rows[0] if c.partition("_")[0] in NAMES]
+    bad = []
+    for line, row in enumerate(rows, start=2):  # line 1 is the header
+        cells = [f"{c} {row[c]!r}" for c in criteria if row[c] not in ("", None) and not _finite(row[c])]
+        if cells and usable(row):
+            bad.append(f"{path}: line {line} ({_label(row, criteria)}): {', '.join(cells)} "
+                       f"{'is not a number' if len(cells) == 1 else 'are not numbers'}")
+    if len(bad) > 3:
+        bad[2:] = [f"{path}: and {len(bad) - 2} more lines with criteria that are not numbers"]
+    if bad:
+        raise ScenarioError(bad)
+
+
+def _label(row: dict, criteria: list[str]) -> str:
+    return ", ".join(f"{k}={v}" for k, v in row.items() if k not in criteria and k not in NON_COORDINATES)
+
+
+def parse_selects(items: list[str]) -> dict[str, str]:
+    """['case=4', 'plant=nominal'] as {column: value}."""
+    out = {}
+    for item in items:
+        key, eq, value = (part.strip() for part in item.partition("="))
+        if not eq or not key:
+            raise ScenarioError([f"--select {item!r}: expected COLUMN=VALUE, e.g. case=4"])
+        out[key] = value
+    return out
+
+
+def check_selects(select: dict[str, str], tables: dict[str, list[dict]]) -> None:
+    """Every --select names a column of one table at least, and each table with that column has a row with
+    that value (else it selects nothing, or silently everything)."""
+    problems = []
+    for key, value in select.items():
+        having = {name: rows for name, rows in tables.items() if key in rows[0]}
+        if not having:
+            columns = sorted({c for rows in tables.values() for c in rows[0]
+                              if c.partition("_")[0] not in NAMES and c not in NON_COORDINATES})
+            problems.append(f"--select {key}={value}: neither table has a column {key!r} (they have "
+                            f"{', '.join(columns)}){suggest(key, columns)}")
+        for name, rows in having.items():
+            values = sorted({str(r[key]) for r in rows})
+            if value not in values:
+                problems.append(f"--select {key}={value}: no row of {name} has {key}={value} (it has "
+                                f"{', '.join(values[:8])}{', ...' if len(values) > 8 else ''})")
+    if problems:
+        raise ScenarioError(problems)
 
 
 def parse_tolerances(text: str | None) -> dict[str, float]:
@@ -82,6 +133,11 @@ def _number(text) -> float | None:
         return float(text)
     except (TypeError, ValueError):
         return None
+
+
+def _finite(text) -> bool:
+    value = _number(text)
+    return value is not None and math.isfinite(value)
 
 
 def compare(results: list[dict], baseline: list[dict], tolerances: dict[str, float], on: str = "estimated",

@@ -575,6 +575,22 @@ CASES = [  # id, builder (tmp folder -> argv), exit code, the phrase the message
     ("compare_missing_file", lambda tmp: ["compare", str(tmp / "none.csv"), str(tmp / "none.csv")], 2,
      "cannot read the criteria table"),
     ("compare_binary", compare(results="\x00\x01\x02"), 2, "r.csv"),
+    ("compare_select_unknown_column", compare("--select", "nonexistent=1"), 2,
+     "--select nonexistent=1: neither table has a column 'nonexistent'"),
+    ("compare_select_typo", compare("--select", "cse=4"), 2, "(did you mean 'case'?)"),
+    ("compare_select_no_row", compare("--select", "case=9"), 2, "--select case=9: no row of"),
+    ("compare_select_no_row_in_baseline", compare("--select", "case=1", results=GOOD_TABLE + GOOD_TABLE.replace(
+        "\n4,", "\n1,").split("\n", 1)[1]), 2, "b.csv has case=1 (it has 4)"),
+    ("compare_select_without_value", compare("--select", "case"), 2, "--select 'case': expected COLUMN=VALUE"),
+    ("compare_select_without_column", compare("--select", "=4"), 2, "--select '=4': expected COLUMN=VALUE"),
+    ("compare_j_nan", compare(results=GOOD_TABLE.replace(",0,0\n", ",0,nan\n")), 2, "J9 'nan' is not a number"),
+    ("compare_j_text", compare(results=GOOD_TABLE.replace("complete,0,", "complete,abc,")), 2,
+     "line 2 (case=4, plant=nominal): J1 'abc' is not a number"),
+    ("compare_j_inf_in_baseline", compare(baseline=GOOD_TABLE.replace(",0,0\n", ",inf,0\n")), 2,
+     "b.csv: line 2 (case=4, plant=nominal): J8 'inf' is not a number"),
+    ("compare_j_two_cells", compare(results=GOOD_TABLE.replace(",0,0\n", ",x,y\n")), 2, "J8 'x', J9 'y' are not"),
+    ("compare_j_many_rows", compare(results=GOOD_TABLE + "".join(f"{k},nominal,complete" + ",x" * 9 + "\n"
+                                                               for k in range(5))), 2, "and 3 more lines"),
     # SSP packages
     ("ssp_not_a_zip", lambda tmp: [(tmp / "p.ssp").write_text("x"), ["run", str(tmp / "p.ssp")]][1], 2,
      "not a readable SSP"),

@@ -152,3 +152,29 @@ def test_outputs_that_cannot_be_written_are_bad_input_and_nothing_is_written(tmp
                                        f"{tmp_path / 'missing'} does not exist",
                                        f"rths: --markdown {tmp_path}: is a folder, not a file"]
     assert not (tmp_path / "ok.png").exists()
+
+
+def test_select_compares_exactly_the_rows_with_that_value(tmp_path):
+    results, baseline = tables(tmp_path)
+    out = rths_compare(results, baseline, "--tol", ",".join(f"{k}={v}" for k, v in TOL.items()), "--select", "case=2",
+                       "--junit", tmp_path / "j.xml")
+    assert out.returncode == 3, out.stderr
+    cases = ET.parse(tmp_path / "j.xml").getroot().iter("testcase")
+    failed = {(c.get("classname"), c.get("name").split()[0]) for c in cases if c.find("failure") is not None}
+    assert failed == {(f"case={case}", n) for case, n in expected_failures(results, baseline) if case == "2"}
+    nothing = rths_compare(results, baseline, "--select", "case=7", "--junit", tmp_path / "k.xml")
+    assert nothing.returncode == 2 and not (tmp_path / "k.xml").exists()
+    assert nothing.stderr.splitlines() == [f"rths: --select case=7: no row of {results} has case=7 (it has 1, 2, 3)",
+                                           f"rths: --select case=7: no row of {baseline} has case=7 (it has 1, 2, 3)"]
+
+
+def test_criteria_that_are_not_numbers_are_named_unless_the_row_is_not_compared(tmp_path):
+    results, baseline = tables(tmp_path)
+    rows = read_table(results)
+    incomplete = {**rows[0], "case": 4, "status": "incomplete", **{n: "x" for n in NAMES}}
+    write(results, rows + [incomplete])  # not a result: never read
+    assert rths_compare(results, baseline, "--tol", "all=10", "--select", "case=1").returncode == 0
+    write(results, [{**rows[0], "J2": "nan", "J7": "abc"}, *rows[1:]])
+    out = rths_compare(results, baseline, "--tol", "all=10")
+    assert out.returncode == 2 and out.stdout == ""
+    assert out.stderr.splitlines() == [f"rths: {results}: line 2 (case=1): J2 'nan', J7 'abc' are not numbers"]
