@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 
 from .errors import ScenarioError
@@ -76,9 +77,10 @@ def output_folder(path: Path | str | None, option: str = "--out") -> None:
     if path is None:
         return
     path = _given(path, option, "folder")
-    if path.exists() and not path.is_dir():
-        raise ScenarioError([f"{option} {path}: is a file, not a folder"])
-    _writable(path, path, option)
+    with _os_errors_refused(path, option):
+        if path.exists() and not path.is_dir():
+            raise ScenarioError([f"{option} {path}: is a file, not a folder"])
+        _writable(path, path, option)
 
 
 def output_file(path: Path | str | None, option: str, must_have_parent: bool = True) -> None:
@@ -87,13 +89,20 @@ def output_file(path: Path | str | None, option: str, must_have_parent: bool = T
     if path is None:
         return
     path = _given(path, option, "file")
-    if path.is_dir():
-        raise ScenarioError([f"{option} {path}: is a folder, not a file"])
-    if must_have_parent and not path.absolute().parent.is_dir():
-        raise ScenarioError([f"{option} {path}: the folder {path.absolute().parent} does not exist"])
-    _writable(path.parent, path, option)
-    if path.exists():
-        try:
-            open(path, "r+b").close()  # opened for writing, not changed
-        except OSError as e:
-            raise ScenarioError([f"{option} {path}: cannot overwrite ({(e.strerror or str(e)).lower()})"]) from None
+    with _os_errors_refused(path, option):
+        if path.is_dir():
+            raise ScenarioError([f"{option} {path}: is a folder, not a file"])
+        if must_have_parent and not path.absolute().parent.is_dir():
+            raise ScenarioError([f"{option} {path}: the folder {path.absolute().parent} does not exist"])
+        _writable(path.parent, path, option)
+        if path.exists():
+            open(path, "r+b").close()  # opened for writing, not changed: it can be overwritten
+
+
+@contextmanager
+def _os_errors_refused(path: Path, option: str):
+    """A path the system refuses even to look at (a name too long, a folder that cannot be entered)."""
+    try:
+        yield
+    except OSError as e:
+        raise ScenarioError([f"{option} {path}: cannot write ({(e.strerror or str(e)).lower()})"]) from None
