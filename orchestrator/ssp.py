@@ -173,8 +173,8 @@ def _parameter(p, path: Path):
                          f"with a value, got {kind} {text!r}"])
 
 
-def load_ssp(path: Path, load) -> "Scenario":  # noqa: F821
-    """The scenario of an .ssp package; ``load`` validates the mapping (scenario.load with the --set values).
+def load_ssp(path: Path, load):
+    """The Scenario of an .ssp package; ``load`` validates the mapping (scenario.load with the --set values).
 
     The package is read and checked in memory, its files extracted to a temporary folder (under the FMU
     temporary root, extracted.root(): removed when this process ends, left alone by the forked FMU process that
