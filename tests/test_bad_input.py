@@ -133,6 +133,19 @@ COMPONENT = ('<ssd:System name="s"><ssd:Elements><ssd:Component name="plant" sou
              '</ssd:System>')
 
 
+EXPERIMENT = '<ssd:DefaultExperiment startTime="0" stopTime="{stop}"/>'
+
+
+def ssp_with_fmu(value, name="x0", stop="0.25"):
+    """A package of one built FMU (van_der_pol_plant) with one parameter value."""
+    def make(tmp):
+        from fmus.build import fmu_path
+        body = COMPONENT.format(value=value).replace('name="mu"', f'name="{name}"') + EXPERIMENT.format(stop=stop)
+        return ssp({"SystemStructure.ssd": SSD.format(body=body),
+                    "resources/p.fmu": fmu_path("van_der_pol_plant").read_bytes()})(tmp)
+    return make
+
+
 def out_exists_as_file(tmp):
     (tmp / "taken").write_text("x")
     return scenario()(tmp)[:-3] + ["--out", str(tmp / "taken"), "--quiet"]
@@ -473,6 +486,51 @@ CASES = [  # id, builder (tmp folder -> argv), exit code, the phrase the message
     ("compare_plot_is_a_folder", lambda tmp: compare("--plot", str(tmp))(tmp), 2, "is a folder, not a file"),
     ("sweep_out_is_a_file", lambda tmp: [(tmp / "f").write_text("x"), sweep("matrix: {case: [4]}\n")(tmp)[:2] +
                                          ["--out", str(tmp / "f")]][1], 2, "is a file, not a folder"),
+    ("out_empty", lambda tmp: scenario()(tmp)[:-3] + ["--out", "", "--quiet"], 2, "expected the path of a folder"),
+    ("out_in_proc", lambda tmp: scenario()(tmp)[:-3] + ["--out", "/proc/rths-out", "--quiet"], 2,
+     "--out /proc/rths-out: cannot write in /proc"),
+    ("out_name_too_long", lambda tmp: scenario()(tmp)[:-3] + ["--out", str(tmp / ("x" * 300) / "run"), "--quiet"], 2,
+     "cannot write (file name too long)"),
+    ("out_scenario_folder_empty", lambda tmp: scenario({"output.folder": ""})(tmp)[:-3] + ["--quiet"], 2,
+     "output.folder '': expected the path of a folder"),
+    ("out_scenario_folder_is_a_file", lambda tmp: scenario({"output.folder": lambda t: str(t / "taken")},
+                                                           taken="x")(tmp)[:-3] + ["--quiet"], 2,
+     "taken: is a file, not a folder"),
+    ("out_scenario_folder_in_proc", lambda tmp: scenario({"output.folder": "/proc/rths-out"})(tmp)[:-3] +
+     ["--quiet"], 2, "output.folder /proc/rths-out: cannot write in /proc"),
+    ("export_in_proc", export("/proc/x.ssp"), 2, "--out /proc/x.ssp: cannot write in /proc"),
+    ("export_empty", export(""), 2, "expected the path of a file"),
+    ("compare_plot_in_proc", compare("--plot", "/proc/x.png"), 2, "--plot /proc/x.png: cannot write in /proc"),
+    ("compare_junit_in_proc", compare("--junit", "/proc/x.xml"), 2, "--junit /proc/x.xml: cannot write in /proc"),
+    ("compare_markdown_in_proc", compare("--markdown", "/proc/x.md"), 2, "--markdown /proc/x.md: cannot write"),
+    ("compare_plot_name_too_long", lambda tmp: compare("--plot", str(tmp / ("x" * 300 + ".png")))(tmp), 2,
+     "cannot write (file name too long)"),
+    ("compare_markdown_empty", compare("--markdown", ""), 2, "--markdown '': expected the path of a file"),
+    ("compare_junit_is_a_folder", lambda tmp: compare("--junit", str(tmp))(tmp), 2, "is a folder, not a file"),
+    ("compare_outputs_all_listed", compare("--plot", "/proc/x.png", "--junit", "/proc/x.xml"), 2, "--junit"),
+    ("scenarios_copy_in_proc", lambda tmp: ["scenarios", "--copy", "/proc/rths-scenarios"], 2,
+     "--copy /proc/rths-scenarios: cannot write in /proc"),
+    ("scenarios_copy_empty", lambda tmp: ["scenarios", "--copy", ""], 2, "expected the path of a folder"),
+    ("scenarios_copy_under_a_file", lambda tmp: [(tmp / "f").write_text("x"),
+                                                 ["scenarios", "--copy", str(tmp / "f" / "s")]][1], 2,
+     "is not a folder"),
+    ("identify_out_is_a_file", lambda tmp: ["identify", scenario(taken="x")(tmp)[1], "--duration", "10", "--out",
+                                            str(tmp / "taken")], 2, "is a file, not a folder"),
+    ("identify_out_in_proc", lambda tmp: ["identify", scenario()(tmp)[1], "--duration", "10", "--out", "/proc/x"], 2,
+     "--out /proc/x: cannot write in /proc"),
+    ("identify_write_scenario_in_proc", lambda tmp: ["identify", scenario()(tmp)[1], "--out", str(tmp / "id"),
+                                                     "--write-scenario", "/proc/x.yaml"], 2,
+     "--write-scenario /proc/x.yaml: cannot write in /proc"),
+    ("sweep_out_empty", lambda tmp: sweep("matrix: {case: [4]}\n")(tmp)[:2] + ["--out", ""], 2,
+     "expected the path of a folder"),
+    ("sweep_out_in_proc", lambda tmp: sweep("matrix: {case: [4]}\n")(tmp)[:2] + ["--out", "/proc/x"], 2,
+     "--out /proc/x: cannot write in /proc"),
+    ("map_out_in_proc", lambda tmp: ["map", str(tmp / "m.yaml"), "--out", "/proc/x"], 2, "cannot write in /proc"),
+    ("fmus_build_out_in_proc", lambda tmp: ["fmus", "build", "--out", "/proc/x"], 2, "cannot write in /proc"),
+    ("port_too_high", lambda tmp: scenario()(tmp) + ["--monitor", "--port", "99999"], 2,
+     "--port: expected a port 0..65535"),
+    ("port_negative", lambda tmp: ["monitor", str(tmp), "--port", "-1"], 2, "--port: expected a port 0..65535"),
+    ("port_text", lambda tmp: ["rig-emulator", "--port", "http"], 2, "--port: expected a port 0..65535"),
     # sweeps
     ("sweep_matrix_empty", sweep("matrix: {}\n"), 2, "matrix: expected a mapping"),
     ("sweep_matrix_missing", sweep("benchmark: {case: 4}\n"), 2, "matrix: missing"),
@@ -544,6 +602,22 @@ CASES = [  # id, builder (tmp folder -> argv), exit code, the phrase the message
     ("compare_missing_file", lambda tmp: ["compare", str(tmp / "none.csv"), str(tmp / "none.csv")], 2,
      "cannot read the criteria table"),
     ("compare_binary", compare(results="\x00\x01\x02"), 2, "r.csv"),
+    ("compare_select_unknown_column", compare("--select", "nonexistent=1"), 2,
+     "--select nonexistent=1: neither table has a column 'nonexistent'"),
+    ("compare_select_typo", compare("--select", "cse=4"), 2, "(did you mean 'case'?)"),
+    ("compare_select_no_row", compare("--select", "case=9"), 2, "--select case=9: no row of"),
+    ("compare_select_no_row_in_baseline", compare("--select", "case=1", results=GOOD_TABLE + GOOD_TABLE.replace(
+        "\n4,", "\n1,").split("\n", 1)[1]), 2, "b.csv has case=1 (it has 4)"),
+    ("compare_select_without_value", compare("--select", "case"), 2, "--select 'case': expected COLUMN=VALUE"),
+    ("compare_select_without_column", compare("--select", "=4"), 2, "--select '=4': expected COLUMN=VALUE"),
+    ("compare_j_nan", compare(results=GOOD_TABLE.replace(",0,0\n", ",0,nan\n")), 2, "J9 'nan' is not a number"),
+    ("compare_j_text", compare(results=GOOD_TABLE.replace("complete,0,", "complete,abc,")), 2,
+     "line 2 (case=4, plant=nominal): J1 'abc' is not a number"),
+    ("compare_j_inf_in_baseline", compare(baseline=GOOD_TABLE.replace(",0,0\n", ",inf,0\n")), 2,
+     "b.csv: line 2 (case=4, plant=nominal): J8 'inf' is not a number"),
+    ("compare_j_two_cells", compare(results=GOOD_TABLE.replace(",0,0\n", ",x,y\n")), 2, "J8 'x', J9 'y' are not"),
+    ("compare_j_many_rows", compare(results=GOOD_TABLE + "".join(f"{k},nominal,complete" + ",x" * 9 + "\n"
+                                                               for k in range(5))), 2, "and 3 more lines"),
     # SSP packages
     ("ssp_not_a_zip", lambda tmp: [(tmp / "p.ssp").write_text("x"), ["run", str(tmp / "p.ssp")]][1], 2,
      "not a readable SSP"),
@@ -562,6 +636,20 @@ CASES = [  # id, builder (tmp folder -> argv), exit code, the phrase the message
                                "resources/p.fmu": "x"}), 2, "parameter 'mu': expected"),
     ("ssp_no_value_element", ssp({"SystemStructure.ssd": SSD.format(body=COMPONENT.format(value="")),
                                   "resources/p.fmu": "x"}), 2, "parameter 'mu': expected"),
+    ("ssp_junk_fmu", ssp({"SystemStructure.ssd": SSD.format(body=COMPONENT.format(value='<ssv:Real value="1"/>')),
+                          "resources/p.fmu": "junk"}), 2, "p.ssp: component 'plant': resources/p.fmu: not an FMU"),
+    ("ssp_empty_zip_fmu", ssp({"SystemStructure.ssd": SSD.format(body=COMPONENT.format(value='<ssv:Real value="1"/>')),
+                               "resources/p.fmu": b"PK\x05\x06" + b"\0" * 18}), 2,
+     "resources/p.fmu: not an FMU (no modelDescription.xml"),
+    ("ssp_parameter_nan", ssp_with_fmu('<ssv:Real value="nan"/>'), 2, "parameter 'x0' is nan"),
+    ("ssp_parameter_inf", ssp_with_fmu('<ssv:Real value="-inf"/>'), 2, "parameter 'x0' is -inf"),
+    ("ssp_parameter_unknown", ssp_with_fmu('<ssv:Real value="1"/>', name="x00"), 2, "has no parameter 'x00'"),
+    ("ssp_stop_time_text", ssp_with_fmu('<ssv:Real value="1"/>', stop="soon"), 2, "stopTime 'soon' is not a number"),
+    ("ssp_stop_time_off_grid", ssp_with_fmu('<ssv:Real value="1"/>', stop="0.3"), 2, "not a multiple of tau"),
+    ("ssp_annotation_not_json", ssp({"SystemStructure.ssd": SSD.format(body=COMPONENT.format(
+        value='<ssv:Real value="1"/>') + '<ssd:DefaultExperiment><ssd:Annotations><ssc:Annotation type="org.rths">{'
+        '</ssc:Annotation></ssd:Annotations></ssd:DefaultExperiment>'), "resources/p.fmu": "x"}), 2,
+     "is not a JSON object"),
 ]
 PERMISSIONS = [  # cases that need a folder this user cannot write
     ("out_unwritable_parent", lambda tmp: _read_only(tmp / "ro") or scenario()(tmp)[:-3] +
