@@ -24,7 +24,7 @@ import copy
 import os
 from pathlib import Path
 
-from . import sweep
+from . import sweep, sweep_matrix
 from .sweep_folders import finished_criteria
 from .errors import ScenarioError, suggest as _suggest
 from .yamlio import apply_set, merge as _merge, read_yaml
@@ -80,7 +80,7 @@ def cells(x: dict, y: dict, controllers: dict) -> tuple[list[str], list[dict]]:
                     apply_set(scenario, f"{key}={xv}")
                 for key in y["keys"]:
                     apply_set(scenario, f"{key}={yv}")
-                scenario.setdefault("log", {}).setdefault("every", sweep.DEFAULT_LOG_EVERY)
+                scenario.setdefault("log", {}).setdefault("every", sweep_matrix.DEFAULT_LOG_EVERY)
                 runs.append({"coords": {"controller": name, xname: xv, yname: yv}, "scenario": scenario,
                              "identify": bool(spec.get("identify"))})
     return ["controller", xname, yname], runs

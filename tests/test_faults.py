@@ -323,7 +323,8 @@ def test_criteria_that_cannot_be_computed_say_why_and_the_results_stay(tmp_path,
     record, criteria = run_scenario(scenario, tmp_path / "run")
     assert criteria is None and record["status"] == "complete"
     saved = json.loads((tmp_path / "run" / "run.json").read_text())
-    assert "the criteria could not be computed (IndexError: index 3 is out of bounds)" == saved["reason"]
+    assert f"the criteria could not be computed from {saved['completed_points']} communication points (IndexError: " \
+           "index 3 is out of bounds)" == saved["reason"]
     assert len(pd.read_parquet(tmp_path / "run" / "timeseries.parquet")) == record["points"]
 
 
