@@ -102,9 +102,11 @@ def check_selects(select: dict[str, str], tables: dict[str, list[dict]]) -> None
 def parse_tolerances(text: str | None) -> dict[str, float]:
     """'J2=0.03,J4=0.35' or 'all=0.15,J1=0'."""
     out: dict[str, float] = {}
-    for item in filter(None, (text or "").split(",")):
+    for item in (text or "").split(",") if text else []:
         key, eq, value = item.partition("=")
         key = key.strip()
+        if key in out:
+            raise ScenarioError([f"--tol {text!r}: {key} is given twice"])
         try:
             if not eq or (key not in NAMES and key != "all"):
                 raise ValueError

@@ -587,6 +587,8 @@ CASES = [  # id, builder (tmp folder -> argv), exit code, the phrase the message
     ("run_max_misses_zero", lambda tmp: scenario()(tmp) + ["--realtime", "--max-misses", "0"], 2,
      "--max-misses 0: must be at least 1"),
     # comparisons
+    ("compare_tol_trailing_comma", compare("--tol", "J2=0.1,"), 2, "--tol '': expected J1..J9 or all"),
+    ("compare_tol_twice", compare("--tol", "J2=0.1,J2=0.2"), 2, "J2 is given twice"),
     ("compare_tol_nan", compare("--tol", "J2=nan"), 2, "--tol 'J2=nan'"),
     ("compare_tol_negative", compare("--tol", "all=-1"), 2, "--tol 'all=-1'"),
     ("compare_tol_inf", compare("--tol", "J3=inf"), 2, "--tol 'J3=inf'"),
