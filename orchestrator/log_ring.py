@@ -119,7 +119,8 @@ def _write_all(fd: int, rows: np.ndarray) -> None:
 
 
 def wait_for_writer(outcome: np.ndarray, control: np.ndarray, writer: Writer | None) -> None:
-    """The ring is full (an unpaced loop returned LOG_FULL): until the writer has drained a row, or a stop."""
+    """The ring is full (an unpaced loop returned WAIT at a row it could not write): until the writer has drained
+    a row, or a stop."""
     drained = int(outcome[drivers.DRAINED])
     while int(outcome[drivers.DRAINED]) == drained and control[stop.STOP] == 0:
         if writer is not None:
