@@ -11,37 +11,23 @@ from pathlib import Path
 from .errors import ScenarioError
 
 
-def positive_int(text: str) -> int:
-    """argparse type: an integer >= 1 (a count of workers, of misses)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
-    return value
+def _checked(convert, accept, expected: str, doc: str):
+    """An argparse type: ``convert`` the text, then ``accept`` the value, else "expected ..." in one line."""
+    def parse(text: str):
+        try:
+            value = convert(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
+        if not accept(value):
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {value}")
+        return value
+    parse.__doc__ = doc
+    return parse
 
 
-def positive_seconds(text: str) -> float:
-    """argparse type: a finite duration > 0 (s)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number of seconds > 0, got {text!r}") from None
-    if not 0 < value < float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a number of seconds > 0, got {text}")
-    return value
-
-
-def port(text: str) -> int:
-    """argparse type: a TCP or UDP port, 0 (any free one) to 65535."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a port 0..65535, got {text!r}") from None
-    if not 0 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"expected a port 0..65535 (0: any free one), got {value}")
-    return value
+positive_int = _checked(int, lambda v: v >= 1, "a positive integer", "an integer >= 1 (a count of workers, of misses)")
+positive_seconds = _checked(float, lambda v: 0 < v < float("inf"), "a number of seconds > 0", "a finite duration > 0 (s)")
+port = _checked(int, lambda v: 0 <= v <= 65535, "a port 0..65535 (0: any free one)", "a TCP or UDP port")
 
 
 def _cannot_create_in(folder: Path) -> str | None:

@@ -102,7 +102,7 @@ def check_selects(select: dict[str, str], tables: dict[str, list[dict]]) -> None
 def parse_tolerances(text: str | None) -> dict[str, float]:
     """'J2=0.03,J4=0.35' or 'all=0.15,J1=0'."""
     out: dict[str, float] = {}
-    for item in (text or "").split(",") if text else []:
+    for item in text.split(",") if text else []:
         key, eq, value = item.partition("=")
         key = key.strip()
         if key in out:

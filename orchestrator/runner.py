@@ -149,7 +149,6 @@ def _write(folder: Path, scenario: Scenario, result, criteria, fmus_info, block=
 
 def _save_state(folder: Path, block) -> bool:
     try:
-        import numpy as np
         np.save(folder / recover.STATE_FILE, block)
         return True
     except OSError:
@@ -182,7 +181,6 @@ def recover_run(folder: Path) -> dict:
 
 def _saved_state(path: Path):
     """The state the FMU process saved when the rths process died, or None: none saved, or unreadable."""
-    import numpy as np
     try:
         block = np.array(np.load(path, allow_pickle=False))
     except (OSError, ValueError, EOFError):
