@@ -101,10 +101,13 @@ def test_longest_run_and_quantiles_match_independent_computations():
 
 # The paced section, run in a process of its own: the compiled loop is wrapped so that the kernel's counters
 # are read just before and just after it, and a seccomp filter lets through only the waits (and getrusage,
-# exit): any other system call kills the process with SIGSYS.
+# exit): any other system call kills the process with SIGSYS. The filter holds for the loop's thread only, and
+# the helper threads (log writer, step record, excitation feeder) do their work after the loop here: a helper
+# waiting for the GIL would make CPython's hand-over of the GIL as the compiled call begins and ends a futex
+# call, outside the paced section but inside the filter.
 PACED_SECTION = textwrap.dedent("""
-    import ctypes, resource, os, sys
-    from orchestrator import drivers, master, realtime
+    import contextlib, ctypes, resource, os, sys, threading
+    from orchestrator import drivers, excitation_window, log_ring, master, realtime, step_record
     from orchestrator.runner import load_scenario
     ALLOWED = {228: "clock_gettime", 230: "clock_nanosleep", 98: "getrusage", 231: "exit_group", 60: "exit",
                15: "rt_sigreturn"}
@@ -133,6 +136,7 @@ PACED_SECTION = textwrap.dedent("""
         if not control[realtime.PACED]:
             return compiled(*args)
         print(f"absent pages: {realtime.absent_pages()}", flush=True)  # what the loop would fault on
+        print(f"threads: {threading.active_count()}", flush=True)
         seccomp_only(ALLOWED)
         before = resource.getrusage(resource.RUSAGE_SELF)
         compiled(*args)
@@ -141,6 +145,8 @@ PACED_SECTION = textwrap.dedent("""
         os._exit(min(faults, 99) if outcome[1] == drivers.DONE and outcome[0] == args[2] else 100)
 
     drivers.DRIVERS["numba"] = paced_section
+    for module in (log_ring, step_record, excitation_window):
+        module.periodic = lambda *args: contextlib.nullcontext()
     if sys.argv[2] == "without the lock":  # as where mlockall is not permitted
         realtime._libc.mlockall = lambda flags: -1
     scenario = load_scenario(sys.argv[1], ["stop_time=0.5"])
@@ -156,6 +162,7 @@ def test_the_paced_section_takes_no_page_fault_and_calls_only_the_waits(tmp_path
     script.write_text(PACED_SECTION)
     out = subprocess.run([sys.executable, str(script), str(REPO / "scenarios" / "default.yaml"), memory],
                          capture_output=True, text=True, cwd=REPO)
+    assert "threads: 1\n" in out.stdout, f"another thread beside the loop's in the paced section\n{out.stdout}"
     assert out.returncode != -31, "a system call other than the waits in the paced section (SIGSYS)"
     assert out.returncode != 100, "the paced run did not complete"
     if "nor faulted in" in out.stdout:  # a kernel older than 5.14 without the lock: an FMU's memory faults
