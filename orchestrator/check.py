@@ -167,13 +167,6 @@ def check_fmu(name: str, path: Path, parameters: dict, uses: dict[str, set], tau
             problems.append(f"FMU '{name}': '{var}' is a {v.variability} {v.causality} and cannot be set")
         else:
             problems += [f"FMU '{name}': parameter '{var}' {p}" for p in value_problems(v, value)]
-    connected = {var for var, roles in uses.items() if "input" in roles}
-    loose = [v.name for v in md.modelVariables if v.causality == "input" and v.name not in connected
-             and v.name not in parameters and v.name not in optional_inputs(path)]
-    if loose:  # one line per FMU however many
-        problems.append(f"FMU '{name}': input{'s' if len(loose) > 1 else ''} "
-                        f"{', '.join(repr(n) for n in loose)} {'are' if len(loose) > 1 else 'is'} not connected "
-                        f"(connect {'them' if len(loose) > 1 else 'it'}, or give the value under the FMU's parameters)")
     cs = md.coSimulation
     step = md.defaultExperiment.stepSize if md.defaultExperiment else None
     if not cs.canHandleVariableCommunicationStepSize and step and abs(float(step) - tau) > 1e-12 * tau:
@@ -182,6 +175,13 @@ def check_fmu(name: str, path: Path, parameters: dict, uses: dict[str, set], tau
 
 
 STRUCTURED = re.compile(r"(.+)\[[0-9,]+\]")
+
+
+def unconnected_inputs(path: Path, parameters: dict, uses: dict[str, set]) -> list[str]:
+    """The FMU's inputs the scenario neither connects nor sets (nor the FMU marks as optional)."""
+    connected = {var for var, roles in uses.items() if "input" in roles}
+    return [v.name for v in describe(path)[0].modelVariables if v.causality == "input" and v.name not in connected
+            and v.name not in parameters and v.name not in optional_inputs(path)]
 
 
 def _lists_regrouped(parameters: dict, variables: dict) -> dict:
@@ -297,10 +297,20 @@ def check_system(system) -> list[str]:
         for ref in (il.signal, il.minus):
             if ref:
                 use(ref, "any")
-    problems = []
+    problems, loose = [], {}
     for name, (path, parameters) in system.fmus.items():
         step = system.steps.get(name, system.tau / system.rates.get(name, 1))
-        problems += check_fmu(name, path, parameters, uses[name], step)
+        fmu_problems = check_fmu(name, path, parameters, uses[name], step)
+        problems += fmu_problems
+        if not fmu_problems:
+            loose[name] = unconnected_inputs(path, parameters, uses[name])
+    loose = {name: inputs for name, inputs in loose.items() if inputs}
+    if loose:  # one line however many: a connections list that replaced a whole one leaves inputs of every FMU
+        n = sum(map(len, loose.values()))
+        problems.append(f"input{'s' if n > 1 else ''} not connected: "
+                        + "; ".join(f"FMU '{name}': {', '.join(map(repr, inputs))}" for name, inputs in loose.items())
+                        + f" (connect {'them' if n > 1 else 'it'}, or give {'their values' if n > 1 else 'its value'} under the "
+                           f"FMU's parameters)")
     if problems:
         return problems
     for c in system.connections:  # units, where both ends declare one

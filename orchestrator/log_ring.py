@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import drivers, stop
+from . import drivers, rings, stop
 from .periodic import periodic
 
 RING_SECONDS = 16.0         # the ring holds this much of the log: the writer may stall that long (the monitor shows 10 s)
@@ -80,13 +80,11 @@ class Writer:
         with self._lock:
             if self.error:
                 return
-            drained, done, n = int(self.outcome[drivers.DRAINED]), rows_done(self.outcome, self.every), len(self.ring)
+            drained = int(self.outcome[drivers.DRAINED])
             try:
-                while drained < done:
-                    first = drained % n
-                    last = min(n, first + done - drained)
-                    _write_all(self.file.fileno(), self.ring[first:last])
-                    drained += last - first
+                for rows in rings.pending(self.ring, drained, rows_done(self.outcome, self.every)):
+                    _write_all(self.file.fileno(), rows)
+                    drained += len(rows)
                     self.outcome[drivers.DRAINED] = drained  # after the write: the loop may reuse the slots
             except Exception as e:  # a full disk (OSError), or any failure: the run stops, nothing hangs on it
                 self.error = (e.strerror or str(e)) if isinstance(e, OSError) else f"{type(e).__name__}: {e}"
@@ -118,11 +116,13 @@ def _write_all(fd: int, rows: np.ndarray) -> None:
         view = view[os.write(fd, view):]
 
 
-def wait_for_writer(outcome: np.ndarray, control: np.ndarray, writer: Writer | None) -> None:
-    """The ring is full (an unpaced loop returned WAIT at a row it could not write): until the writer has drained
-    a row, or a stop."""
-    drained = int(outcome[drivers.DRAINED])
-    while int(outcome[drivers.DRAINED]) == drained and control[stop.STOP] == 0:
+def wait_for_writer(outcome: np.ndarray, control: np.ndarray, writer: Writer | None, ring_rows_: int,
+                    every: int) -> None:
+    """The ring is full (an unpaced loop returned WAIT at point outcome[0], whose row is a ring ahead of the
+    drained ones): until the writer has drained that row's slot, or a stop. The loop's own condition, read
+    afresh: a drain between the loop's return and this call leaves nothing to wait for."""
+    row = int(outcome[0]) // every
+    while row - int(outcome[drivers.DRAINED]) >= ring_rows_ and control[stop.STOP] == 0:
         if writer is not None:
             writer.wake.set()
         time.sleep(DRAIN_PERIOD_S / 10)
@@ -131,12 +131,12 @@ def wait_for_writer(outcome: np.ndarray, control: np.ndarray, writer: Writer | N
 def save_undrained(path: Path, ring: np.ndarray, outcome: np.ndarray, every: int) -> None:
     """In the FMU process whose writer (the rths process) died: the rows the ring still holds go after the
     drained ones in the log file (a write the writer did not finish is cut off first)."""
-    drained, done, n = int(outcome[drivers.DRAINED]), rows_done(outcome, every), len(ring)
+    drained, done = int(outcome[drivers.DRAINED]), rows_done(outcome, every)
     with open(path, "r+b" if path.exists() else "w+b") as f:
         f.truncate(drained * ring.shape[1] * 8)
         f.seek(0, os.SEEK_END)
-        for row in range(drained, done):  # never more than R rows: the loop waits for the writer
-            f.write(ring[row % n].tobytes())
+        for rows in rings.pending(ring, drained, done):  # never more than R rows: the loop waits for the writer
+            f.write(rows.tobytes())
     outcome[drivers.DRAINED] = done
 
 

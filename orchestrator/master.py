@@ -274,7 +274,7 @@ def _step_all(step, args, system: System, outcome, control, pacing, progress, wr
                 k = int(outcome[0])
                 if outcome[1] == drivers.WAIT:  # the log ring was full, or point k not filled yet (filled above)
                     if k < outcome[drivers.FILLED]:
-                        log_ring.wait_for_writer(outcome, control, writer)
+                        log_ring.wait_for_writer(outcome, control, writer, len(args.log), system.log_every)
                     outcome[1] = drivers.DONE
                     continue
                 if outcome[1] != drivers.DONE:

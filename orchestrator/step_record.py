@@ -15,6 +15,7 @@ import threading
 
 import numpy as np
 
+from . import rings
 from .periodic import periodic
 
 RING_SECONDS = 16.0
@@ -36,11 +37,9 @@ class StepRecord:
             if done - self.drained > rows:  # overwritten before they were drained
                 self.not_recorded += done - rows - self.drained
                 self.drained = done - rows
-            while self.drained < done:
-                first = self.drained % rows
-                last = min(rows, first + done - self.drained)
-                self.file.write(self.ring[first:last].tobytes())
-                self.drained += last - first
+            for pending in rings.pending(self.ring, self.drained, done):
+                self.file.write(pending.tobytes())
+            self.drained = done
             self.file.flush()
 
     def in_thread(self, outcome: np.ndarray):

@@ -14,7 +14,7 @@ import pytest
 from conftest import REPO
 from fmus.build import build_model
 from fmus.model import load_model
-from orchestrator import drivers, log_ring, realtime, recover
+from orchestrator import drivers, log_ring, realtime, recover, stop
 from orchestrator.runner import load_scenario, run_scenario
 from orchestrator.scenario import ScenarioError
 
@@ -99,6 +99,30 @@ def test_a_slow_writer_holds_the_loop_back_and_changes_nothing(tmp_path, monkeyp
         assert timeseries(tmp_path / driver).equals(timeseries(tmp_path / "default")), driver
     if not isolate:  # the child's waits happen in the child
         assert len(waits) > 0
+
+
+@pytest.mark.parametrize("drained_before_the_wait", [True, False])
+def test_the_wait_for_the_writer_ends_on_the_loop_s_own_condition(drained_before_the_wait):
+    """The loop returned WAIT at point 640 (row 640 // 10 = 64, a ring of 64 rows ahead of row 0). A writer that
+    drained the ring before the wait began leaves nothing to wait for (the wait used to wait for the next drain,
+    which never came: a run hung); otherwise the wait ends at the drain of row 0, or at a stop."""
+    import threading
+    outcome, control = np.zeros(recover.OUTCOME_SLOTS), stop.new_control()
+
+    def wait(then):
+        waiting = threading.Thread(target=log_ring.wait_for_writer, args=(outcome, control, None, 64, 10), daemon=True)
+        waiting.start()
+        waiting.join(0.2)
+        still = waiting.is_alive()
+        then()
+        waiting.join(10)
+        assert not waiting.is_alive()
+        return still
+    outcome[0], outcome[drivers.DRAINED] = 640, 64 if drained_before_the_wait else 0
+    assert wait(then=lambda: outcome.__setitem__(drivers.DRAINED, max(outcome[drivers.DRAINED], 1))) \
+        != drained_before_the_wait  # ... ended by the drain of row 0
+    outcome[drivers.DRAINED] = 0
+    assert wait(then=lambda: stop.request_stop(control))  # ... ended by a stop
 
 
 def test_a_paced_loop_whose_writer_stalls_stops_with_the_reason(tmp_path, monkeypatch):
