@@ -1,5 +1,5 @@
-"""numba intrinsics of the stop path and the pacing: atomic loads and stores at an address, the stop slot
-(a symbol the process registers, so that cached code finds it), and clock calls by address."""
+"""numba intrinsics of the stop path and the pacing: atomic loads and stores at an address, the process's slots
+(symbols it registers, so that cached code finds them), and clock and alarm calls by address."""
 
 from llvmlite import ir
 from numba import types
@@ -25,16 +25,34 @@ def store_i64(typingctx, address, value):
     return types.void(types.int64, types.int64), codegen
 
 
+def process_slot(symbol: str):
+    """Intrinsics of an int64 the process registers under ``symbol`` (``llvmlite.binding.add_symbol``), so that
+    cached code finds it in any process: (its value, read atomically; its address)."""
+    def global_of(builder):
+        variable = builder.module.globals.get(symbol)
+        if variable is None:
+            variable = ir.GlobalVariable(builder.module, ir.IntType(64), symbol)
+            variable.linkage = "external"
+        return variable
+
+    @intrinsic
+    def value(typingctx):
+        def codegen(context, builder, signature, args):
+            return builder.load_atomic(global_of(builder), "monotonic", 8)
+        return types.int64(), codegen
+
+    @intrinsic
+    def address(typingctx):
+        def codegen(context, builder, signature, args):
+            return builder.ptrtoint(global_of(builder), ir.IntType(64))
+        return types.int64(), codegen
+    return value, address
+
+
 @intrinsic
-def slot_address(typingctx):
-    """The value of the process's ``rths_stop_slot`` (``stop._slot``): the control block's address."""
-    def codegen(context, builder, signature, args):
-        slot = builder.module.globals.get("rths_stop_slot")
-        if slot is None:
-            slot = ir.GlobalVariable(builder.module, ir.IntType(64), "rths_stop_slot")
-            slot.linkage = "external"
-        return builder.load_atomic(slot, "monotonic", 8)
-    return types.int64(), codegen
+def call_alarm(typingctx, address, seconds):
+    """alarm(seconds)"""
+    return _caller((_i64,))(typingctx, address, seconds)
 
 
 @intrinsic

@@ -14,6 +14,8 @@ from __future__ import annotations
 import os
 import pickle
 import signal
+import sys
+import time
 
 import numpy as np
 
@@ -75,6 +77,7 @@ def run_isolated(system, driver: str, progress, realtime, folder, block: np.ndar
     others = affinity - {loop_cpu((realtime or {}).get("cpu"))}
     if realtime is not None and others:  # this process keeps off the paced child's CPU while it watches
         os.sched_setaffinity(0, others)
+    grace, stop_seen, told = stop.grace_seconds(system), None, False
     try:
         while process.is_alive():
             receive()
@@ -82,17 +85,30 @@ def run_isolated(system, driver: str, progress, realtime, folder, block: np.ndar
             process.join(log_ring.DRAIN_PERIOD_S)
             if progress:
                 progress(int(outcome[0]), system.n_points)
+            if control[stop.STOP] and stop_seen is None:
+                stop_seen = time.monotonic()
+            waited = time.monotonic() - stop_seen if stop_seen is not None else 0.0
+            if waited > 1.0 and not told:
+                print(f"rths: the FMU process has not reached its next step since the stop; it is ended {grace} s "
+                      f"after it", file=sys.stderr, flush=True)
+                told = True
+            if waited > grace and process.is_alive():
+                process.kill()  # an FMU call that does not return (or a stopped process) would hold the run
+                process.join()
     finally:
         os.sched_setaffinity(0, affinity)
     receive()
     writer.drain()  # what the child logged after the last drain (the shared ring outlives it)
     log = writer.drained()
     writer.close()
-    return _result(system, payload, process.exitcode, log, outcome, writer.error, wiring)
+    hung = grace if stop_seen is not None and payload is None else None
+    return _result(system, payload, process.exitcode, log, outcome, writer.error, wiring, hung, control)
 
 
-def _result(system, payload, exitcode, log, outcome, log_error: str, wiring) -> RunResult:
-    """What the child reported (or, if it died, what its outcome says), with the signals of the drained log."""
+def _result(system, payload, exitcode, log, outcome, log_error: str, wiring, hung: int | None,
+            control) -> RunResult:
+    """What the child reported (or, if it died, what its outcome says), with the signals of the drained log;
+    hung: the grace (s) of a child that had not ended its FMU calls after a stop, and was ended."""
     if payload is not None:
         result = pickle.loads(payload)
         if isinstance(result, FMUError):
@@ -103,6 +119,13 @@ def _result(system, payload, exitcode, log, outcome, log_error: str, wiring) -> 
         result.time, result.signals = rebuilt.time, rebuilt.signals
         return result
     completed = int(outcome[0])
+    if hung is not None and exitcode in (-signal.SIGKILL, -signal.SIGALRM):
+        code = int(control[stop.STOP])
+        result = recover.rebuild_result(system, log, completed, f"{stop.describe(code, completed, system.tau)}; the FMU "
+                                        f"process had not ended {hung} s after the stop (a hung FMU call, or a stopped "
+                                        f"process) and was ended; the results up to that step are kept", wiring)
+        result.stopped_by = stop.cause_name(code)
+        return result
     cause = f"signal {signal.Signals(-exitcode).name}" if exitcode and exitcode < 0 else f"exit code {exitcode}"
     return recover.rebuild_result(system, log, completed, f"the FMU process died ({cause}) after t = "
                                   f"{completed * system.tau:.6f} s (step {completed}); the results up to that "

@@ -189,28 +189,31 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
     outcome = np.zeros(drivers.OUTCOME_SLOTS, dtype=np.int64) if outcome is None else outcome
     control = stop.new_control() if control is None else control
     writer, ended_by = None, None
-    try:
-        start_fmus(system, fmus, wiring)
-        timings["setup_s"] = _time.perf_counter() - t_start
-        outcome[:] = 0
-        window = excitation_window.Window(system.excitations, system.n_points, system.tau, outcome, control)
-        window.fill()
-        if ring is None:
-            ring = np.zeros(log_ring.shape(system, len(wiring.log_columns())))
-            writer = log_ring.Writer(ring, outcome, control, system.log_every, log_file)
-        if on_log:
-            on_log(ring)
-        status, reason, stopped_by, completed, safe = _run_loop(system, driver, realtime, wiring, ring, writer, window,
-                                                                outcome, control, trips, warnings, progress, timings)
-        if status == "terminated":
-            status, (ended_by, reason) = "complete", _ended(outcome, fmus, system)
-        elif status == "failed":
-            status, reason = "incomplete", _describe_failure(outcome, fmus, system, trips)
-        fmu_warnings = {name: {"count": int(n), "last": next((m for m in reversed(f.messages) if "Warning" in m), "")}
-                        for (name, f), n in zip(fmus.items(), warnings) if n}  # before free: messages stay
-    finally:
-        for fmu in fmus.values():
-            free(fmu)
+    with stop.fmu_calls_end_after_a_stop(stop.grace_seconds(system)):  # none left hanging after a stop
+        try:
+            start_fmus(system, fmus, wiring)
+            timings["setup_s"] = _time.perf_counter() - t_start
+            outcome[:] = 0
+            window = excitation_window.Window(system.excitations, system.n_points, system.tau, outcome, control)
+            window.fill()
+            if ring is None:
+                ring = np.zeros(log_ring.shape(system, len(wiring.log_columns())))
+                writer = log_ring.Writer(ring, outcome, control, system.log_every, log_file)
+            if on_log:
+                on_log(ring)
+            status, reason, stopped_by, completed, safe = _run_loop(system, driver, realtime, wiring, ring, writer,
+                                                                    window, outcome, control, trips, warnings,
+                                                                    progress, timings)
+            if status == "terminated":
+                status, (ended_by, reason) = "complete", _ended(outcome, fmus, system)
+            elif status == "failed":
+                status, reason = "incomplete", _describe_failure(outcome, fmus, system, trips)
+            fmu_warnings = {name: {"count": int(n),
+                                   "last": next((m for m in reversed(f.messages) if "Warning" in m), "")}
+                            for (name, f), n in zip(fmus.items(), warnings) if n}  # before free: messages stay
+        finally:
+            for fmu in fmus.values():
+                free(fmu)
     time, signals = None, {}  # with the caller's ring: the caller drains it and reads the signals
     if writer is not None:
         time, signals = log_ring.signals(system, wiring, writer.drained(), completed)

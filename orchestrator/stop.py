@@ -28,6 +28,7 @@ LOG_BEHIND, LOG_FAILED = 1005, 1006  # the log writer fell a whole ring behind (
 EXCITATIONS_BEHIND = 1007  # the excitation feeder fell a whole window behind (paced) or failed (excitation_window.py)
 LOST = (LOST_MISSES, LOST_LATENESS)
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, PARENT_DIED_SIGNAL)
+STOP_GRACE_S = 10  # after a stop, the FMUs' calls have this long (and the safe ramp its own time) to return
 EXIT_CODES = {"SIGINT": 130, "SIGTERM": 143, "SIGHUP": 129,  # 128 + the signal, as a shell reports it
               "operator": 130}  # the monitor's Stop button: as Ctrl-C
 
@@ -113,6 +114,26 @@ def signals_stop(control: np.ndarray, signals=STOP_SIGNALS):
             yield control
     finally:
         _stop_handler.slot.value = 0
+
+
+def grace_seconds(system) -> int:
+    """How long after a stop the FMUs' process may take to end its calls: STOP_GRACE_S and the safe ramp."""
+    ramp = system.safe_stop.time if system.safe_stop and system.safe_stop.ramp != "none" else 0.0
+    return STOP_GRACE_S + int(np.ceil(ramp))
+
+
+@contextlib.contextmanager
+def fmu_calls_end_after_a_stop(seconds: int):
+    """While inside, in the process that calls the FMUs: the first stop signal also arms alarm(seconds). An FMU
+    call that does not return (a hung fmi2DoStep never sees the stop flag) then ends the process by SIGALRM
+    rather than leaving it running, e.g. after the rths process died."""
+    from . import _stop_handler
+    _stop_handler.alarm_seconds.value = seconds
+    try:
+        yield
+    finally:
+        _stop_handler.alarm_seconds.value = 0
+        signal.alarm(0)
 
 
 def die_with_parent(parent_pid: int) -> None:

@@ -17,7 +17,7 @@ import pytest
 from conftest import REPO, TOLERANT_PACING
 from fmus.build import build_model
 from fmus.model import load_model
-from orchestrator import drivers
+from orchestrator import drivers, stop
 
 
 @pytest.fixture(scope="module")
@@ -239,6 +239,24 @@ def test_a_signal_while_an_fmu_steps_stops_the_run_at_the_next_step(tmp_path, fa
     assert record["status"] == "incomplete" and record["stopped_by"] == "SIGTERM"
     assert record["completed_points"] == 2048 and "step 2048" in record["reason"]
     assert len(pd.read_parquet(tmp_path / "run" / "timeseries.parquet")) == 2048
+
+
+@pytest.mark.parametrize("mode", [[], ["--in-process"]], ids=["child", "in process"])
+def test_an_fmu_call_that_never_returns_after_a_stop_is_ended(tmp_path, faulty, mode):
+    """The faulty FMU sends its process SIGTERM inside fmi2DoStep at t = 0.5 s and never returns: the stop flag
+    cannot be seen. Its process is ended stop.STOP_GRACE_S after the stop (by the rths process, or, in process,
+    by the alarm the stop armed) instead of running for ever."""
+    assert f"every stop has a grace of {stop.STOP_GRACE_S} s" in (REPO / "docs" / "reliability.md").read_text()
+    out, record = run(tmp_path, faulty, 7, *mode)
+    assert "Traceback" not in out.stderr
+    if mode:  # in process the process that hung is rths itself: SIGALRM ended it; rths recover says the rest
+        assert out.returncode == -signal.SIGALRM and record["status"] == "running"
+        return
+    assert out.returncode == 143 and record["status"] == "incomplete" and record["stopped_by"] == "SIGTERM"
+    assert f"the FMU process had not ended {stop.STOP_GRACE_S} s after the stop" in record["reason"]
+    assert f"rths: the FMU process has not reached its next step since the stop; it is ended {stop.STOP_GRACE_S} s" \
+        in out.stderr
+    assert record["completed_points"] == 2047 and len(pd.read_parquet(tmp_path / "run" / "timeseries.parquet")) == 2047
 
 
 def test_the_child_never_outlives_its_parent_and_rths_recover_keeps_the_results(tmp_path):

@@ -1,8 +1,10 @@
 /* Fails on purpose at t_fault: a NaN output, a crash of the whole process, fmi2Error or fmi2Fatal, or a SIGTERM
    to its own process (what a scheduler sends, landing while the FMU steps); or refuses its parameters when
-   initialised (fault 6: what an FMU does with a value it cannot use). */
+   initialised (fault 6: what an FMU does with a value it cannot use); or sends its process SIGTERM and never
+   returns from fmi2DoStep (fault 7: a hung FMU that a stop flag cannot reach). */
 #include <math.h>
 #include <signal.h>
+#include <unistd.h>
 
 #include "runtime.h"
 
@@ -27,5 +29,9 @@ void model_event(Instance *c, bool end_of_step) {
     if (INT(fault) == 5 && !R(signalled)) {
         R(signalled) = 1;
         raise(SIGTERM);
+    }
+    if (INT(fault) == 7) {
+        raise(SIGTERM);
+        for (;;) pause();
     }
 }
