@@ -77,7 +77,7 @@ def run_isolated(system, driver: str, progress, realtime, folder, block: np.ndar
     others = affinity - {loop_cpu((realtime or {}).get("cpu"))}
     if realtime is not None and others:  # this process keeps off the paced child's CPU while it watches
         os.sched_setaffinity(0, others)
-    grace, stop_seen, told = stop.grace_seconds(system), None, False
+    watch = _Watch(process, control, stop.grace_seconds(system))
     try:
         while process.is_alive():
             receive()
@@ -85,24 +85,56 @@ def run_isolated(system, driver: str, progress, realtime, folder, block: np.ndar
             process.join(log_ring.DRAIN_PERIOD_S)
             if progress:
                 progress(int(outcome[0]), system.n_points)
-            if control[stop.STOP] and stop_seen is None:
-                stop_seen = time.monotonic()
-            waited = time.monotonic() - stop_seen if stop_seen is not None else 0.0
-            if waited > 1.0 and not told:
-                print(f"rths: the FMU process has not reached its next step since the stop; it is ended {grace} s "
-                      f"after it", file=sys.stderr, flush=True)
-                told = True
-            if waited > grace and process.is_alive():
-                process.kill()  # an FMU call that does not return (or a stopped process) would hold the run
-                process.join()
+            watch()
     finally:
         os.sched_setaffinity(0, affinity)
     receive()
     writer.drain()  # what the child logged after the last drain (the shared ring outlives it)
     log = writer.drained()
     writer.close()
-    hung = grace if stop_seen is not None and payload is None else None
+    hung = watch.grace if watch.stop_seen is not None and payload is None else None
     return _result(system, payload, process.exitcode, log, outcome, writer.error, wiring, hung, control)
+
+
+class _Watch:
+    """The rths process's watch over the FMU process, between drains: it says once that the process is
+    stopped (SIGSTOP: the run waits for SIGCONT), and ends it when it has not ended ``grace`` s after a stop
+    (an FMU call that does not return never sees the stop flag)."""
+
+    def __init__(self, process, control: np.ndarray, grace: int):
+        self.process, self.control, self.grace = process, control, grace
+        self.stop_seen, self.told, self.next_look = None, set(), 0.0
+
+    def __call__(self) -> None:
+        now = time.monotonic()
+        if self.control[stop.STOP] and self.stop_seen is None:
+            self.stop_seen = now
+        waited = now - self.stop_seen if self.stop_seen is not None else 0.0
+        if waited > 1.0:
+            self._tell("hung", f"the FMU process has not reached its next step since the stop; it is ended "
+                               f"{self.grace} s after it")
+        if waited > self.grace and self.process.is_alive():
+            self.process.kill()
+            self.process.join()
+        if now >= self.next_look:  # twice a second
+            self.next_look = now + 0.5
+            if _process_state(self.process.pid) in ("T", "t"):
+                self._tell("stopped", f"the FMU process (pid {self.process.pid}) is stopped; the run goes on "
+                                      f"when it gets SIGCONT (Ctrl-C ends the run)")
+
+    def _tell(self, what: str, message: str) -> None:
+        if what not in self.told:
+            self.told.add(what)
+            print(f"rths: {message}", file=sys.stderr, flush=True)
+
+
+def _process_state(pid: int) -> str:
+    """The state letter of /proc/PID/stat (R, S, D, T stopped, t traced, Z ...; '' if gone)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rpartition(")")[2].split()[0]
+    except (OSError, IndexError):
+        return ""
 
 
 def _result(system, payload, exitcode, log, outcome, log_error: str, wiring, hung: int | None,

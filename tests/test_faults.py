@@ -17,7 +17,8 @@ import pytest
 from conftest import REPO, TOLERANT_PACING
 from fmus.build import build_model
 from fmus.model import load_model
-from orchestrator import drivers, stop
+from orchestrator import drivers, recover, stop
+from orchestrator.runner import load_scenario
 
 
 @pytest.fixture(scope="module")
@@ -257,6 +258,48 @@ def test_an_fmu_call_that_never_returns_after_a_stop_is_ended(tmp_path, faulty, 
     assert f"rths: the FMU process has not reached its next step since the stop; it is ended {stop.STOP_GRACE_S} s" \
         in out.stderr
     assert record["completed_points"] == 2047 and len(pd.read_parquet(tmp_path / "run" / "timeseries.parquet")) == 2047
+
+
+def test_a_stopped_fmu_process_is_named_goes_on_after_sigcont_and_is_ended_after_a_stop(tmp_path):
+    """SIGSTOP of the FMU process alone: rths says so and waits; SIGCONT, it goes on; stopped again and then
+    Ctrl-C (SIGINT to rths), the stopped process is ended after the grace, and the results so far kept."""
+    import os
+    err = tmp_path / "stderr.txt"
+    with open(err, "w") as stderr:
+        proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", str(REPO / "scenarios" / "default.yaml"),
+                                 "--out", str(tmp_path / "run"), "--quiet", "--no-plots", "--set", "stop_time=3600"],
+                                cwd=REPO, stdout=subprocess.DEVNULL, stderr=stderr, text=True)
+
+        def said(phrase, seconds=30):
+            for _ in range(int(seconds / 0.1)):
+                if phrase in err.read_text():
+                    return True
+                time.sleep(0.1)
+            return False
+        for _ in range(600):  # the FMU process, once it runs the loop (the log file grows)
+            if children(proc.pid) and (tmp_path / "run" / recover.LOG_FILE).exists() and \
+                    (tmp_path / "run" / recover.LOG_FILE).stat().st_size > 0:
+                break
+            time.sleep(0.1)
+        child = children(proc.pid)[0]
+        os.kill(child, signal.SIGSTOP)
+        assert said(f"rths: the FMU process (pid {child}) is stopped; the run goes on when it gets SIGCONT")
+        size = (tmp_path / "run" / recover.LOG_FILE).stat().st_size
+        os.kill(child, signal.SIGCONT)
+        for _ in range(300):  # it goes on
+            if (tmp_path / "run" / recover.LOG_FILE).stat().st_size > size:
+                break
+            time.sleep(0.1)
+        assert (tmp_path / "run" / recover.LOG_FILE).stat().st_size > size
+        os.kill(child, signal.SIGSTOP)
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=60) == 130
+    record = json.loads((tmp_path / "run" / "run.json").read_text())
+    assert record["status"] == "incomplete" and record["stopped_by"] == "SIGINT"
+    grace = stop.grace_seconds(load_scenario(REPO / "scenarios" / "default.yaml").system)
+    assert f"had not ended {grace} s after the stop (a hung FMU call, or a stopped process)" in record["reason"]
+    assert len(pd.read_parquet(tmp_path / "run" / "timeseries.parquet")) == record["completed_points"] > 0
+    assert wait_gone(child, 1)
 
 
 def test_the_child_never_outlives_its_parent_and_rths_recover_keeps_the_results(tmp_path):
