@@ -7,6 +7,8 @@ tolerance, 130 interrupted (SIGINT, Ctrl-C), 143 stopped by SIGTERM, 129 stopped
 from __future__ import annotations
 
 import argparse
+import os
+import signal
 import sys
 from pathlib import Path
 
@@ -318,6 +320,9 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("rths: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:  # the reader of stdout left (`rths scenarios | head -1`): as a shell tool, quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error when Python flushes it
+        return 128 + signal.SIGPIPE
     except OSError as e:  # the results could not be written (disk full, permissions), or similar
         print(f"rths: {e.strerror or e}" if not isinstance(e.strerror, str) or not e.filename else
               f"rths: {e.filename}: {e.strerror}", file=sys.stderr)

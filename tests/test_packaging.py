@@ -3,6 +3,7 @@ sources, built-in scenarios are found by name, and a wheel installed in a fresh 
 
 import json
 import os
+import signal
 import subprocess
 import sys
 import tomllib
@@ -112,6 +113,14 @@ def test_built_in_scenarios_run_by_name_from_any_folder(tmp_path):
     assert copied.returncode == 0 and (tmp_path / "mine" / "sweeps" / "ci.yaml").is_file()
     again = rths("scenarios", "--copy", str(tmp_path / "mine"), cwd=tmp_path)
     assert again.returncode == 2 and "exists" in again.stderr
+
+
+def test_a_reader_that_leaves_early_ends_the_listing_quietly(tmp_path):
+    """`rths scenarios | head -1`: stdout closed before rths writes: ended as by SIGPIPE, nothing on stderr."""
+    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "scenarios"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, cwd=tmp_path)
+    proc.stdout.close()
+    assert proc.wait(timeout=60) == 128 + signal.SIGPIPE and proc.stderr.read() == b""
 
 
 SMALL_SWEEP = """description: two short El Centro runs
