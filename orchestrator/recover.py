@@ -62,23 +62,39 @@ def alive(pid) -> bool:
         return True
 
 
-def running_record(folder: Path) -> dict | None:
+def _record(folder: Path) -> dict | None:
     try:
         record = json.loads((folder / "run.json").read_text())
     except (OSError, ValueError):
         return None
-    return record if isinstance(record, dict) and record.get("status") == "running" else None
+    return record if isinstance(record, dict) else None
+
+
+def running_record(folder: Path) -> dict | None:
+    record = _record(folder)
+    return record if record and record.get("status") == "running" else None
+
+
+def recoverable_record(folder: Path) -> dict | None:
+    """run.json of a run whose log waits for rths recover, or None: "running" (its rths process was killed),
+    or "incomplete" with the log kept (its results could not be written: a full disk; or rths failed)."""
+    record = _record(folder)
+    if record is None:
+        return None
+    status = record.get("status")
+    return record if status == "running" or status == "incomplete" and (folder / LOG_FILE).exists() else None
 
 
 def leftover(folder: Path) -> str | None:
-    """Why a new run must not start in this folder, or None: a run in progress, or a killed run's log."""
-    record = running_record(folder)
+    """Why a new run must not start in this folder, or None: a run in progress, or a log left for rths recover."""
+    record = recoverable_record(folder)
     if record is None:
         return None
     if alive(record.get("pid")):
         return f"{folder}: a run is in progress in this folder (process {record['pid']}); use another --out"
     if (folder / LOG_FILE).exists():
-        return (f"{folder}: holds the log of a run whose rths process was killed; `rths recover {folder}` turns it "
+        what = "was killed" if record["status"] == "running" else "could not write its results"
+        return (f"{folder}: holds the log of a run whose rths process {what}; `rths recover {folder}` turns it "
                 f"into results (or remove the folder)")
     return None
 

@@ -55,15 +55,22 @@ def _jsonable(x):
     raise TypeError(f"not JSON serialisable: {type(x)}")
 
 
-def mark_incomplete(folder: Path, scenario, reason: str) -> None:
-    """Best effort (the disk may be full): run.json says the folder is incomplete, and why; the temporary
-    files of the writers go (the run's memory-mapped log stays, for rths recover)."""
+def mark_incomplete(folder: Path, scenario, reason: str, stopped_by: str, ended: dict | None = None) -> None:
+    """Best effort (the disk may be full): run.json says the folder is incomplete, why, and what stopped it;
+    the temporary files of the writers go. The run's memory-mapped log stays, and with it what rths recover
+    needs: the scenario, its file and output options, and (ended) how the loop itself ended."""
     for part in folder.glob("*.part"):
         part.unlink(missing_ok=True)
     try:
-        _write_json(folder / "run.json", {"status": "incomplete", "reason": reason, "scenario": scenario.data})
+        _write_json(folder / "run.json", {"status": "incomplete", "reason": reason, "stopped_by": stopped_by,
+                                          **_recovery_inputs(scenario), **({"ended": ended} if ended else {})})
     except OSError:
         pass
+
+
+def _recovery_inputs(scenario) -> dict:
+    return {"scenario": scenario.data, "scenario_file": str(scenario.path) if scenario.path else None,
+            "output": scenario.output}
 
 
 def start(folder: Path, scenario) -> bool:
@@ -71,9 +78,7 @@ def start(folder: Path, scenario) -> bool:
     scenario and its file (relative paths), the output options. True if the folder was created."""
     created = not folder.exists()
     folder.mkdir(parents=True, exist_ok=True)
-    _write_json(folder / "run.json", {"status": "running", "pid": os.getpid(), "scenario": scenario.data,
-                                      "scenario_file": str(scenario.path) if scenario.path else None,
-                                      "output": scenario.output})
+    _write_json(folder / "run.json", {"status": "running", "pid": os.getpid(), **_recovery_inputs(scenario)})
     return created
 
 

@@ -83,7 +83,8 @@ def run_scenario(scenario: Scenario, out: Path | None = None, driver: str = "num
                 results.discard(folder, created)  # input that cannot run: nothing written
                 raise ScenarioError([f"{scenario.path or '<scenario>'}: {e}"]) from None
             except Exception as e:  # a failure of rths itself: run.json says so (not "running"), the log stays
-                results.mark_incomplete(folder, scenario, f"rths failed during the run ({type(e).__name__}: {e})")
+                results.mark_incomplete(folder, scenario, f"rths failed during the run ({type(e).__name__}: {e})",
+                                        "rths failed")
                 raise
             criteria = _criteria(scenario, result)
             return _write(folder, scenario, result, criteria, fmus_info, block), criteria
@@ -127,24 +128,37 @@ def _criteria(scenario: Scenario, result) -> dict | None:
     return criteria or None
 
 
-def _write(folder: Path, scenario: Scenario, result, criteria, fmus_info, block=None) -> dict:
-    """The results; on a full disk run.json says incomplete and why, and the log file stays with the run's
-    state, for rths recover once there is room."""
+def _write(folder: Path, scenario: Scenario, result, criteria, fmus_info, block=None, ended=None) -> dict:
+    """The results; on a full disk run.json says incomplete and why, and the log file stays with how the loop
+    ended (``ended``: kept from the first attempt when rths recover retries), for rths recover once there is room."""
     try:
         record = results.write(folder, scenario, result, criteria, fmus_info)
         if "realtime" in result.timings and scenario.output.get("plots", True):
             from .realtime import plot_histogram
             plot_histogram(result.timings["realtime"], folder / "realtime.png")
     except OSError as e:
-        kept = (folder / recover.LOG_FILE).exists() and block is not None and _save_state(folder, block)
-        results.mark_incomplete(folder, scenario, f"the results could not be written: {e.strerror or e}" +
-                                (f"; the log is kept: free space, then rths recover {folder}" if kept else ""))
-        raise ResultsError(e.errno, f"cannot write the results to {folder}: {e.strerror or e}") from None
+        error = e.strerror or str(e)
+        kept = (folder / recover.LOG_FILE).exists()
+        if kept and block is not None:
+            _save_state(folder, block)  # should even run.json fail, rths recover finds the loop's state
+        results.mark_incomplete(folder, scenario, f"the results could not be written: {error}" +
+                                (f"; the log is kept: free space, then rths recover {folder}" if kept else ""),
+                                RESULTS_NOT_WRITTEN, (ended or _ending(result, error)) if kept else None)
+        raise ResultsError(e.errno, f"cannot write the results to {folder}: {error}") from None
     finally:
         result.signals.clear()  # views of the memory-mapped log file: released before the file goes
     recover.remove_parts(folder)
     record["folder"] = str(folder)
     return record
+
+
+RESULTS_NOT_WRITTEN = "results not written"
+ENDING_FIELDS = ("status", "reason", "stopped_by", "completed_points", "ended_by", "interlocks", "warnings",
+                 "timings", "safe_stop")  # how the loop ended: what run.json holds beside the log's rows
+
+
+def _ending(result, write_error: str) -> dict:
+    return {**{name: getattr(result, name) for name in ENDING_FIELDS}, "write_error": write_error}
 
 
 def _save_state(folder: Path, block) -> bool:
@@ -157,11 +171,13 @@ def _save_state(folder: Path, block) -> bool:
 
 
 def recover_run(folder: Path) -> dict:
-    """rths recover: the results of a run whose rths process was killed, from its memory-mapped log."""
+    """rths recover: the results of a run whose rths process was killed, or whose results could not be written
+    (a full disk), from its memory-mapped log."""
     folder = Path(folder).absolute()
-    record = recover.running_record(folder)
+    record = recover.recoverable_record(folder)
     if record is None:
-        raise RecoverError(f"{folder}: no run to recover (run.json is missing or does not say \"running\")")
+        raise RecoverError(f"{folder}: no run to recover (run.json is missing, or says neither \"running\" nor "
+                           f"\"incomplete\" with the log {recover.LOG_FILE} kept for rths recover)")
     if recover.alive(record.get("pid")):
         raise RecoverError(f"{folder}: the run is still in progress (process {record['pid']})")
     where = Path(record.get("scenario_file") or ".").parent
@@ -169,14 +185,32 @@ def recover_run(folder: Path) -> dict:
         scenario = load_scenario(record["scenario"])
     scenario.output.update(record.get("output") or {})
     log = log_ring.read_log(folder / recover.LOG_FILE, len(scenario.wiring.log_columns()))
+    if record.get("ended"):  # the loop ended, its results could not be written
+        return _recover_unwritten(folder, scenario, log, record["ended"])
     block = _saved_state(folder / recover.STATE_FILE)
     if block is None:  # killed with the FMUs (in process, or both processes), or a state cut short: what was drained
-        return _recover_drained(folder, scenario, log)
+        return _recover_drained(folder, scenario, log, record)
     reason = recover.reason_from_state(block, scenario.system.tau)
     result = recover.rebuild_result(scenario.system, log, int(block[0]),
                                     f"{reason}; the results up to there were recovered by rths recover", scenario.wiring)
-    result.stopped_by = stop.cause_name(int(block[2])) if block[1] == drivers.STOPPED else "killed"
+    result.stopped_by = (stop.cause_name(int(block[2])) if block[1] == drivers.STOPPED
+                         else record.get("stopped_by") or "killed")
     return _write(folder, scenario, result, None, fmus_information(scenario))
+
+
+def _recover_unwritten(folder: Path, scenario: Scenario, log, ended: dict) -> dict:
+    """The loop's own ending (run.json's ``ended``) with the rows it drained: the results it would have written."""
+    drained = (len(log) - 1) * scenario.system.log_every + 1 if len(log) else 0
+    completed = min(int(ended["completed_points"]), drained)
+    note = f"its results could not be written at first ({ended['write_error']}); rths recover wrote them from the log"
+    result = recover.rebuild_result(scenario.system, log, completed, "; ".join(filter(None, [ended["reason"], note])),
+                                    scenario.wiring)
+    for name in ("stopped_by", "ended_by", "interlocks", "warnings", "timings", "safe_stop"):
+        setattr(result, name, ended[name])
+    result.status = ended["status"] if completed == ended["completed_points"] else "incomplete"
+    result.stopped_by = result.stopped_by or ("" if result.status == "complete" else RESULTS_NOT_WRITTEN)
+    criteria = _criteria(scenario, result)
+    return _write(folder, scenario, result, criteria, fmus_information(scenario), ended=ended)
 
 
 def _saved_state(path: Path):
@@ -188,19 +222,21 @@ def _saved_state(path: Path):
     return block if block.dtype == np.int64 and block.shape == (recover.OUTCOME_SLOTS + stop.CONTROL_SLOTS,) else None
 
 
-def _recover_drained(folder: Path, scenario: Scenario, log) -> dict:
-    """A killed run that left no (readable) state, only the rows its log writer had drained."""
+def _recover_drained(folder: Path, scenario: Scenario, log, record: dict) -> dict:
+    """A killed run that left no (readable) state, or a run rths failed in (run.json says why): only the rows
+    its log writer had drained."""
     system = scenario.system
     if len(log) == 0:
         recover.remove_parts(folder)
         results.mark_incomplete(folder, scenario, "the rths process was killed before its log writer wrote a row; "
-                                "nothing is left to recover")
+                                "nothing is left to recover", "killed")
         raise RecoverError(f"{folder}: the killed run left no log rows, nothing to recover; run.json now says "
                            f"incomplete")
     completed = (len(log) - 1) * system.log_every + 1  # the points of the rows drained
+    why = (record["reason"] if record["status"] == "incomplete" else
+           "the rths process was killed and the FMUs stopped with it, saving no state")
     result = recover.rebuild_result(system, log, completed, (
-        f"the rths process was killed and the FMUs stopped with it, saving no state, after t = "
-        f"{(completed - 1) * system.tau:.6f} s; the {len(log):,} rows its log writer had written were recovered by "
-        f"rths recover"), scenario.wiring)
-    result.stopped_by = "killed"
+        f"{why}, after t = {(completed - 1) * system.tau:.6f} s; the {len(log):,} rows its log writer had written "
+        f"were recovered by rths recover"), scenario.wiring)
+    result.stopped_by = record.get("stopped_by") or "killed"
     return _write(folder, scenario, result, None, fmus_information(scenario))

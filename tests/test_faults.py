@@ -108,31 +108,47 @@ def test_the_child_process_gives_the_same_results_as_in_process(tmp_path, faulty
         pd.read_parquet(tmp_path / "b" / "run" / "timeseries.parquet"))
 
 
+@pytest.mark.parametrize("fault", [0], ids=["complete"])
 @pytest.mark.parametrize("isolate", [False, True], ids=["in process", "child"])
-def test_a_full_disk_keeps_the_log_and_leaves_no_temporary_file(tmp_path, faulty, monkeypatch, isolate):
-    """The time history cannot be written: run.json says incomplete and why, the writer's .part file goes, the
-    log drained to the folder stays, and rths recover writes the results from it once there is room."""
+def test_a_full_disk_keeps_the_log_and_rths_recover_writes_the_results_once_there_is_room(tmp_path, faulty,
+                                                                                          monkeypatch, isolate, fault):
+    """The time history cannot be written: run.json says incomplete, why and what to do, the writer's .part file
+    goes, the log drained to the folder stays (a new run there is refused); once there is room, rths recover (as
+    the reason says) writes the results the run would have written: the same rows as a run on a free disk, the
+    same status and stopped_by, and the disk named in the reason."""
     from orchestrator import results
-    from orchestrator.runner import ResultsError, load_scenario, recover_run, run_scenario
+    from orchestrator.runner import ResultsError, load_scenario, run_scenario
+    from orchestrator.scenario import ScenarioError
     write_timeseries = results.write_timeseries
 
     def full(folder, *args, **kwargs):
         (folder / "timeseries.parquet.part").write_bytes(b"half")
         raise OSError(errno.ENOSPC, "No space left on device")
+    scenario = tmp_path / "faulty.yaml"
+    scenario.write_text(json.dumps({"stop_time": 1.0, "log": {"signals": ["f.y"]},
+                                    "fmus": {"f": {"fmu": str(faulty), "parameters": {"fault": fault}}}}))
+    free_record, _ = run_scenario(load_scenario(scenario), tmp_path / "free", isolate=isolate)
     monkeypatch.setattr(results, "write_timeseries", full)
-    scenario = load_scenario({"stop_time": 0.125, "fmus": {"f": {"fmu": str(faulty)}}, "log": {"signals": ["f.y"]}})
     with pytest.raises(ResultsError, match="No space left on device"):
-        run_scenario(scenario, tmp_path / "run", isolate=isolate)
+        run_scenario(load_scenario(scenario), tmp_path / "run", isolate=isolate)
     folder = tmp_path / "run"
     record = json.loads((folder / "run.json").read_text())
-    assert record["status"] == "incomplete" and "No space left on device" in record["reason"]
-    assert not list(folder.glob("*.part"))
-    assert (folder / "log.part.f64").exists() and (folder / "state.part.npy").exists()
-    assert "rths recover" in record["reason"]
+    assert record["status"] == "incomplete" and record["stopped_by"] == "results not written"
+    assert "No space left on device" in record["reason"] and f"rths recover {folder}" in record["reason"]
+    assert not list(folder.glob("*.part")) and (folder / "log.part.f64").exists()
+    with pytest.raises(ScenarioError, match="could not write its results; `rths recover"):
+        run_scenario(load_scenario(scenario), folder, isolate=isolate)
     monkeypatch.setattr(results, "write_timeseries", write_timeseries)
-    (folder / "run.json").write_text(json.dumps({**record, "status": "running", "pid": 0}))
-    n = scenario.system.n_points
-    assert recover_run(folder)["completed_points"] == n == len(pd.read_parquet(folder / "timeseries.parquet"))
+    out = subprocess.run([sys.executable, "-m", "orchestrator.cli", "recover", str(folder)], capture_output=True,
+                         text=True, cwd=REPO)
+    assert out.returncode == 0, out.stderr
+    record = json.loads((folder / "run.json").read_text())
+    assert (record["status"], record["stopped_by"], record["completed_points"]) == (
+        free_record["status"], free_record["stopped_by"], free_record["completed_points"])
+    assert "could not be written at first (No space left on device)" in record["reason"]
+    assert free_record["reason"] in record["reason"]
+    assert pd.read_parquet(folder / "timeseries.parquet").equals(pd.read_parquet(tmp_path / "free" / "timeseries.parquet"))
+    assert not list(folder.glob("*.part*"))
 
 
 def test_a_full_disk_while_writing_run_json_leaves_no_part_file(tmp_path, monkeypatch):

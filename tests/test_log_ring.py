@@ -208,15 +208,28 @@ def test_a_run_that_logs_no_signal_completes(tmp_path, isolate):
     assert not (tmp_path / "run" / recover.LOG_FILE).exists()
 
 
-def test_a_failure_of_rths_itself_leaves_run_json_incomplete_with_the_reason(tmp_path, monkeypatch):
+def test_a_failure_of_rths_itself_leaves_run_json_incomplete_with_the_reason_and_the_log_recoverable(tmp_path,
+                                                                                                   monkeypatch):
+    """rths recover writes the rows drained before the failure: those of a run that did not fail."""
+    import pandas as pd
+    from orchestrator.runner import recover_run
+    reference, _ = run_scenario(load_scenario(DEFAULT, ["stop_time=0.0625"]), tmp_path / "reference")
+    signals = log_ring.signals
+
     def broken(*args):
         raise RuntimeError("boom")
     monkeypatch.setattr(log_ring, "signals", broken)
     with pytest.raises(RuntimeError, match="boom"):
         run_scenario(load_scenario(DEFAULT, ["stop_time=0.0625"]), tmp_path / "run")
     record = json.loads((tmp_path / "run" / "run.json").read_text())
-    assert record["status"] == "incomplete"
+    assert record["status"] == "incomplete" and record["stopped_by"] == "rths failed"
     assert record["reason"] == "rths failed during the run (RuntimeError: boom)"
+    monkeypatch.setattr(log_ring, "signals", signals)
+    recovered = recover_run(tmp_path / "run")
+    assert recovered["stopped_by"] == "rths failed" and recovered["reason"].startswith(record["reason"])
+    assert recovered["completed_points"] == reference["completed_points"]
+    assert pd.read_parquet(tmp_path / "run" / "timeseries.parquet").equals(
+        pd.read_parquet(tmp_path / "reference" / "timeseries.parquet"))
 
 
 def test_a_writer_that_fails_in_any_way_stops_the_run_instead_of_hanging(tmp_path, monkeypatch):
