@@ -104,6 +104,11 @@ def _result(system, payload, exitcode, log, outcome, log_error: str, wiring) -> 
         return result
     completed = int(outcome[0])
     cause = f"signal {signal.Signals(-exitcode).name}" if exitcode and exitcode < 0 else f"exit code {exitcode}"
-    return recover.rebuild_result(system, log, completed, f"the FMU process died ({cause}) after t = "
-                                  f"{completed * system.tau:.6f} s (step {completed}); the results up to that "
-                                  f"step are kept", wiring)
+    result = recover.rebuild_result(system, log, completed, f"the FMU process died ({cause}) after t = "
+                                    f"{completed * system.tau:.6f} s (step {completed}); the results up to that "
+                                    f"step are kept", wiring)
+    result.stopped_by = FMU_PROCESS_DIED
+    return result
+
+
+FMU_PROCESS_DIED = "fmu process died"

@@ -206,6 +206,7 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
             status, (ended_by, reason) = "complete", _ended(outcome, fmus, system)
         elif status == "failed":
             status, reason = "incomplete", _describe_failure(outcome, fmus, system, trips)
+            stopped_by = FAILURES.get(int(outcome[1]), "fmu error")
         fmu_warnings = {name: {"count": int(n), "last": next((m for m in reversed(f.messages) if "Warning" in m), "")}
                         for (name, f), n in zip(fmus.items(), warnings) if n}  # before free: messages stay
     finally:
@@ -225,8 +226,7 @@ def _run_loop(system: System, driver: str, realtime, wiring: Wiring, ring, write
               warnings, progress, timings) -> tuple[str, str, str, int, dict | None]:
     """Compile, prepare the pacing, step (the writer drains the ring in a thread meanwhile; paced, a feeder
     thread fills the excitations' window and one drains the step record), then the safe stop's ramp of the
-    plant. Returns (status, reason,
-    stopped_by, points completed, the ramp's record)."""
+    plant. Returns (status, reason, stopped_by, points completed, the ramp's record)."""
     step = drivers.DRIVERS[driver]
     if driver == "numba":
         t0 = _time.perf_counter()
@@ -317,6 +317,10 @@ def _tripped(system: System, trips: np.ndarray) -> list[dict]:
              "first_time": None if trips[m, 0] == 0 else float(trips[m, 1] * system.tau),
              "first_value": None if trips[m, 0] == 0 else float(trips[m, 2])}
             for m, il in enumerate(system.interlocks)]
+
+
+FAILURES = {drivers.FMI_ERROR: "fmu error", drivers.NOT_FINITE: "not finite", drivers.INTERLOCK: "interlock",
+            drivers.LOOP_DIVERGED: "loop not converged"}  # stopped_by of a loop that ended at a failure
 
 
 def _describe_failure(outcome: np.ndarray, fmus: dict[str, LoadedFMU], system: System, trips: np.ndarray) -> str:

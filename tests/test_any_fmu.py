@@ -560,6 +560,7 @@ def test_an_algebraic_loop_that_does_not_converge_stops_the_run(tmp_path, lag):
                     algebraic_loops={"iterations": 10, "tolerance": 1e-12})
     code, record, _ = rths(tmp_path, data)
     assert code == 1 and "algebraic loop not converged in 10 passes to 1e-12 at t = 0.000000 s" in record["reason"]
+    assert record["stopped_by"] == "loop not converged"
 
 
 @pytest.mark.parametrize("change, expected", [

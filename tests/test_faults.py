@@ -5,6 +5,7 @@ happened and where; no process is left running and no temporary file stays."""
 
 import errno
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -38,17 +39,18 @@ def run(tmp_path, faulty, fault, *args):
     return out, record
 
 
-@pytest.mark.parametrize("fault, message", [
-    (1, "output y is nan"),
-    (3, "[Error] the faulty model fails as asked"),
-    (4, "[Fatal] the faulty model fails fatally as asked"),
+@pytest.mark.parametrize("fault, message, stopped_by", [
+    (1, "output y is nan", "fmu error"),  # the runtime refuses its own NaN output: fmi2Error
+    (3, "[Error] the faulty model fails as asked", "fmu error"),
+    (4, "[Fatal] the faulty model fails fatally as asked", "fmu error"),
 ])
-def test_an_fmu_failure_stops_the_run_cleanly(tmp_path, faulty, fault, message):
+def test_an_fmu_failure_stops_the_run_cleanly(tmp_path, faulty, fault, message, stopped_by):
     out, record = run(tmp_path, faulty, fault)
     assert out.returncode == 1 and "Traceback" not in out.stderr
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0] and "FMU 'f'" in lines[0] and "step 2047" in lines[0]
     assert record["status"] == "incomplete" and record["completed_points"] == 2047
+    assert record["stopped_by"] == stopped_by
     assert len(pd.read_parquet(tmp_path / "run" / "timeseries.parquet")) == 2047
 
 
@@ -94,6 +96,7 @@ def test_by_default_a_crashing_fmu_leaves_the_results_so_far(tmp_path, faulty):
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and "the FMU process died (signal SIGSEGV)" in lines[0] and "step 2047" in lines[0]
     assert record["status"] == "incomplete" and record["completed_points"] == 2047
+    assert record["stopped_by"] == "fmu process died"
     saved = pd.read_parquet(tmp_path / "run" / "timeseries.parquet")
     assert len(saved) == 2047 and saved["f.y"].iloc[-1] == pytest.approx(2046 / 4096)
     assert not (tmp_path / "run" / "log.part.f64").exists()
@@ -108,7 +111,7 @@ def test_the_child_process_gives_the_same_results_as_in_process(tmp_path, faulty
         pd.read_parquet(tmp_path / "b" / "run" / "timeseries.parquet"))
 
 
-@pytest.mark.parametrize("fault", [0], ids=["complete"])
+@pytest.mark.parametrize("fault", [0, 3], ids=["complete", "FMU error"])
 @pytest.mark.parametrize("isolate", [False, True], ids=["in process", "child"])
 def test_a_full_disk_keeps_the_log_and_rths_recover_writes_the_results_once_there_is_room(tmp_path, faulty,
                                                                                           monkeypatch, isolate, fault):
@@ -186,7 +189,6 @@ def children(pid) -> list[int]:
 
 
 def wait_gone(pid, seconds=60) -> bool:
-    import os
     for _ in range(int(seconds / 0.05)):
         try:
             os.kill(pid, 0)
@@ -209,7 +211,6 @@ def wait_gone(pid, seconds=60) -> bool:
 @pytest.mark.parametrize("whole_group", [False, True], ids=["to the process", "to the process group"])
 def test_a_signal_stops_cleanly_with_partial_results(tmp_path, sig, code, reason, whole_group):
     """Ctrl-C at a terminal, or kill of the group, reaches the FMUs' child process too: one stop all the same."""
-    import os
     folder = tmp_path / "run"
     proc = start_run(folder)
     child = children(proc.pid)
@@ -292,6 +293,24 @@ def test_the_child_never_outlives_its_parent_and_rths_recover_keeps_the_results(
     twice = subprocess.run([sys.executable, "-m", "orchestrator.cli", "recover", str(folder)],
                            capture_output=True, text=True, cwd=REPO)
     assert twice.returncode == 2 and "no run to recover" in twice.stderr
+
+
+def test_the_fmu_process_killed_with_sigkill_leaves_the_results_so_far_and_names_the_cause(tmp_path):
+    """The kernel kills the FMU process (the OOM killer, kill -9): the rths process writes what was drained,
+    run.json names the cause in stopped_by and the reason, exit code 1."""
+    folder = tmp_path / "run"
+    proc = start_run(folder)
+    child = children(proc.pid)
+    assert len(child) == 1
+    os.kill(child[0], signal.SIGKILL)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 1 and "Traceback" not in err, err
+    assert len(err.strip().splitlines()) == 1 and "the FMU process died (signal SIGKILL)" in err
+    record = json.loads((folder / "run.json").read_text())
+    assert record["status"] == "incomplete" and record["stopped_by"] == "fmu process died"
+    assert "the FMU process died (signal SIGKILL)" in record["reason"]
+    assert len(pd.read_parquet(folder / "timeseries.parquet")) == record["completed_points"] > 0
+    assert not list(folder.glob("*.part*"))
 
 
 def test_rths_recover_of_a_run_whose_saved_state_is_unreadable_keeps_what_was_drained(tmp_path):

@@ -37,6 +37,7 @@ def test_an_abort_interlock_stops_the_run_cleanly(tmp_path, interlock, shown):
     assert len(line) == 1 and shown in line[0] and f"limit {interlock['limit']:g}" in line[0]
     assert "t = " in line[0] and "step " in line[0]
     assert record["status"] == "incomplete" and 0 < record["completed_points"] < record["points"]
+    assert record["stopped_by"] == "interlock"
     import pandas as pd
     saved = pd.read_parquet(tmp_path / "run" / "timeseries.parquet")
     assert len(saved) == record["completed_points"]  # the results up to that step are kept
