@@ -84,9 +84,34 @@ def resolve(data: dict, sets=(), path=None) -> dict:
     for s in sets:
         if not s.startswith("benchmark."):
             apply_set(data, s)
+    if spec is not None:
+        _written_groups_win(data, expanded["fmus"], own, sets)
     if spec is not None:  # after every override: a plant swapped with --set is a drop-in plant too
         data = safe_defaults(data, spec, path.parent if path else None)
     return data
+
+
+def _written_groups_win(data: dict, generated: dict, own: dict, sets) -> None:
+    """A key the user wrote in a values group (file or --set) beats the benchmark expansion's own parameter of
+    that name for each FMU that takes the group; the user's own fmus.X.parameters still beat the group. So
+    nothing the user wrote is dropped for a value they did not write."""
+    written: dict[str, set] = {g: set(v) for g, v in (own.get("values") or {}).items() if isinstance(v, dict)}
+    own_parameters: dict[str, set] = {name: set(e["parameters"]) for name, e in (own.get("fmus") or {}).items()
+                                      if isinstance(e, dict) and isinstance(e.get("parameters"), dict)}
+    for s in sets:
+        keys = s.partition("=")[0].split(".")
+        if len(keys) == 3 and keys[0] == "values":
+            written.setdefault(keys[1], set()).add(keys[2])
+        elif len(keys) == 4 and keys[0] == "fmus" and keys[2] == "parameters":
+            own_parameters.setdefault(keys[1], set()).add(keys[3])
+    for name, entry in generated.items():
+        merged = (data.get("fmus") or {}).get(name)
+        if not isinstance(merged, dict) or not isinstance(merged.get("parameters"), dict):
+            continue
+        groups = [g for g in merged.get("use") or [] if isinstance(g, str)] if isinstance(merged.get("use"), list) else []
+        for key in set(entry.get("parameters") or {}) - own_parameters.get(name, set()):
+            if any(key in written.get(g, ()) for g in groups):
+                merged["parameters"].pop(key, None)
 
 
 def _grid(tau: float, stop_time, durations: dict, quiet: bool, problems: list[str]) -> tuple[float, float, int]:

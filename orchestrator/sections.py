@@ -115,7 +115,23 @@ def fmus(ctx: Context, builtin_fmu) -> dict[str, tuple[Path, dict]]:
         path = _fmu_file(ctx, name, entry, builtin_fmu)
         if path is not None:
             out[name] = (path, flat)
+    _unused_group_values(ctx, values)
     return out
+
+
+def _unused_group_values(ctx: Context, values: dict) -> None:
+    """A group's value that every FMU taking the group sets itself (fmus.X.parameters) reaches no FMU: refused,
+    as it would go unused and unchecked."""
+    entries = dict(ctx.entries("fmus"))
+    if len(entries) < len(ctx.names("fmus")):  # an entry with problems of its own may take the group too
+        return
+    referenced = {v for e in entries.values() for v in (e.get("parameters") or {}).values() if isinstance(v, str)}
+    for group, keys in values.items():
+        takers = [name for name, e in entries.items() if group in (e.get("use") or [])]
+        for key in keys if takers else ():
+            if f"${group}.{key}" not in referenced and all(key in (entries[n].get("parameters") or {}) for n in takers):
+                ctx.problem(f"values.{group}.{key}", f"never used: every FMU that takes the group sets {key} "
+                            f"itself ({', '.join(f'fmus.{n}.parameters.{key}' for n in takers)}); remove one of them")
 
 
 def _fmu_file(ctx: Context, name: str, entry: dict, builtin_fmu) -> Path | None:

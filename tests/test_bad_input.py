@@ -275,6 +275,9 @@ CASES = [  # id, builder (tmp folder -> argv), exit code, the phrase the message
     ("parameter_boolean", scenario({"fmus.controller.parameters.online_bounds": 3}), 2, "is Boolean; got 3"),
     ("parameter_unknown", scenario({"fmus.controller.parameters.lamda": 100}), 2, "did you mean 'lambda'"),
     ("parameter_text_for_real", scenario({"fmus.controller.parameters.b_hat0": "one"}), 2, "is Real; got 'one'"),
+    ("parameter_group_value_never_used", scenario({"values": {"gains": {"b_hat0": 2.0}},
+                                                   "fmus.controller.use": ["gains"]}), 2,
+     "values.gains.b_hat0: never used: every FMU that takes the group sets b_hat0 itself"),
     # excitations
     ("excitation_type_typo", scenario({"excitations.trajectory.type": "trajectry"}), 2, "did you mean 'trajectory'"),
     ("excitation_type_missing", excitation(f1=1, f2=2, T=1), 2, "type must be one of"),
@@ -458,6 +461,9 @@ CASES = [  # id, builder (tmp folder -> argv), exit code, the phrase the message
     ("benchmark_command_coupling", text("benchmark: {command_coupling: y_gc}\n"), 2, "command_coupling: expected"),
     ("benchmark_damper_voltage", text("benchmark: {damper_voltage: -1}\n"), 2, "damper_voltage: expected a number of volts >= 0, got -1"),
     ("benchmark_tune_number", text("benchmark: {tune: 3}\n"), 2, "tune: expected a path"),
+    ("benchmark_values_nan_the_expansion_also_sets", text("benchmark: {controller: pi_p}\nstop_time: 0.0625\n"
+                                                          "values: {command_filter: {beta1: .nan}}\n"), 2,
+     "FMU 'plant': parameter 'beta1' is nan; it must be finite"),
     ("benchmark_list", text("benchmark: [1]\n"), 2, "benchmark: expected a mapping"),
     ("benchmark_set_type", lambda tmp: text("benchmark: {case: 4}\n")(tmp) + ["--set", "benchmark.case=x"], 2,
      "benchmark.case: expected 1 or 2"),

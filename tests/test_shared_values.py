@@ -24,6 +24,24 @@ def test_damper_voltage_sets_the_plant_and_the_reference_alike():
     assert changed["plant"]["voltage"] == changed["reference"]["voltage"] == 1.5
 
 
+@pytest.mark.parametrize("how", ["file", "--set"])
+def test_a_value_written_in_a_group_beats_the_expansions_own_parameter(tmp_path, how):
+    """pi_p: the plant alone takes command_filter, and the expansion gives the plant its own beta1 (the drawn
+    plant): a beta1 the user writes in the group is the plant's. Written in fmus.plant.parameters too, the
+    group's value would reach no FMU: refused."""
+    scenario = tmp_path / "s.yaml"
+    written = "values: {command_filter: {beta1: 0.5}}\n" if how == "file" else ""
+    scenario.write_text(f"extends: {DEFAULT}\nbenchmark: {{controller: pi_p}}\n{written}")
+    sets = SHORT + ([] if how == "file" else ["values.command_filter.beta1=0.5"])
+    nominal = load_scenario(DEFAULT, SHORT + ["benchmark.controller=pi_p"]).system.fmus["plant"][1]["beta1"]
+    assert nominal != 0.5
+    assert load_scenario(scenario, sets).system.fmus["plant"][1]["beta1"] == 0.5
+    from orchestrator.scenario import ScenarioError
+    with pytest.raises(ScenarioError, match=r"values\.command_filter\.beta1: never used: every FMU that takes the "
+                                            r"group sets beta1 itself \(fmus\.plant\.parameters\.beta1\)"):
+        load_scenario(scenario, sets + ["fmus.plant.parameters.beta1=0.25"])
+
+
 def test_a_negative_damper_voltage_is_refused():
     from orchestrator.scenario import ScenarioError
     with pytest.raises(ScenarioError, match=r"benchmark\.damper_voltage: expected a number of volts >= 0, got -1"):
