@@ -28,7 +28,7 @@ from .errors import ScenarioError, suggest
 from .master import System, Wiring, WiringError, load_fmus
 from .safe_stop import problems as ramp_problems
 from .schema import SCENARIO, upgrade
-from .yamlio import apply_set, merge, parse, read_yaml
+from .yamlio import apply_set, kind_changes_first, merge, parse, read_yaml
 
 __all__ = ["Scenario", "ScenarioError", "load", "resolve", "read_yaml", "apply_set", "suggest", "TAU"]
 MAX_STEPS = 1 << 31  # about six days at the benchmark's tau; more is a mistake in stop_time or tau
@@ -58,6 +58,7 @@ def resolve(data: dict, sets=(), path=None) -> dict:
     """Apply overrides and the benchmark layer; return the explicit scenario (its types still unchecked)."""
     label = str(path) if path else "<scenario>"
     data = copy.deepcopy(data)
+    sets = kind_changes_first(sets)
     for s in sets:
         if s.startswith("benchmark."):
             apply_set(data, s)

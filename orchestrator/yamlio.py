@@ -113,15 +113,44 @@ def apply_set(data: dict, assignment: str) -> None:
         except (ValueError, IndexError):
             raise ScenarioError([f"--set {path}: '{last}' is not an index of the list"]) from None
     else:
+        if isinstance(node, dict) and changes_kind(tuple(keys[:-1]), node, {last: parsed}):
+            node.clear()  # another kind of entry: the old kind's keys do not belong to it
         node[last] = parsed
 
 
-def merge(base: dict, override: dict) -> dict:
-    """``override`` deep-merged over ``base`` (mappings merge, anything else replaces)."""
+def kind_keys(path: tuple) -> tuple:
+    """The keys that say what kind of entry sits at this path: an excitation's type, an FMU's model or fmu, the
+    benchmark's excitation entry's type."""
+    if len(path) == 2 and path[0] in ("excitations", "fmus"):
+        return ("type",) if path[0] == "excitations" else ("model", "fmu")
+    return ("type",) if tuple(path) == ("benchmark", "excitation") else ()
+
+
+def changes_kind(path: tuple, base: dict, override: dict) -> bool:
+    """Whether ``override`` makes the entry at ``path`` another kind (then it replaces the entry: merged, the old
+    kind's keys would stay, refused by the new kind or silently kept)."""
+    keys = kind_keys(path)
+    new = {k: override[k] for k in keys if k in override}
+    return bool(new) and new != {k: base[k] for k in keys if k in base}
+
+
+def kind_changes_first(sets) -> list[str]:
+    """--set assignments with those that change an entry's kind first: ``excitations.g.type=chirp`` clears the
+    entry, whatever the order the assignments of its new keys were given in."""
+    def changes(s):
+        *path, last = s.partition("=")[0].split(".")
+        return last in kind_keys(tuple(path))
+    return sorted(sets, key=lambda s: not changes(s))
+
+
+def merge(base: dict, override: dict, _path: tuple = ()) -> dict:
+    """``override`` deep-merged over ``base`` (mappings merge, anything else replaces; an entry that the override
+    makes another kind, ``changes_kind``, is replaced)."""
     out = copy.deepcopy(base)
     for key, value in override.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = merge(out[key], value)
+        here = (*_path, key)
+        if isinstance(value, dict) and isinstance(out.get(key), dict) and not changes_kind(here, out[key], value):
+            out[key] = merge(out[key], value, here)
         else:
             out[key] = copy.deepcopy(value)
     return out

@@ -161,3 +161,29 @@ connections:
     assert "did you mean 'f_pass'" in text and "did you mean 'white_noise'" in text
     assert "connections[0].from: 'motion' is neither" in text and "did you mean 'motion.x_d'" in text
     assert "connections[1]" not in text
+
+
+WHITE_NOISE = {"type": "white_noise", "power": 1e-3, "cutoff": 20.0, "seed": 3}
+
+
+@pytest.mark.parametrize("how", ["extends", "--set, type first", "--set, type last"])
+def test_an_override_that_changes_an_excitations_type_replaces_the_entry(tmp_path, how):
+    """The benchmark's chirp has f1, f2, T and scale: none of them belongs to a white noise written over it."""
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text(json.dumps({"extends": str(REPO / "scenarios" / "default.yaml"),
+                                    **({"excitations": {"ground": WHITE_NOISE}} if how == "extends" else {})}))
+    sets = [f"excitations.ground.{k}={v}" for k, v in WHITE_NOISE.items()] if how != "extends" else []
+    loaded = load_scenario(scenario, SHORT + (sets[::-1] if how.endswith("last") else sets))
+    assert loaded.data["excitations"]["ground"] == WHITE_NOISE
+
+
+def test_an_override_that_names_another_fmu_file_replaces_the_entry(tmp_path):
+    """fmus.controller: {fmu: ...} over {model: bls_smc, parameters: ...}: one entry of one kind, not both."""
+    from fmus.build import fmu_path
+    scenario = tmp_path / "s.yaml"
+    own = {"fmu": str(fmu_path("bls_smc"))}
+    scenario.write_text(json.dumps({"extends": str(REPO / "scenarios" / "van_der_pol.yaml"),
+                                    "fmus": {"controller": own}}))
+    assert load_scenario(scenario, ["stop_time=0.5"]).data["fmus"]["controller"] == own
+    same_kind = load_scenario(REPO / "scenarios" / "van_der_pol.yaml", ["stop_time=0.5", "fmus.controller.model=bls_smc"])
+    assert same_kind.data["fmus"]["controller"]["parameters"]["b_hat0"] == 1  # the same kind: merged
