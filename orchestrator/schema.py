@@ -22,7 +22,11 @@ from .schema_types import MISSING, Choice, Flag, ListOf, Mapping, Null, Number, 
 
 VERSION = 2
 RENAMED: dict[int, dict[str, str]] = {2: {}}  # version -> {old top-level key: its name from that version on}
-SIGNAL = Text(meaning="a signal fmu.variable or an excitation name", pattern=r"^[^\s.]+(\.\S+)?$")
+SIGNAL_NAME = r"[^\s.]+(\.\S+)?"  # fmu.variable, an excitation or excitation.channel
+SIGNAL = Text(meaning="a signal fmu.variable or an excitation name", pattern=f"^{SIGNAL_NAME}$")
+# a monitor chart's line: a signal, or the difference of two, 'a - b' (one space either side of the minus)
+CHART_LINE = Text(meaning="a signal fmu.variable (or an excitation name), or a difference 'a - b' of two",
+                  pattern=f"^{SIGNAL_NAME}( - {SIGNAL_NAME})?$")
 REFERENCE = Text(meaning="a $group.key reference", pattern=r"^\$[^.\s]+(\.[^.\s]+)+$")
 NUMBER = Number(finite=False)  # inf or nan: the FMU's declared type and range decide (check.py says why)
 PARAMETER = OneOf(description="a number, true/false, a text, a (nested) list of numbers for an array "
@@ -111,7 +115,7 @@ SECTIONS = {
         "every": Number(description="store every N-th communication point", integer=True, minimum=1, default=1),
         "monitor": Mapping(description="the live monitor's strip charts (rths run --monitor): chart label -> "
                            "signals, or differences 'a - b'; signals an FMU lacks are left out",
-                           values=ListOf(item=Text(meaning="a signal or a difference 'a - b'")),
+                           values=ListOf(item=CHART_LINE),
                            key_meaning="chart label")}),
     "evaluation": Mapping(description="criteria computed after the run", fields={
         "criteria": Flag(description="compute the benchmark's J1-J9", default=False),

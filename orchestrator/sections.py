@@ -249,6 +249,18 @@ def monitor(ctx: Context) -> dict[str, list[str]]:
             for label, refs in charts.items()}
 
 
+def _monitor_names(ctx: Context) -> None:
+    """Each signal of a chart names an FMU or an excitation (a typo would silently never be drawn; a variable
+    the FMU lacks is left out, as the benchmark's charts name some that a drop-in plant may not have)."""
+    known = ctx.names("fmus") | ctx.names("excitations")
+    for label, refs in (ctx.section("log", {}).get("monitor") or {}).items():
+        for i, part in ((i, part) for i, ref in enumerate(refs) for part in ref.split(" - ")):
+            owner = part.partition(".")[0]
+            if known and owner not in known:
+                ctx.problem(f"log.monitor.{label}[{i}]", f"'{part}' names neither an FMU nor an excitation"
+                            f"{suggest(owner, known)}")
+
+
 def log_and_evaluation(ctx: Context) -> tuple[list[str], list[str], dict]:
     """(signals, optional signals, evaluation); the monitor's signals are logged where the FMUs have them."""
     log, given = ctx.section("log", {}), ctx.section("evaluation", {})
@@ -265,6 +277,7 @@ def log_and_evaluation(ctx: Context) -> tuple[list[str], list[str], dict]:
         evaluation["validity"] = _validity(ctx, evaluation["validity"])
     signals = [ctx.rename(x) for x in log.get("signals", [])]
     optional = [ctx.rename(x) for x in log.get("optional", [])]  # where the FMU has them
+    _monitor_names(ctx)
     optional += [part for refs in monitor(ctx).values() for ref in refs for part in ref.split(" - ")]
     if evaluation.get("criteria"):
         optional += [v for v in (evaluation.get("experimental") or {}).values() if v]  # absent: that row is null
