@@ -17,6 +17,7 @@ from pathlib import Path
 
 from .benchmark.criteria import NAMES
 from .errors import ScenarioError, suggest
+from .yamlio import what_is
 
 NON_COORDINATES = {"status", "valid", "reason"}
 
@@ -32,19 +33,28 @@ class Check:
     ok: bool
 
 
+A_TABLE = "a criteria table is the criteria.csv that rths sweep and rths map write (or their folder)"
+
+
 def read_table(path: Path) -> list[dict]:
     path = Path(path)
     if path.is_dir():
+        if not (path / "criteria.csv").is_file():
+            raise ScenarioError([f"{path}: {what_is(path)} without criteria.csv, not a sweep folder; {A_TABLE}"])
         path = path / "criteria.csv"
     try:
         with open(path, newline="", encoding="utf-8") as f:
             rows = list(csv.DictReader(f))
     except (OSError, UnicodeDecodeError, csv.Error) as e:
         raise ScenarioError([f"{path}: cannot read the criteria table ({e})"]) from None
-    if not rows:
-        raise ScenarioError([f"{path}: the criteria table has no rows"])
-    if not any(c.partition("_")[0] in NAMES for c in rows[0]):
-        raise ScenarioError([f"{path}: not a criteria table (no J1..J9 columns; has {', '.join(rows[0])})"])
+    if not rows or not any(isinstance(c, str) and c.partition("_")[0] in NAMES for c in rows[0]):
+        what = what_is(path)  # a YAML file of rths's own kinds
+        raise ScenarioError([f"{path}: this is {what}, not a criteria table; {A_TABLE}" if what else
+                             f"{path}: the criteria table has no rows" if not rows else
+                             f"{path}: not a criteria table (no J1..J9 columns; has {', '.join(map(str, rows[0]))})"])
+    ragged = next((line for line, row in enumerate(rows, start=2) if None in row), None)
+    if ragged:  # csv puts the cells beyond the header under None
+        raise ScenarioError([f"{path}: line {ragged} has more cells than the header"])
     _numbers_only(rows, path)
     return rows
 

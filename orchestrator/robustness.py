@@ -27,15 +27,14 @@ from pathlib import Path
 from . import sweep, sweep_matrix
 from .sweep_folders import finished_criteria
 from .errors import ScenarioError, suggest as _suggest
-from .yamlio import apply_set, merge as _merge, read_yaml
+from .yamlio import MAP_KEYS, apply_set, merge as _merge, read_yaml
 
-MAP_KEYS = {"description", "scenario", "x", "y", "controllers"}
 AXIS_KEYS = {"key", "values", "label"}
 
 
 def load_map(path: Path) -> tuple[dict, dict, dict]:
     """(x axis, y axis, controllers); one line per problem."""
-    data = read_yaml(path)
+    data = read_yaml(path, kind="map")
     problems = [f"{path}: {k}: unknown key{_suggest(k, MAP_KEYS)}" for k in data if k not in MAP_KEYS]
     axes = {}
     for name in ("x", "y"):

@@ -15,6 +15,7 @@ from .isolate import run_isolated
 from .master import WiringError, run
 from .recover import RecoverError
 from .scenario import Scenario, ScenarioError, load
+from .yamlio import not_a_folder
 
 class ResultsError(OSError):
     """The results could not be written (disk full, permissions); the message names the folder."""
@@ -175,6 +176,9 @@ def recover_run(folder: Path) -> dict:
     (a full disk), from its memory-mapped log."""
     folder = Path(folder).absolute()
     record = recover.recoverable_record(folder)
+    if not folder.is_dir() and folder.exists():
+        raise RecoverError(not_a_folder(folder, "a run folder: rths recover takes the folder a run wrote its "
+                                                "results to (run.json, log.part.f64)"))
     if record is None:
         raise RecoverError(f"{folder}: no run to recover (run.json is missing, or says neither \"running\" nor "
                            f"\"incomplete\" with the log {recover.LOG_FILE} kept for rths recover)")

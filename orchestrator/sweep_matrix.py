@@ -21,7 +21,7 @@ MAX_RUNS = 100_000  # runs of one sweep (its matrix and perturbations): more is 
 def load_sweep(path: Path) -> tuple[list[str], list[dict]]:
     """(coordinate names, runs); each run is {"coords": {...}, "scenario": {...}}. Every run of the matrix is
     checked (types, ranges, combinations the benchmark refuses) before any starts. Problems: one line each."""
-    data = read_yaml(path)
+    data = read_yaml(path, kind="sweep")
     problems: list[str] = []
     SWEEP.check(data, "", problems)
     if problems:
@@ -98,4 +98,4 @@ def _benchmark_value(key: str, value):
 
 
 def has_perturbations(path: Path) -> bool:
-    return "perturbations" in read_yaml(path)
+    return "perturbations" in read_yaml(path, kind="sweep")

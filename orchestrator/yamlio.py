@@ -156,27 +156,91 @@ def merge(base: dict, override: dict, _path: tuple = ()) -> dict:
     return out
 
 
-def read_file(path: Path) -> dict:
-    """One YAML file as a mapping (no ``extends`` resolved)."""
+MAP_KEYS = {"description", "scenario", "x", "y", "controllers"}  # a map file (robustness.py)
+FILE_KINDS = {  # kind: (the command that takes it, what it needs)
+    "scenario": ("rths run", "fmus: (or a benchmark: block), excitations:, connections:, log: ... "
+                             "(docs/scenarios.md)"),
+    "sweep": ("rths sweep", "matrix: (benchmark keys, each with a list of values), and optionally benchmark:, "
+                            "scenario:, perturbations: (rths sweep --help)"),
+    "map": ("rths map", "x: and y: ({key: a dotted scenario key, values: [...]}) and controllers:, and optionally "
+                        "scenario: (rths map --help)"),
+}
+
+
+def _marks() -> dict[str, set]:
+    """The top-level keys only a file of that kind has (a sweep and a scenario share benchmark:, ...)."""
+    from .schema import SCENARIO, SWEEP
+    keys = {"scenario": set(SCENARIO.fields), "sweep": set(SWEEP.fields), "map": MAP_KEYS}
+    return {kind: own - set().union(*(k for other, k in keys.items() if other != kind)) for kind, own in keys.items()}
+
+
+def kind_of(data: dict, expected: str) -> str | None:
+    """The kind of file these top-level keys make: ``expected`` if they hold one of its own keys (or none of any
+    kind's), else the kind whose own keys they hold."""
+    marks = _marks()
+    if marks[expected] & set(data):
+        return expected
+    return next((kind for kind, own in marks.items() if own & set(data)), expected)
+
+
+def check_kind(data: dict, expected: str, path) -> None:
+    """A file of another kind than the command takes: one line saying what it is and what the command needs."""
+    found = kind_of(data, expected)
+    if found != expected:
+        has = ", ".join(f"{k}:" for k in sorted(_marks()[found] & set(data)))
+        raise ScenarioError([f"{path}: this is {_a(found)} {found} file (it has {has}), not {_a(expected)} "
+                             f"{expected} file: run it with `{FILE_KINDS[found][0]} {path}`; {_a(expected)} "
+                             f"{expected} file has {FILE_KINDS[expected][1]}"])
+
+
+def _a(kind: str) -> str:
+    return "an" if kind[0] in "aeiou" else "a"
+
+
+def not_a_folder(path, wanted: str) -> str:
+    """The problem of a file given where a folder is wanted, naming what the file is."""
+    what = what_is(path)
+    return f"{path}: this is {what or 'a file'}, not {wanted}"
+
+
+def what_is(path) -> str | None:
+    """What a path given to a command that takes another kind is, as far as a look tells: a run or sweep
+    folder, a scenario, sweep or map file; None if it cannot tell."""
+    path = Path(path)
+    if path.is_dir():
+        return ("a run folder" if (path / "run.json").is_file() else
+                "a sweep or map folder" if (path / "criteria.csv").is_file() else "a folder")
+    try:
+        data = read_file(path)
+    except ScenarioError:
+        return None
+    found = kind_of(data, "scenario")
+    return f"{_a(found)} {found} file" if _marks()[found] & set(data) else None
+
+
+def read_file(path: Path, kind: str = "scenario") -> dict:
+    """One YAML file of that kind (scenario, sweep, map) as a mapping (no ``extends`` resolved)."""
     try:
         if path.stat().st_size > MAX_FILE_BYTES:
-            raise ScenarioError([f"{path}: refused: {path.stat().st_size:,} bytes, more than a scenario's "
+            raise ScenarioError([f"{path}: refused: {path.stat().st_size:,} bytes, more than a {kind} file's "
                                  f"{MAX_FILE_BYTES:,}"])
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as e:
-        raise ScenarioError([f"{path}: cannot read the scenario ({e.strerror if isinstance(e, OSError) else e})"]) \
+        raise ScenarioError([f"{path}: cannot read the {kind} file ({e.strerror if isinstance(e, OSError) else e})"]) \
             from None
     data = parse(text, str(path))
     if not isinstance(data, dict):
-        raise ScenarioError([f"{path}: a scenario is a mapping of keys (tau, fmus, connections, ...)"])
+        raise ScenarioError([f"{path}: {_a(kind)} {kind} file is a mapping of keys: {FILE_KINDS[kind][1]}"])
     return data
 
 
-def read_yaml(path: Path, _chain: tuple = ()) -> dict:
-    """A scenario file; ``extends: other.yaml`` starts from that file (deep-merged, this file wins), so
-    scenarios that differ in a few keys share the rest. Paths in a file are relative to that file."""
+def read_yaml(path: Path, _chain: tuple = (), kind: str = "scenario") -> dict:
+    """A scenario file (or a sweep or map file: ``kind``, which it must be); ``extends: other.yaml`` starts from
+    that file (deep-merged, this file wins), so scenarios that differ in a few keys share the rest. Paths in a
+    file are relative to that file."""
     path = Path(path)
-    data = upgrade(read_file(path), str(path))
+    data = upgrade(read_file(path, kind), str(path))
+    check_kind(data, kind, path)
     if "extends" not in data:
         return data
     extends = data.pop("extends")
@@ -187,7 +251,7 @@ def read_yaml(path: Path, _chain: tuple = ()) -> dict:
         raise ScenarioError([f"{path}: extends: {base_path} extends itself (through {', '.join(map(str, _chain))})"])
     if not base_path.is_file():
         raise ScenarioError([f"{path}: extends: file not found: {base_path}"])
-    base = read_yaml(base_path, _chain + (path.resolve(),))
+    base = read_yaml(base_path, _chain + (path.resolve(),), kind)
     for section, key in (("fmus", "fmu"), ("excitations", "file")):
         entries = base.get(section)
         for entry in (entries.values() if isinstance(entries, dict) else ()):

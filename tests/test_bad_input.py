@@ -113,6 +113,20 @@ def sweep(yaml_text, *extra):
     return text(yaml_text, "--quiet", *extra, command="sweep")
 
 
+SWEEP_TEXT = "matrix: {case: [4]}\n"
+MAP_TEXT = "x: {key: benchmark.case, values: [4]}\ny: {key: benchmark.damper_voltage, values: [1]}\ncontrollers: {a: {}}\n"
+SCENARIO_TEXT = json.dumps(BASE)
+
+
+def given(command, content, *extra):
+    """A command given a file of another kind (or none: missing)."""
+    def make(tmp):
+        if content is not None:
+            (tmp / "f.yaml").write_text(content, encoding="utf-8")
+        return [command, str(tmp / "f.yaml"), *extra]
+    return make
+
+
 def ssp(members: dict):
     def make(tmp):
         with zipfile.ZipFile(tmp / "p.ssp", "w") as z:
@@ -163,9 +177,9 @@ CASES = [  # id, builder (tmp folder -> argv), exit code, the phrase the message
     ("yaml_malformed", text("fmus: [\n"), 2, "malformed YAML"),
     ("yaml_unbalanced_brace", text("fmus: {plant: {model: x}\n"), 2, "malformed YAML"),
     ("yaml_tab_indent", text("fmus:\n\tplant: 1\n"), 2, "malformed YAML"),
-    ("yaml_list", text("- 1\n- 2\n"), 2, "a scenario is a mapping"),
-    ("yaml_scalar", text("42\n"), 2, "a scenario is a mapping"),
-    ("yaml_empty", text(""), 2, "a scenario is a mapping"),
+    ("yaml_list", text("- 1\n- 2\n"), 2, "a scenario file is a mapping of keys"),
+    ("yaml_scalar", text("42\n"), 2, "a scenario file is a mapping of keys"),
+    ("yaml_empty", text(""), 2, "a scenario file is a mapping of keys"),
     ("yaml_duplicate_key", text("tau: 0.001\ntau: 0.002\n"), 2, "duplicate key 'tau'"),
     ("yaml_duplicate_nested", text("fmus: {a: {model: x}, a: {model: y}}\n"), 2, "duplicate key 'a'"),
     ("yaml_binary", lambda tmp: [(tmp / "s.yaml").write_bytes(b"\xff\xfe\x00\x01" * 20),
@@ -177,7 +191,7 @@ CASES = [  # id, builder (tmp folder -> argv), exit code, the phrase the message
     ("yaml_bomb_description", text(BOMB + LAUGHS["description"]), 2, "expands to more than"),
     ("yaml_bomb_parameter", text(BOMB + LAUGHS["parameter"]), 2, "expands to more than"),
     ("yaml_too_big", lambda tmp: [(tmp / "s.yaml").write_text("description: " + "x" * (17 << 20)),
-                                  ["run", str(tmp / "s.yaml")]][1], 2, "more than a scenario's"),
+                                  ["run", str(tmp / "s.yaml")]][1], 2, "more than a scenario file's"),
     ("yaml_deeply_nested", text("values: " + "[" * 5000 + "]" * 5000 + "\n"), 2, "nesting depth"),
     ("extends_missing", text("extends: nowhere.yaml\n"), 2, "extends: file not found"),
     ("extends_not_text", text("extends: [a.yaml]\n"), 2, "extends: expected the path"),
@@ -187,6 +201,15 @@ CASES = [  # id, builder (tmp folder -> argv), exit code, the phrase the message
     ("yaml_key_list", text("? [a, b]\n: 1\n"), 2, "a key must be a name or a number, not a list"),
     ("yaml_key_mapping_nested", text("description: {? {a: 1}: 2}\n"), 2,
      "a key must be a name or a number, not a mapping"),
+    ("kind_sweep_given_to_run", given("run", SWEEP_TEXT), 2,
+     "this is a sweep file (it has matrix:), not a scenario file: run it with `rths sweep"),
+    ("kind_map_given_to_run", given("run", MAP_TEXT), 2,
+     "this is a map file (it has controllers:, x:, y:), not a scenario file: run it with `rths map"),
+    ("kind_sweep_given_to_identify", given("identify", SWEEP_TEXT), 2, "this is a sweep file"),
+    ("kind_map_given_to_export", given("export-ssp", MAP_TEXT, "--out", "x.ssp"), 2, "this is a map file"),
+    ("kind_scenario_given_to_recover", given("recover", SCENARIO_TEXT), 2,
+     "this is a scenario file, not a run folder: rths recover takes the folder a run wrote its results to"),
+    ("kind_sweep_given_to_monitor", given("monitor", SWEEP_TEXT), 2, "this is a sweep file, not a run folder"),
     # top level
     ("unknown_top_key", scenario({"fmuss": {}}), 2, "did you mean 'fmus'"),
     ("unknown_top_key_stoptime", scenario({"stoptime": 3}), 2, "did you mean 'stop_time'"),
@@ -558,6 +581,15 @@ CASES = [  # id, builder (tmp folder -> argv), exit code, the phrase the message
     ("sweep_structure_typo", sweep("matrix: {structure: [damaged]}\n"), 2, "matrix.structure[0]"),
     ("sweep_inner_rate", sweep("matrix: {inner_rate: [0]}\n"), 2, "matrix.inner_rate[0]"),
     ("sweep_block_value", sweep("matrix: [{case: [4]}, {case: [x]}]\n"), 2, "matrix[1].case[0]"),
+    ("sweep_given_a_scenario", given("sweep", SCENARIO_TEXT), 2,
+     "this is a scenario file (it has connections:, evaluation:, excitations:, fmus:, log:, output:), not a sweep"),
+    ("sweep_given_a_map", given("sweep", MAP_TEXT), 2, "not a sweep file: run it with `rths map"),
+    ("sweep_missing_file", given("sweep", None), 2, "cannot read the sweep file (No such file or directory)"),
+    ("map_given_a_scenario", given("map", SCENARIO_TEXT), 2,
+     "not a map file: run it with `rths run"),
+    ("map_given_a_sweep", given("map", SWEEP_TEXT), 2, "this is a sweep file (it has matrix:), not a map file"),
+    ("map_missing_file", given("map", None), 2, "cannot read the map file (No such file or directory)"),
+    ("map_a_list", given("map", "- 1\n"), 2, "a map file is a mapping of keys: x: and y:"),
     ("sweep_block_number", sweep("matrix: [{case: [4]}, 3]\n"), 2, "matrix[1]: expected a mapping"),
     ("sweep_perturbations_count", sweep("perturbations: {count: 0, seed: 1}\nmatrix: {case: [4]}\n"), 2,
      "perturbations.count: expected an integer >= 1 and <= 100000"),
@@ -616,6 +648,12 @@ CASES = [  # id, builder (tmp folder -> argv), exit code, the phrase the message
     ("compare_missing_file", lambda tmp: ["compare", str(tmp / "none.csv"), str(tmp / "none.csv")], 2,
      "cannot read the criteria table"),
     ("compare_binary", compare(results="\x00\x01\x02"), 2, "r.csv"),
+    ("compare_given_a_scenario", lambda tmp: given("compare", SCENARIO_TEXT)(tmp) + [str(tmp / "f.yaml")], 2,
+     "this is a scenario file, not a criteria table; a criteria table is the criteria.csv"),
+    ("compare_given_a_folder_without_table", lambda tmp: ["compare", str(tmp), str(tmp)], 2,
+     "a folder without criteria.csv, not a sweep folder"),
+    ("compare_ragged_row", compare(results=GOOD_TABLE + "4,nominal,complete" + ",0" * 10 + "\n"), 2,
+     "line 3 has more cells than the header"),
     ("compare_select_unknown_column", compare("--select", "nonexistent=1"), 2,
      "--select nonexistent=1: neither table has a column 'nonexistent'"),
     ("compare_select_typo", compare("--select", "cse=4"), 2, "(did you mean 'case'?)"),
