@@ -122,7 +122,10 @@ def _criteria(scenario: Scenario, result) -> dict | None:
                 criteria.update(j_criteria.evaluate(result.signals, scenario.evaluation, scenario.system.tau))
             if scenario.evaluation.get("tracking"):
                 criteria["tracking"] = tracking.evaluate(result.signals, scenario.evaluation["tracking"])
-    except Exception as e:  # any failure of the evaluation: the run itself is kept
+    except j_criteria.CriteriaError as e:  # signals they cannot be computed from: said plainly
+        result.reason = f"the criteria could not be computed from {result.completed_points} communication points: {e}"
+        return None
+    except Exception as e:  # any other failure of the evaluation (of rths): the run itself is kept
         result.reason = (f"the criteria could not be computed from {result.completed_points} communication "
                          f"points ({type(e).__name__}: {e})")
         return None

@@ -22,17 +22,37 @@ TITLES = {  # what each criterion measures (x_exp: the experimental interface di
 }
 
 
+class CriteriaError(ValueError):
+    """A criterion that cannot be computed from these signals; the message says which, and why, plainly."""
+
+
+def normalised(criterion: str, error: float, norm: float, signal: str, measure: str) -> float:
+    """error / norm, where norm is the ``measure`` of ``signal``; a norm of zero (the signal does not move), or a
+    ratio that is not a finite number, is a CriteriaError naming the signal."""
+    what = f"{criterion} ({TITLES[criterion]})" if criterion in TITLES else criterion
+    if norm == 0:
+        raise CriteriaError(f"{what} is normalised by the {measure} of {signal}, which is 0: {signal} does not "
+                            f"move in this run")
+    with np.errstate(over="ignore"):
+        ratio = error / norm
+    if not np.isfinite(ratio):
+        raise CriteriaError(f"{what}: {error:g} normalised by the {measure} of {signal}, {norm:g}, is {ratio:g}")
+    return ratio
+
+
 def matlab_round(value: float, decimals: int) -> float:
     scale = 10.0**decimals
     return float(np.sign(value) * np.floor(abs(value) * scale + 0.5) / scale)
 
 
-def correlation_by_lag(x_exp: np.ndarray, x_d: np.ndarray, lags: int = MAX_LAG) -> np.ndarray:
+def correlation_by_lag(x_exp: np.ndarray, x_d: np.ndarray, lags: int = MAX_LAG,
+                       names: tuple[str, str] = ("x_exp", "x_d")) -> np.ndarray:
     """rho_j = corr(x_exp[j:], x_d[:N-j]) for j = 0 .. lags-1, as np.corrcoef computes it, from running sums
-    (one dot product per lag instead of a covariance matrix), in chunks of the run (orchestrator/chunked.py)."""
+    (one dot product per lag instead of a covariance matrix), in chunks of the run (orchestrator/chunked.py).
+    A signal that is constant over a window has no correlation: a CriteriaError naming it."""
     n = len(x_d)
     if n <= lags:
-        raise ValueError(f"{n} points are too few for the lag search over {lags} lags")
+        raise CriteriaError(f"J1 ({TITLES['J1']}): {n} points are too few for the lag search over {lags} lags")
     x_mean, y_mean = chunked.mean(chunked.column(x_exp), n), chunked.mean(chunked.column(x_d), n)
 
     def x(lo, hi):  # centred once: the running sums then lose no digits
@@ -51,38 +71,46 @@ def correlation_by_lag(x_exp: np.ndarray, x_d: np.ndarray, lags: int = MAX_LAG) 
     m = n - j
     a, aa = sx[-1] - sx[:-1], sxx[-1] - sxx[:-1]
     cov = dots - a * sy / m
+    for variance, name in ((aa - a * a / m, names[0]), (syy - sy * sy / m, names[1])):
+        if not np.all(variance > 0):
+            raise CriteriaError(f"J1 ({TITLES['J1']}) correlates {names[0]} with {names[1]}: {name} is constant "
+                                f"over the run (its variance is 0), it has no correlation")
     return cov / np.sqrt((aa - a * a / m) * (syy - sy * sy / m))
 
 
-def tracking_lag(x_exp: np.ndarray, x_d: np.ndarray) -> int:
+def tracking_lag(x_exp: np.ndarray, x_d: np.ndarray, names: tuple[str, str] = ("x_exp", "x_d")) -> int:
     """First lag j in 0..49 maximising corr(x_exp[j:], x_d[:N-j])."""
-    return int(np.argmax(correlation_by_lag(x_exp, x_d)))  # the first maximum, as MATLAB's max returns
+    return int(np.argmax(correlation_by_lag(x_exp, x_d, names=names)))  # the first maximum, as MATLAB's max returns
 
 
-def _std_ratio(a, b, n):
-    """std(a - b) / std(b), ddof 1, of the signals a and b (b: the normalising one)."""
-    return chunked.std(chunked.difference(a, b), n) / chunked.std(chunked.column(b), n)
+def _std_ratio(criterion, a, b, n, name):
+    """std(a - b) / std(b), ddof 1, of the signals a and b (b, called name: the normalising one)."""
+    return normalised(criterion, chunked.std(chunked.difference(a, b), n), chunked.std(chunked.column(b), n), name,
+                      "standard deviation")
 
 
-def _peak_ratio(a, b, n):
-    return chunked.peak(chunked.difference(a, b), n) / chunked.peak(chunked.column(b), n)
+def _peak_ratio(criterion, a, b, n, name):
+    return normalised(criterion, chunked.peak(chunked.difference(a, b), n), chunked.peak(chunked.column(b), n), name,
+                      "peak")
 
 
-def unrounded(x_exp, designated, reference, tau: float) -> dict[str, float]:
+def unrounded(x_exp, designated, reference, tau: float, names=None) -> dict[str, float]:
     """J1 (ms) .. J9 (%) for the experimental interface displacement x_exp.
 
     designated: the numerical substructure's floor displacements (xd1, xd2, xd3);
     reference: the reference structure's (r1, r2, r3). Each is read in chunks (orchestrator/chunked.py): the
     values are those of the whole-array numpy expressions (J2-J9 bit for bit; J1's dot products to the last
-    ulps), and no temporary grows with the run."""
+    ulps), and no temporary grows with the run. names: (x_exp's, designated's, reference's) signal names, for
+    the message of a criterion that cannot be computed (CriteriaError)."""
     (xd1, xd2, xd3), (r1, r2, r3) = designated, reference
+    x_name, (d1, d2, d3), (n1, n2, n3) = names or ("x_exp", ("x_d1", "x_d2", "x_d3"), ("x_r1", "x_r2", "x_r3"))
     n = len(x_exp)
     values = [
-        1000.0 * tracking_lag(x_exp, xd1) * tau,
-        100 * _std_ratio(x_exp, xd1, n), 100 * _peak_ratio(x_exp, xd1, n),
-        100 * _std_ratio(x_exp, r1, n), 100 * _peak_ratio(x_exp, r1, n),
-        100 * _std_ratio(xd2, r2, n), 100 * _std_ratio(xd3, r3, n),
-        100 * _peak_ratio(xd2, r2, n), 100 * _peak_ratio(xd3, r3, n),
+        1000.0 * tracking_lag(x_exp, xd1, (x_name, d1)) * tau,
+        100 * _std_ratio("J2", x_exp, xd1, n, d1), 100 * _peak_ratio("J3", x_exp, xd1, n, d1),
+        100 * _std_ratio("J4", x_exp, r1, n, n1), 100 * _peak_ratio("J5", x_exp, r1, n, n1),
+        100 * _std_ratio("J6", xd2, r2, n, n2), 100 * _std_ratio("J7", xd3, r3, n, n3),
+        100 * _peak_ratio("J8", xd2, r2, n, n2), 100 * _peak_ratio("J9", xd3, r3, n, n3),
     ]
     return {name: float(v) for name, v in zip(NAMES, values)}
 
@@ -105,7 +133,8 @@ def evaluate(signals: dict[str, np.ndarray], evaluation: dict, tau: float) -> di
         if not name or name not in signals:
             out[choice] = unrounded_all[choice] = None
             continue
-        values = unrounded(signals[name], designated, reference, tau)
+        values = unrounded(signals[name], designated, reference, tau,
+                           (name, evaluation["designated"], evaluation["reference"]))
         unrounded_all[choice] = values
         out[choice] = rounded(values)
     out["unrounded"] = unrounded_all
