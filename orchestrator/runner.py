@@ -178,10 +178,10 @@ def recover_run(folder: Path) -> dict:
     """rths recover: the results of a run whose rths process was killed, or whose results could not be written
     (a full disk), from its memory-mapped log."""
     folder = Path(folder).absolute()
-    record = recover.recoverable_record(folder)
     if not folder.is_dir() and folder.exists():
         raise RecoverError(not_a_folder(folder, "a run folder: rths recover takes the folder a run wrote its "
                                                 "results to (run.json, log.part.f64)"))
+    record = recover.recoverable_record(folder)
     if record is None:
         raise RecoverError(f"{folder}: no run to recover (run.json is missing, or says neither \"running\" nor "
                            f"\"incomplete\" with the log {recover.LOG_FILE} kept for rths recover)")
