@@ -15,7 +15,7 @@ from .isolate import run_isolated
 from .master import WiringError, run
 from .recover import RecoverError
 from .scenario import Scenario, ScenarioError, load
-from .yamlio import not_a_folder
+from .yamlio import not_a_run_folder
 
 class ResultsError(OSError):
     """The results could not be written (disk full, permissions); the message names the folder."""
@@ -178,13 +178,15 @@ def recover_run(folder: Path) -> dict:
     """rths recover: the results of a run whose rths process was killed, or whose results could not be written
     (a full disk), from its memory-mapped log."""
     folder = Path(folder).absolute()
-    if not folder.is_dir() and folder.exists():
-        raise RecoverError(not_a_folder(folder, "a run folder: rths recover takes the folder a run wrote its "
-                                                "results to (run.json, log.part.f64)"))
+    problem = not_a_run_folder(folder, "rths recover takes the folder a run wrote its results to (run.json, "
+                                       "log.part.f64)")
+    if problem:
+        raise RecoverError(problem)
     record = recover.recoverable_record(folder)
     if record is None:
-        raise RecoverError(f"{folder}: no run to recover (run.json is missing, or says neither \"running\" nor "
-                           f"\"incomplete\" with the log {recover.LOG_FILE} kept for rths recover)")
+        raise RecoverError(f"{folder}: no run to recover: its run.json is unreadable, or says neither \"running\" "
+                           f"nor \"incomplete\" with the log {recover.LOG_FILE} kept for rths recover (a run whose "
+                           f"results were written has nothing to recover)")
     if recover.alive(record.get("pid")):
         raise RecoverError(f"{folder}: the run is still in progress (process {record['pid']})")
     where = Path(record.get("scenario_file") or ".").parent

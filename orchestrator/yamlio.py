@@ -197,10 +197,16 @@ def _a(kind: str) -> str:
     return "an" if kind[0] in "aeiou" else "a"
 
 
-def not_a_folder(path, wanted: str) -> str:
-    """The problem of a file given where a folder is wanted, naming what the file is."""
-    what = what_is(path)
-    return f"{path}: this is {what or 'a file'}, not {wanted}"
+def not_a_run_folder(path, takes: str) -> str | None:
+    """Why ``path`` is not a run folder (missing, a file, a folder without run.json), naming what it is, then
+    ``takes`` (what the command takes); None for a folder with a run.json."""
+    path = Path(path)
+    if not path.exists():
+        return f"{path}: not a run folder: there is no such folder; {takes}"
+    if path.is_dir() and (path / "run.json").is_file():
+        return None
+    what = what_is(path) or "a file"
+    return f"{path}: this is {what}{' without run.json' if path.is_dir() else ''}, not a run folder; {takes}"
 
 
 def what_is(path) -> str | None:

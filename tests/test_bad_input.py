@@ -208,7 +208,12 @@ CASES = [  # id, builder (tmp folder -> argv), exit code, the phrase the message
     ("kind_sweep_given_to_identify", given("identify", SWEEP_TEXT), 2, "this is a sweep file"),
     ("kind_map_given_to_export", given("export-ssp", MAP_TEXT, "--out", "x.ssp"), 2, "this is a map file"),
     ("kind_scenario_given_to_recover", given("recover", SCENARIO_TEXT), 2,
-     "this is a scenario file, not a run folder: rths recover takes the folder a run wrote its results to"),
+     "this is a scenario file, not a run folder; rths recover takes the folder a run wrote its results to"),
+    ("kind_sweep_folder_given_to_recover", lambda tmp: (tmp / "sweep").mkdir() or (tmp / "sweep" / "criteria.csv")
+     .write_text(GOOD_TABLE) and ["recover", str(tmp / "sweep")], 2,
+     "this is a sweep or map folder without run.json, not a run folder"),
+    ("kind_missing_folder_given_to_monitor", lambda tmp: ["monitor", str(tmp / "none")], 2,
+     "none: not a run folder: there is no such folder; rths monitor replays the folder a run wrote"),
     ("kind_sweep_given_to_monitor", given("monitor", SWEEP_TEXT), 2, "this is a sweep file, not a run folder"),
     # top level
     ("unknown_top_key", scenario({"fmuss": {}}), 2, "did you mean 'fmus'"),

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..yamlio import not_a_folder
+from ..yamlio import not_a_run_folder
 
 WINDOW_S = 10.0      # the strip charts show the last WINDOW_S seconds
 POINTS = 400         # per signal and frame: min/max pairs of POINTS/2 buckets (peaks stay visible)
@@ -164,8 +164,9 @@ class ReplayFeed(Feed):
 
     def __init__(self, folder: Path):
         folder = Path(folder)
-        if folder.exists() and not folder.is_dir():
-            raise ValueError(not_a_folder(folder, "a run folder: rths monitor replays the folder a run wrote"))
+        problem = not_a_run_folder(folder, "rths monitor replays the folder a run wrote (run.json, its time histories)")
+        if problem:
+            raise ValueError(problem)
         try:
             run = json.loads((folder / "run.json").read_text())
         except (OSError, ValueError) as e:
