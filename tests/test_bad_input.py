@@ -303,6 +303,8 @@ CASES = [  # id, builder (tmp folder -> argv), exit code, the phrase the message
     ("parameter_boolean", scenario({"fmus.controller.parameters.online_bounds": 3}), 2, "is Boolean; got 3"),
     ("parameter_unknown", scenario({"fmus.controller.parameters.lamda": 100}), 2, "did you mean 'lambda'"),
     ("parameter_text_for_real", scenario({"fmus.controller.parameters.b_hat0": "one"}), 2, "is Real; got 'one'"),
+    ("parameter_group_never_used", scenario({"values": {"gains": {"b_hat0": 2.0}}}), 2,
+     "values.gains: never used: no FMU takes the group (use: [gains]) or one of its values"),
     ("parameter_group_value_never_used", scenario({"values": {"gains": {"b_hat0": 2.0}},
                                                    "fmus.controller.use": ["gains"]}), 2,
      "values.gains.b_hat0: never used: every FMU that takes the group sets b_hat0 itself"),
