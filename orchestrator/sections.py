@@ -120,8 +120,7 @@ def fmus(ctx: Context, builtin_fmu) -> dict[str, tuple[Path, dict]]:
 
 
 def _unused_group_values(ctx: Context, values: dict) -> None:
-    """A group no FMU takes or refers to, or a group's value that every FMU taking the group sets itself
-    (fmus.X.parameters), reaches no FMU: refused, as it would go unused and unchecked."""
+    """A group, or a group's value, that reaches no FMU (none takes it; each sets it itself): unused, refused."""
     entries = dict(ctx.entries("fmus"))
     if len(entries) < len(ctx.names("fmus")):  # an entry with problems of its own may take the group too
         return
@@ -129,8 +128,7 @@ def _unused_group_values(ctx: Context, values: dict) -> None:
     for group, keys in values.items():
         takers = [name for name, e in entries.items() if group in (e.get("use") or [])]
         if not takers and not any(r.startswith(f"${group}.") for r in referenced):
-            ctx.problem(f"values.{group}", f"never used: no FMU takes the group (use: [{group}]) or one of its "
-                        f"values (\"${group}.key\")")
+            ctx.problem(f"values.{group}", f"never used: no FMU takes the group (use: [{group}]) or one of its values")
         for key in keys if takers else ():
             if f"${group}.{key}" not in referenced and all(key in (entries[n].get("parameters") or {}) for n in takers):
                 ctx.problem(f"values.{group}.{key}", f"never used: every FMU that takes the group sets {key} "
