@@ -159,6 +159,11 @@ def _result(system, payload, exitcode, log, outcome, log_error: str, wiring, hun
         result.stopped_by = stop.cause_name(code)
         return result
     cause = f"signal {signal.Signals(-exitcode).name}" if exitcode and exitcode < 0 else f"exit code {exitcode}"
-    return recover.rebuild_result(system, log, completed, f"the FMU process died ({cause}) after t = "
-                                  f"{completed * system.tau:.6f} s (step {completed}); the results up to that "
-                                  f"step are kept", wiring)
+    result = recover.rebuild_result(system, log, completed, f"the FMU process died ({cause}) after t = "
+                                    f"{completed * system.tau:.6f} s (step {completed}); the results up to that "
+                                    f"step are kept", wiring)
+    result.stopped_by = FMU_PROCESS_DIED
+    return result
+
+
+FMU_PROCESS_DIED = "fmu process died"

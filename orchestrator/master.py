@@ -19,11 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import drivers, excitation_window, log_ring, realtime as rt, safe_stop, stop
+from . import drivers, excitation_window, log_ring, outcomes, realtime as rt, safe_stop, stop
 from .excitation import Signal, initial_values
 from .fmu import FMUError, LoadedFMU, exit_initialisation, free, get_value, instantiate, read_fmu, set_value
 from .safe_stop import SafeStop
-from .wiring import LOOP_DEFAULTS, Wiring, WiringError  # noqa: F401  (WiringError: the master's public name)
+from .wiring import Wiring, WiringError  # noqa: F401  (WiringError: the master's public name)
 
 CHUNK = 4096  # communication points per call of the compiled loop (progress and Ctrl-C in between)
 
@@ -205,9 +205,10 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
                                                                     window, outcome, control, trips, warnings,
                                                                     progress, timings)
             if status == "terminated":
-                status, (ended_by, reason) = "complete", _ended(outcome, fmus, system)
+                status, (ended_by, reason) = "complete", outcomes.ended(outcome, fmus, system)
             elif status == "failed":
-                status, reason = "incomplete", _describe_failure(outcome, fmus, system, trips)
+                status, reason = "incomplete", outcomes.describe_failure(outcome, fmus, system, trips)
+                stopped_by = outcomes.FAILURES.get(int(outcome[1]), "fmu error")
             fmu_warnings = {name: {"count": int(n),
                                    "last": next((m for m in reversed(f.messages) if "Warning" in m), "")}
                             for (name, f), n in zip(fmus.items(), warnings) if n}  # before free: messages stay
@@ -220,7 +221,7 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
         writer.close()  # the memory maps stay valid
     timings["total_s"] = _time.perf_counter() - t_start
     return RunResult(time=time, signals=signals, completed_points=completed, status=status, reason=reason,
-                     timings=timings, coupling=wiring.describe(), interlocks=_tripped(system, trips),
+                     timings=timings, coupling=wiring.describe(), interlocks=outcomes.tripped(system, trips),
                      ended_by=ended_by, warnings=fmu_warnings, stopped_by=stopped_by, safe_stop=safe)
 
 
@@ -228,8 +229,7 @@ def _run_loop(system: System, driver: str, realtime, wiring: Wiring, ring, write
               warnings, progress, timings) -> tuple[str, str, str, int, dict | None]:
     """Compile, prepare the pacing, step (the writer drains the ring in a thread meanwhile; paced, a feeder
     thread fills the excitations' window and one drains the step record), then the safe stop's ramp of the
-    plant. Returns (status, reason,
-    stopped_by, points completed, the ramp's record)."""
+    plant. Returns (status, reason, stopped_by, points completed, the ramp's record)."""
     step = drivers.DRIVERS[driver]
     if driver == "numba":
         t0 = _time.perf_counter()
@@ -301,49 +301,6 @@ def _step_all(step, args, system: System, outcome, control, pacing, progress, wr
     if outcome[1] == drivers.TERMINATED:
         return "terminated", "", ""
     return ("complete" if outcome[1] == drivers.DONE else "failed"), "", ""
-
-
-def _ended(outcome: np.ndarray, fmus: dict, system: System) -> tuple[dict, str]:
-    """Who ended the run (fmi2Discard + fmi2Terminated, or FMI 3.0 terminateSimulation), and when (the last
-    point it completed)."""
-    name = list(fmus)[int(outcome[2])]
-    ended_by = {"fmu": name, "time": (int(outcome[0]) - 1) * system.tau}
-    how = ("fmi3DoStep returned terminateSimulation true" if fmus[name].is_fmi3
-           else "fmi2DoStep returned fmi2Discard with fmi2Terminated true")
-    return ended_by, f"FMU '{name}' ended the simulation at t = {ended_by['time']:.6f} s ({how})"
-
-
-def _tripped(system: System, trips: np.ndarray) -> list[dict]:
-    return [{"signal": il.signal if il.minus is None else f"{il.signal} - {il.minus}", "limit": il.limit,
-             "action": il.action, "count": int(trips[m, 0]), **({"for": il.window} if il.window else {}),
-             **({"label": il.label} if il.label else {}),
-             "first_time": None if trips[m, 0] == 0 else float(trips[m, 1] * system.tau),
-             "first_value": None if trips[m, 0] == 0 else float(trips[m, 2])}
-            for m, il in enumerate(system.interlocks)]
-
-
-def _describe_failure(outcome: np.ndarray, fmus: dict[str, LoadedFMU], system: System, trips: np.ndarray) -> str:
-    k, kind, f, vr = (int(x) for x in outcome[:4])
-    where = f"at t = {k * system.tau:.6f} s (step {k})"
-    if kind == drivers.LOOP_DIVERGED:
-        limits = {**LOOP_DEFAULTS, **(system.loop_solver or {})}
-        return f"algebraic loop not converged in {limits['iterations']} passes to {limits['tolerance']:g} {where}"
-    if kind == drivers.INTERLOCK:
-        il = system.interlocks[f]
-        what = il.signal if il.minus is None else f"{il.signal} - {il.minus}"
-        held = f" for {il.window:g} s" if il.window else ""
-        return f"interlock tripped: |{what}| = {abs(trips[f, 2]):.6g} reached the limit {il.limit:g}{held} {where}"
-    fmu = list(fmus.values())[f] if 0 <= f < len(fmus) else None
-    if fmu is None:
-        return f"stopped {where}"
-    # a value reference is unique per type: a non-finite value is a Real, an access prefers the Real of that vr
-    candidates = sorted((v for v in fmu.description.modelVariables if v.valueReference == vr),
-                        key=lambda v: v.type != "Real")
-    var = candidates[0] if candidates else None
-    if kind == drivers.NOT_FINITE:
-        return f"FMU '{fmu.name}' {var.causality} {var.name} is not finite {where}"
-    what = ("fmi3DoStep" if fmu.is_fmi3 else "fmi2DoStep") if vr < 0 else f"access to {var.name if var else vr}"
-    return f"FMU '{fmu.name}' failed in {what} {where}: {fmu.last_error()}"
 
 
 __all__ = ["System", "Connection", "RunResult", "run", "WiringError", "FMUError"]

@@ -115,7 +115,24 @@ def fmus(ctx: Context, builtin_fmu) -> dict[str, tuple[Path, dict]]:
         path = _fmu_file(ctx, name, entry, builtin_fmu)
         if path is not None:
             out[name] = (path, flat)
+    _unused_group_values(ctx, values)
     return out
+
+
+def _unused_group_values(ctx: Context, values: dict) -> None:
+    """A group, or a group's value, that reaches no FMU (none takes it; each sets it itself): unused, refused."""
+    entries = dict(ctx.entries("fmus"))
+    if len(entries) < len(ctx.names("fmus")):  # an entry with problems of its own may take the group too
+        return
+    referenced = {v for e in entries.values() for v in (e.get("parameters") or {}).values() if isinstance(v, str)}
+    for group, keys in values.items():
+        takers = [name for name, e in entries.items() if group in (e.get("use") or [])]
+        if not takers and not any(r.startswith(f"${group}.") for r in referenced):
+            ctx.problem(f"values.{group}", f"never used: no FMU takes the group (use: [{group}]) or one of its values")
+        for key in keys if takers else ():
+            if f"${group}.{key}" not in referenced and all(key in (entries[n].get("parameters") or {}) for n in takers):
+                ctx.problem(f"values.{group}.{key}", f"never used: every FMU that takes the group sets {key} "
+                            f"itself ({', '.join(f'fmus.{n}.parameters.{key}' for n in takers)}); remove one of them")
 
 
 def _fmu_file(ctx: Context, name: str, entry: dict, builtin_fmu) -> Path | None:
@@ -233,6 +250,18 @@ def monitor(ctx: Context) -> dict[str, list[str]]:
             for label, refs in charts.items()}
 
 
+def _monitor_names(ctx: Context) -> None:
+    """Each signal of a chart names an FMU or an excitation (a typo would silently never be drawn; a variable
+    the FMU lacks is left out, as the benchmark's charts name some that a drop-in plant may not have)."""
+    known = ctx.names("fmus") | ctx.names("excitations")
+    for label, refs in (ctx.section("log", {}).get("monitor") or {}).items():
+        for i, part in ((i, part) for i, ref in enumerate(refs) for part in ref.split(" - ")):
+            owner = part.partition(".")[0]
+            if known and owner not in known:
+                ctx.problem(f"log.monitor.{label}[{i}]", f"'{part}' names neither an FMU nor an excitation"
+                            f"{suggest(owner, known)}")
+
+
 def log_and_evaluation(ctx: Context) -> tuple[list[str], list[str], dict]:
     """(signals, optional signals, evaluation); the monitor's signals are logged where the FMUs have them."""
     log, given = ctx.section("log", {}), ctx.section("evaluation", {})
@@ -249,6 +278,7 @@ def log_and_evaluation(ctx: Context) -> tuple[list[str], list[str], dict]:
         evaluation["validity"] = _validity(ctx, evaluation["validity"])
     signals = [ctx.rename(x) for x in log.get("signals", [])]
     optional = [ctx.rename(x) for x in log.get("optional", [])]  # where the FMU has them
+    _monitor_names(ctx)
     optional += [part for refs in monitor(ctx).values() for ref in refs for part in ref.split(" - ")]
     if evaluation.get("criteria"):
         optional += [v for v in (evaluation.get("experimental") or {}).values() if v]  # absent: that row is null

@@ -113,41 +113,140 @@ def apply_set(data: dict, assignment: str) -> None:
         except (ValueError, IndexError):
             raise ScenarioError([f"--set {path}: '{last}' is not an index of the list"]) from None
     else:
+        if isinstance(node, dict) and changes_kind(tuple(keys[:-1]), node, {last: parsed}):
+            node.clear()  # another kind of entry: the old kind's keys do not belong to it
         node[last] = parsed
 
 
-def merge(base: dict, override: dict) -> dict:
-    """``override`` deep-merged over ``base`` (mappings merge, anything else replaces)."""
+def kind_keys(path: tuple) -> tuple:
+    """The keys that say what kind of entry sits at this path: an excitation's type, an FMU's model or fmu, the
+    benchmark's excitation entry's type."""
+    if len(path) == 2 and path[0] in ("excitations", "fmus"):
+        return ("type",) if path[0] == "excitations" else ("model", "fmu")
+    return ("type",) if tuple(path) == ("benchmark", "excitation") else ()
+
+
+def changes_kind(path: tuple, base: dict, override: dict) -> bool:
+    """Whether ``override`` makes the entry at ``path`` another kind (then it replaces the entry: merged, the old
+    kind's keys would stay, refused by the new kind or silently kept)."""
+    keys = kind_keys(path)
+    new = {k: override[k] for k in keys if k in override}
+    return bool(new) and new != {k: base[k] for k in keys if k in base}
+
+
+def kind_changes_first(sets) -> list[str]:
+    """--set assignments with those that change an entry's kind first: ``excitations.g.type=chirp`` clears the
+    entry, whatever the order the assignments of its new keys were given in."""
+    def changes(s):
+        *path, last = s.partition("=")[0].split(".")
+        return last in kind_keys(tuple(path))
+    return sorted(sets, key=lambda s: not changes(s))
+
+
+def merge(base: dict, override: dict, _path: tuple = ()) -> dict:
+    """``override`` deep-merged over ``base`` (mappings merge, anything else replaces; an entry that the override
+    makes another kind, ``changes_kind``, is replaced)."""
     out = copy.deepcopy(base)
     for key, value in override.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = merge(out[key], value)
+        here = (*_path, key)
+        if isinstance(value, dict) and isinstance(out.get(key), dict) and not changes_kind(here, out[key], value):
+            out[key] = merge(out[key], value, here)
         else:
             out[key] = copy.deepcopy(value)
     return out
 
 
-def read_file(path: Path) -> dict:
-    """One YAML file as a mapping (no ``extends`` resolved)."""
+MAP_KEYS = {"description", "scenario", "x", "y", "controllers"}  # a map file (robustness.py)
+FILE_KINDS = {  # kind: (the command that takes it, what it needs)
+    "scenario": ("rths run", "fmus: (or a benchmark: block), excitations:, connections:, log: ... "
+                             "(docs/scenarios.md)"),
+    "sweep": ("rths sweep", "matrix: (benchmark keys, each with a list of values), and optionally benchmark:, "
+                            "scenario:, perturbations: (rths sweep --help)"),
+    "map": ("rths map", "x: and y: ({key: a dotted scenario key, values: [...]}) and controllers:, and optionally "
+                        "scenario: (rths map --help)"),
+}
+
+
+def _marks() -> dict[str, set]:
+    """The top-level keys only a file of that kind has (a sweep and a scenario share benchmark:, ...)."""
+    from .schema import SCENARIO, SWEEP
+    keys = {"scenario": set(SCENARIO.fields), "sweep": set(SWEEP.fields), "map": MAP_KEYS}
+    return {kind: own - set().union(*(k for other, k in keys.items() if other != kind)) for kind, own in keys.items()}
+
+
+def kind_of(data: dict, expected: str) -> str | None:
+    """The kind of file these top-level keys make: ``expected`` if they hold one of its own keys (or none of any
+    kind's), else the kind whose own keys they hold."""
+    marks = _marks()
+    if marks[expected] & set(data):
+        return expected
+    return next((kind for kind, own in marks.items() if own & set(data)), expected)
+
+
+def check_kind(data: dict, expected: str, path) -> None:
+    """A file of another kind than the command takes: one line saying what it is and what the command needs."""
+    found = kind_of(data, expected)
+    if found != expected:
+        has = ", ".join(f"{k}:" for k in sorted(_marks()[found] & set(data)))
+        raise ScenarioError([f"{path}: this is {_a(found)} {found} file (it has {has}), not {_a(expected)} "
+                             f"{expected} file: run it with `{FILE_KINDS[found][0]} {path}`; {_a(expected)} "
+                             f"{expected} file has {FILE_KINDS[expected][1]}"])
+
+
+def _a(kind: str) -> str:
+    return "an" if kind[0] in "aeiou" else "a"
+
+
+def not_a_run_folder(path, takes: str) -> str | None:
+    """Why ``path`` is not a run folder (missing, a file, a folder without run.json), naming what it is, then
+    ``takes`` (what the command takes); None for a folder with a run.json."""
+    path = Path(path)
+    if not path.exists():
+        return f"{path}: not a run folder: there is no such folder; {takes}"
+    if path.is_dir() and (path / "run.json").is_file():
+        return None
+    what = what_is(path) or "a file"
+    return f"{path}: this is {what}{' without run.json' if path.is_dir() else ''}, not a run folder; {takes}"
+
+
+def what_is(path) -> str | None:
+    """What a path given to a command that takes another kind is, as far as a look tells: a run or sweep
+    folder, a scenario, sweep or map file; None if it cannot tell."""
+    path = Path(path)
+    if path.is_dir():
+        return ("a run folder" if (path / "run.json").is_file() else
+                "a sweep or map folder" if (path / "criteria.csv").is_file() else "a folder")
+    try:
+        data = read_file(path)
+    except ScenarioError:
+        return None
+    found = kind_of(data, "scenario")
+    return f"{_a(found)} {found} file" if _marks()[found] & set(data) else None
+
+
+def read_file(path: Path, kind: str = "scenario") -> dict:
+    """One YAML file of that kind (scenario, sweep, map) as a mapping (no ``extends`` resolved)."""
     try:
         if path.stat().st_size > MAX_FILE_BYTES:
-            raise ScenarioError([f"{path}: refused: {path.stat().st_size:,} bytes, more than a scenario's "
+            raise ScenarioError([f"{path}: refused: {path.stat().st_size:,} bytes, more than a {kind} file's "
                                  f"{MAX_FILE_BYTES:,}"])
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as e:
-        raise ScenarioError([f"{path}: cannot read the scenario ({e.strerror if isinstance(e, OSError) else e})"]) \
+        raise ScenarioError([f"{path}: cannot read the {kind} file ({e.strerror if isinstance(e, OSError) else e})"]) \
             from None
     data = parse(text, str(path))
     if not isinstance(data, dict):
-        raise ScenarioError([f"{path}: a scenario is a mapping of keys (tau, fmus, connections, ...)"])
+        raise ScenarioError([f"{path}: {_a(kind)} {kind} file is a mapping of keys: {FILE_KINDS[kind][1]}"])
     return data
 
 
-def read_yaml(path: Path, _chain: tuple = ()) -> dict:
-    """A scenario file; ``extends: other.yaml`` starts from that file (deep-merged, this file wins), so
-    scenarios that differ in a few keys share the rest. Paths in a file are relative to that file."""
+def read_yaml(path: Path, _chain: tuple = (), kind: str = "scenario") -> dict:
+    """A scenario file (or a sweep or map file: ``kind``, which it must be); ``extends: other.yaml`` starts from
+    that file (deep-merged, this file wins), so scenarios that differ in a few keys share the rest. Paths in a
+    file are relative to that file."""
     path = Path(path)
-    data = upgrade(read_file(path), str(path))
+    data = upgrade(read_file(path, kind), str(path))
+    check_kind(data, kind, path)
     if "extends" not in data:
         return data
     extends = data.pop("extends")
@@ -158,7 +257,7 @@ def read_yaml(path: Path, _chain: tuple = ()) -> dict:
         raise ScenarioError([f"{path}: extends: {base_path} extends itself (through {', '.join(map(str, _chain))})"])
     if not base_path.is_file():
         raise ScenarioError([f"{path}: extends: file not found: {base_path}"])
-    base = read_yaml(base_path, _chain + (path.resolve(),))
+    base = read_yaml(base_path, _chain + (path.resolve(),), kind)
     for section, key in (("fmus", "fmu"), ("excitations", "file")):
         entries = base.get(section)
         for entry in (entries.values() if isinstance(entries, dict) else ()):
