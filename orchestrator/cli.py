@@ -37,9 +37,13 @@ def cmd_sweep(args) -> int:
     out = args.out if args.out is not None else Path("runs") / Path(args.sweep).stem
     output_folder(out)  # before any work; an empty --out is refused, not read as the working folder
     out = Path(out)
-    rows, failed = run_sweep(Path(args.sweep), out, args.jobs,
-                             progress=None if args.quiet else progress_display(Path(args.sweep).stem, unit="run", delay=0),
-                             executor=args.executor, address=args.address)
+    try:
+        rows, failed = run_sweep(Path(args.sweep), out, args.jobs, executor=args.executor, address=args.address,
+                                 progress=None if args.quiet else progress_display(Path(args.sweep).stem, unit="run", delay=0))
+    except KeyboardInterrupt as e:  # the runs in progress stopped and kept what they had; the table has them all
+        from . import stop
+        print(f"rths: sweep {stop.interrupted(e)}; the runs so far: {out / 'criteria.csv'}", file=sys.stderr)
+        return stop.EXIT_CODES[stop.signal_name(e)]
     print((out / "criteria.md").read_text())
     invalid = sum(r.get("valid") == "no" for r in rows)
     print(f"{len(rows) - failed} of {len(rows)} runs complete" + (f", {invalid} of them invalid (listed apart)"
@@ -305,9 +309,11 @@ def main(argv=None) -> int:
     from .errors import ScenarioError
     from fmus.build import BuildError
     from fmus.model import ModelError
+    from . import stop
     args = parser().parse_args(argv)
     try:
-        return args.func(args)
+        with stop.interrupting_signals():  # SIGTERM / SIGHUP end rths as Ctrl-C does (a run: its own stop path)
+            return args.func(args)
     except ScenarioError as e:
         for line in e.problems:
             print(f"rths: {line}", file=sys.stderr)
@@ -315,13 +321,16 @@ def main(argv=None) -> int:
     except (ExcitationError, ModelError, BuildError) as e:
         print(f"rths: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("rths: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    except KeyboardInterrupt as e:  # Ctrl-C, or stop.Stopped: SIGTERM / SIGHUP
+        print(f"rths: {stop.interrupted(e)}", file=sys.stderr)
+        return stop.EXIT_CODES[stop.signal_name(e)]
     except OSError as e:  # the results could not be written (disk full, permissions), or similar
         print(f"rths: {e.strerror or e}" if not isinstance(e.strerror, str) or not e.filename else
               f"rths: {e.filename}: {e.strerror}", file=sys.stderr)
         return EXIT_FAILED
+    finally:
+        if argv is None:  # as the program: what is left is the interpreter's exit, which a signal must not turn
+            stop.ignore_signals()  # into death by that signal (the results and the exit code stand)
 
 
 if __name__ == "__main__":

@@ -16,6 +16,7 @@ def cmd_run(args) -> int:
     from .benchmark import criteria as j_criteria, tracking
     from .benchmark.expand import shared_value_warnings
     from .cliargs import output_folder
+    from . import stop
     from .runner import load_scenario, run_scenario
     output_folder(args.out)
     scenario = load_scenario(Path(args.scenario), args.set)
@@ -38,6 +39,7 @@ def cmd_run(args) -> int:
     finally:
         if monitor:
             monitor.finish(*((record["status"], record["reason"]) if "record" in locals() else ("incomplete", "")))
+    stop.ignore_signals()  # the run is over: a signal from now on changes neither its results nor its exit code
     if args.realtime and "realtime" in record["timings"]:
         from .realtime import summary_line
         print(summary_line(record["timings"]["realtime"]))

@@ -133,3 +133,42 @@ def python_signals_stop(control: np.ndarray, signals=(signal.SIGINT, signal.SIGT
         request_stop(control, signum)
     with _handlers(signals, lambda s: signal.signal(s, request)):
         yield control
+
+
+class Stopped(KeyboardInterrupt):
+    """SIGTERM or SIGHUP outside a run (loading, building, a sweep waiting for its runs): rths ends as on
+    Ctrl-C, with the signal's exit code (``EXIT_CODES``)."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signal_name = signal.Signals(signum).name
+
+
+def signal_name(interrupt: KeyboardInterrupt) -> str:
+    """The signal that ended rths: SIGINT for a plain KeyboardInterrupt (Ctrl-C)."""
+    return getattr(interrupt, "signal_name", "SIGINT")
+
+
+def interrupted(interrupt: KeyboardInterrupt) -> str:
+    """What the command line says of it: "interrupted" (Ctrl-C) or "stopped by SIGTERM"."""
+    name = signal_name(interrupt)
+    return "interrupted" if name == "SIGINT" else f"stopped by {name}"
+
+
+@contextlib.contextmanager
+def interrupting_signals():
+    """While inside, outside the runs (whose own handlers take over): SIGTERM and SIGHUP raise ``Stopped``,
+    as SIGINT raises KeyboardInterrupt, instead of killing the process where it stands."""
+    def interrupt(signum, frame):
+        raise Stopped(signum)
+    handlers = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: interrupt, signal.SIGHUP: interrupt}
+    with _handlers(handlers, lambda s: signal.signal(s, handlers[s])):
+        yield
+
+
+def ignore_signals(signals=(signal.SIGINT, signal.SIGTERM, signal.SIGHUP)) -> None:
+    """From now on these signals stop nothing (a run that has completed: its results and exit code stand)."""
+    import threading
+    if threading.current_thread() is threading.main_thread():
+        for s in signals:
+            signal.signal(s, signal.SIG_IGN)

@@ -20,12 +20,12 @@ from __future__ import annotations
 
 import csv
 import os
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+import time
 from pathlib import Path
 
+from . import stop, sweep_workers
 from .benchmark.criteria import NAMES
 from .sweep_folders import finished_criteria, run_id, write_index
-from .errors import ScenarioError
 from .sweep_matrix import has_perturbations, load_sweep  # noqa: F401  (load_sweep: part of this module's API)
 
 CHOICES = ("estimated", "measured", "true")
@@ -94,18 +94,6 @@ def write_statistics(out: Path, names: list[str], rows: list[dict]) -> None:
     (out / "statistics.md").write_text("\n".join(lines) + "\n")
 
 
-def _run_one(scenario: dict, folder: str) -> tuple[str, dict | None, str]:
-    """In a worker process: (status, criteria, reason)."""
-    from .runner import load_scenario, run_scenario
-    try:
-        loaded = load_scenario(scenario)
-        loaded.output["plots"] = False
-        record, criteria = run_scenario(loaded, Path(folder))
-        return record["status"], dict(criteria or {}, validity=record["validity"]), record.get("reason", "")
-    except ScenarioError as e:
-        return "invalid", None, "; ".join(e.problems)
-
-
 def _row(coords: dict, status: str, criteria: dict | None, reason: str = "") -> dict:
     row = {**{k: v for k, v in coords.items()}, "status": status}
     for choice in CHOICES:
@@ -162,7 +150,7 @@ def _run_packed(scenario: dict) -> tuple[str, dict | None, str, dict[str, bytes]
     the client writes the sweep folder (a worker that dies leaves nothing half-written there)."""
     import tempfile
     with tempfile.TemporaryDirectory(prefix="rths-run-") as tmp:
-        status, criteria, reason = _run_one(scenario, tmp)
+        status, criteria, reason = sweep_workers.run_one(scenario, tmp)
         files = {p.name: p.read_bytes() for p in Path(tmp).iterdir() if p.is_file()}
     return status, criteria, reason, files
 
@@ -229,37 +217,37 @@ def run_sweep(path: Path, out: Path, jobs: int | None = None, progress=None, exe
 
 
 def _run_on_pool(runs, pending, out: Path, jobs: int, finish) -> None:
-    with ProcessPoolExecutor(max_workers=min(jobs, max(1, len(pending)))) as pool:
-        futures = {pool.submit(_run_one, runs[i]["scenario"], str(out / run_id(runs[i]["coords"]))): i for i in pending}
-        try:
-            while futures:
-                done, _ = wait(futures, return_when=FIRST_COMPLETED)
-                for future in done:
-                    i = futures.pop(future)
-                    try:
-                        finish(i, *future.result())
-                    except Exception as e:  # a worker that died: the run is recorded as failed, the sweep goes on
-                        finish(i, "failed", None, f"worker failed: {e}")
-        except KeyboardInterrupt:
-            for future in futures:
-                future.cancel()
-            raise
+    """On this machine's worker processes; a stop signal stops them all (``sweep_workers.py``)."""
+    control = sweep_workers.sweep_control()
+    with stop.python_signals_stop(control):
+        sweep_workers.run_on_pool({i: (runs[i]["scenario"], str(out / run_id(runs[i]["coords"]))) for i in pending},
+                                  jobs, finish, control)
 
 
 def _run_on_dask(runs, pending, out: Path, jobs: int, address: str | None, finish) -> None:
     from distributed import Client, LocalCluster, as_completed
+    import logging
     cluster = None if address else LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
-                                                dashboard_address=None)
-    with Client(address or cluster) as client:
+                                                dashboard_address=None,  # the sweep reports each failed run:
+                                                silence_logs=logging.CRITICAL)  # not dask's closing noise too
+    control = sweep_workers.sweep_control()
+    with stop.python_signals_stop(control), Client(address or cluster) as client:
         futures = {client.submit(_run_packed, runs[i]["scenario"], key=f"rths-{run_id(runs[i]['coords'])}",
                                  retries=3, pure=False): i for i in pending}
-        for future in as_completed(futures):
-            i = futures[future]
-            try:
-                status, criteria, reason, files = future.result()
-                _unpack(out / run_id(runs[i]["coords"]), files)
-                finish(i, status, criteria, reason)
-            except Exception as e:
-                finish(i, "failed", None, f"the run failed on the cluster: {e}")
+        completed = as_completed(futures)
+        while not completed.is_empty() and not control[stop.STOP]:  # a stop: the runs in progress are dropped
+            batch = completed.next_batch(block=False)
+            if not batch:
+                time.sleep(sweep_workers.POLL_S)
+            for future in batch:
+                i = futures[future]
+                try:
+                    status, criteria, reason, files = future.result()
+                    _unpack(out / run_id(runs[i]["coords"]), files)
+                    finish(i, status, criteria, reason)
+                except Exception as e:
+                    finish(i, "failed", None, f"the run failed on the cluster: {e}")
+        client.cancel(list(futures))
     if cluster is not None:
         cluster.close()
+    sweep_workers.raise_if_stopped(control)

@@ -77,7 +77,7 @@ def _load_first(path: Path, runs: list[dict]) -> None:
     from .runner import load_scenario
     try:
         if runs:
-            load_scenario(runs[0]["scenario"])  # as _run_one loads it
+            load_scenario(runs[0]["scenario"])  # as sweep_workers.run_one loads it
     except ScenarioError as e:
         label = ", ".join(f"{k}={v}" for k, v in runs[0]["coords"].items())
         raise ScenarioError([f"{path}: run {label}: {p.removeprefix('<scenario>: ')}" for p in e.problems]) from None
