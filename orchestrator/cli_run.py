@@ -19,6 +19,8 @@ def cmd_run(args) -> int:
     from . import stop
     from .runner import load_scenario, run_scenario
     output_folder(args.out)
+    if args.monitor:
+        _check_listen(args)
     scenario = load_scenario(Path(args.scenario), args.set)
     if args.out is None:  # the scenario's folder: the same check, before anything runs
         output_folder(scenario.output["folder"], f"{args.scenario}: output.folder")
@@ -124,9 +126,19 @@ def _start_monitor(scenario, args):
         return False
 
 
+def _check_listen(args) -> None:
+    """--bind / --port before anything runs: one line, exit 2."""
+    from .monitor.server import listen_problem
+    from .scenario import ScenarioError
+    problem = listen_problem(args.bind, args.port)
+    if problem:
+        raise ScenarioError([problem])
+
+
 def cmd_monitor(args) -> int:
     import time
     from .monitor import replay_server
+    _check_listen(args)
     try:
         server = replay_server(Path(args.run_dir), args.bind, args.port).start()
     except ValueError as e:

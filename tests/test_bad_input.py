@@ -532,6 +532,13 @@ CASES = [  # id, builder (tmp folder -> argv), exit code, the phrase the message
      "--port: expected a port 0..65535"),
     ("port_negative", lambda tmp: ["monitor", str(tmp), "--port", "-1"], 2, "--port: expected a port 0..65535"),
     ("port_text", lambda tmp: ["rig-emulator", "--port", "http"], 2, "--port: expected a port 0..65535"),
+    ("bind_not_an_address", lambda tmp: scenario()(tmp) + ["--monitor", "--bind", "not..an..address"], 2,
+     "--bind not..an..address: not an address or host name"),
+    ("bind_empty", lambda tmp: scenario()(tmp) + ["--monitor", "--bind", ""], 2, "--bind '': give an address"),
+    ("bind_not_this_machine", lambda tmp: scenario()(tmp) + ["--monitor", "--bind", "192.0.2.1"], 2,
+     "--bind 192.0.2.1 --port 8765: the monitor cannot listen there"),
+    ("bind_replay_not_an_address", lambda tmp: ["monitor", str(tmp), "--bind", "not..an..address"], 2,
+     "--bind not..an..address: not an address or host name"),
     # sweeps
     ("sweep_matrix_empty", sweep("matrix: {}\n"), 2, "matrix: expected a mapping"),
     ("sweep_matrix_missing", sweep("benchmark: {case: 4}\n"), 2, "matrix: missing"),

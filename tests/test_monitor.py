@@ -206,3 +206,25 @@ def test_monitor_bad_input(tmp_path, args, message):
     assert message in out.stderr and "Traceback" not in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "x").exists()
+
+
+def test_a_server_thread_that_fails_in_any_way_ends_start_and_close(monkeypatch):
+    """Not only OSError: an exception of any kind while the thread sets up (e.g. the idna codec's UnicodeError
+    for a name that is not one) comes back from start() as one OSError, never a wait for ever; a server whose
+    loop has ended (the thread gone) still closes."""
+    import tornado.web
+
+    from orchestrator.monitor.server import MonitorServer
+
+    def fail(*args, **kwargs):
+        raise UnicodeError("encoding with 'idna' codec failed")
+    with monkeypatch.context() as patch:
+        patch.setattr(tornado.web.Application, "listen", fail)
+        with pytest.raises(OSError, match="the monitor cannot listen on 127.0.0.1:0: encoding with 'idna'"):
+            MonitorServer(None, "t", "127.0.0.1", 0).start()
+    server = MonitorServer(None, "t", "127.0.0.1", 0).start()
+    server._loop.add_callback(server._loop.stop)  # the thread's loop ends on its own
+    server._thread.join()
+    assert not server._thread.is_alive()
+    server.close()
+    assert server._loop is None

@@ -11,6 +11,7 @@ import asyncio
 import hmac
 import json
 import secrets
+import socket
 import threading
 
 import tornado.ioloop
@@ -18,6 +19,25 @@ import tornado.web
 import tornado.websocket
 
 RATE = 30  # frames per second
+
+
+def listen_problem(host: str, port: int) -> str | None:
+    """Why the monitor could not listen on host:port (one line naming --bind / --port), or None: the address
+    must resolve to one of this machine's and the port be free (a socket is bound there and closed again)."""
+    if not host.strip():
+        return f"--bind '{host}': give an address, e.g. 127.0.0.1 (this machine only) or 0.0.0.0 (every interface)"
+    try:
+        family, kind, proto, _, address = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM,
+                                                             flags=socket.AI_PASSIVE)[0]
+    except (OSError, UnicodeError) as e:  # an unknown name, or one that is not even a name (idna)
+        return f"--bind {host}: not an address or host name this machine resolves ({getattr(e, 'strerror', None) or e})"
+    try:
+        with socket.socket(family, kind, proto) as probe:
+            probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as the server's own socket
+            probe.bind(address)
+    except OSError as e:
+        return f"--bind {host} --port {port}: the monitor cannot listen there ({e.strerror or e})"
+    return None
 
 
 class MonitorServer:
@@ -72,8 +92,8 @@ class MonitorServer:
                                        (r"/static/(.*)", tornado.web.StaticFileHandler, {"path": str(bokehjs_path())})])
         try:
             http = app.listen(self.port, address=self.host)
-        except OSError as e:
-            failure.append(e.strerror or str(e))
+        except Exception as e:  # any failure here (e.g. an address that is not one) must end start()'s wait
+            failure.append(getattr(e, "strerror", None) or str(e))
             ready.set()
             return
         if self.port == 0:
