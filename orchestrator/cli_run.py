@@ -189,8 +189,10 @@ def add_run_commands(sub) -> None:
     r.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--in-process", action="store_true",
-                   help="run the FMUs in this process; by default they run in a forked child, so that an FMU that "
-                        "crashes the process leaves the results so far (it costs nothing measurable)")
+                   help="run the FMUs in this process. It trades away the results: an FMU that crashes or calls "
+                        "exit() then ends rths too (one line, exit 139 or 1; only the rows the log writer drained "
+                        "are left, for rths recover). By default the FMUs run in a forked child, so that such an "
+                        "FMU leaves the results so far (it costs nothing measurable)")
     r.add_argument("--isolate", action="store_true", help=argparse.SUPPRESS)  # the default; kept for scripts
     r.add_argument("--realtime", action="store_true",
                    help="pace the steps to the wall clock (absolute deadlines); timing statistics in run.json")

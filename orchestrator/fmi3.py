@@ -14,10 +14,8 @@ of any scalar type but Binary and Clock. Instances are created without event mod
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import itertools
 import os
-import subprocess
 from functools import lru_cache
 from pathlib import Path
 
@@ -56,24 +54,10 @@ def unsupported(v) -> str | None:
 
 @lru_cache(maxsize=1)
 def adapter_library() -> ctypes.CDLL:
-    """The adapter, compiled once per source version into the FMU cache (``fmus.build.cache_dir``)."""
-    from fmus.build import cache_dir
-    digest = hashlib.sha256(ADAPTER_SOURCE.read_bytes() + (HEADERS / "fmi3FunctionTypes.h").read_bytes() +
-                            (HEADERS / "fmi3PlatformTypes.h").read_bytes() + " ".join(CFLAGS).encode()).hexdigest()
-    library = cache_dir() / f"fmi3_adapter-{digest[:16]}" / "fmi3_adapter.so"
-    if not library.exists():
-        library.parent.mkdir(parents=True, exist_ok=True)
-        stage = library.with_name(f".{os.getpid()}.so")  # two processes compiling at once: each its own file
-        compiler = os.environ.get("CC", "cc")
-        try:
-            done = subprocess.run([compiler, *CFLAGS, f"-I{HEADERS}", "-o", str(stage), str(ADAPTER_SOURCE)],
-                                  capture_output=True, text=True)
-        except FileNotFoundError:
-            raise RuntimeError(f"no C compiler '{compiler}' to build the FMI 3.0 adapter (set CC)") from None
-        if done.returncode != 0:
-            raise RuntimeError(f"the FMI 3.0 adapter did not compile: {done.stderr.strip()}")
-        stage.replace(library)
-    return ctypes.CDLL(str(library))
+    """The adapter, compiled once per source version into the FMU cache (``c_library.compiled``)."""
+    from .c_library import compiled
+    return compiled(ADAPTER_SOURCE, CFLAGS + [f"-I{HEADERS}"], "the FMI 3.0 adapter",
+                    (HEADERS / "fmi3FunctionTypes.h").read_bytes() + (HEADERS / "fmi3PlatformTypes.h").read_bytes())
 
 
 def function_addresses(step_functions) -> list[int]:

@@ -11,6 +11,7 @@ import numpy as np
 from . import drivers, log_ring, recover, results, stop
 from .benchmark import criteria as j_criteria, tracking
 from .fmu import FMUError, read_fmu
+from .in_process_guard import guarded
 from .isolate import run_isolated
 from .master import WiringError, run
 from .recover import RecoverError
@@ -76,9 +77,10 @@ def run_scenario(scenario: Scenario, out: Path | None = None, driver: str = "num
                 if isolate:
                     result = run_isolated(system, driver, progress, realtime, folder, block, on_log, scenario.wiring)
                 else:
-                    result = run(system, driver=driver, progress=progress, realtime=realtime, outcome=outcome,
-                                 wiring=scenario.wiring, control=control, log_file=folder / recover.LOG_FILE,
-                                 on_log=on_log)
+                    with guarded(system.fmus, folder, outcome):  # an FMU ending the process: one line first
+                        result = run(system, driver=driver, progress=progress, realtime=realtime, outcome=outcome,
+                                     wiring=scenario.wiring, control=control, log_file=folder / recover.LOG_FILE,
+                                     on_log=on_log)
             except (WiringError, FMUError) as e:
                 results.discard(folder, created)  # input that cannot run: nothing written
                 raise ScenarioError([f"{scenario.path or '<scenario>'}: {e}"]) from None

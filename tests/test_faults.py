@@ -338,3 +338,39 @@ def test_a_long_run_in_the_child_matches_the_in_process_run(tmp_path):
     assert rths(tmp_path / "b").returncode == 0
     assert pd.read_parquet(tmp_path / "a" / "timeseries.parquet").equals(pd.read_parquet(tmp_path / "b" / "timeseries.parquet"))
     assert (tmp_path / "a" / "criteria.json").read_text() == (tmp_path / "b" / "criteria.json").read_text()
+
+
+def test_in_process_a_crashing_fmu_says_so_in_one_line_before_the_crash_goes_on(tmp_path, faulty):
+    """No Python code runs after a SIGSEGV in process: the guard's C handler writes the one line, then the
+    signal goes on (exit -11, a shell's 139); the line names the FMU, the signal and the points done (the
+    model's y is its time: the drained log, recovered, says how many points there were at least)."""
+    scenario = tmp_path / "crash.yaml"
+    scenario.write_text(json.dumps({"stop_time": 1.0, "log": {"signals": ["f.y"]},
+                                    "fmus": {"f": {"fmu": str(faulty), "parameters": {"fault": 2, "t_fault": 0.5}}}}))
+    out = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(tmp_path / "run"),
+                          "--quiet", "--no-plots", "--in-process"], capture_output=True, text=True, cwd=REPO)
+    assert out.returncode == -signal.SIGSEGV
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("rths: an FMU (f) ended the rths process"), out.stderr
+    # t_fault = 0.5 s = 2048 tau: the step from point 2047 reaches it and crashes, 2047 points done
+    assert "--in-process): SIGSEGV after 2047 communication points" in lines[0]
+    assert f"rths recover {tmp_path / 'run'}" in lines[0]
+
+
+@pytest.mark.parametrize("mode", [["--in-process"], []], ids=["in process", "child"])
+def test_an_fmu_calling_exit_is_reported_as_the_fmu_ending_the_process_never_as_its_exit_code(tmp_path, faulty,
+                                                                                               mode):
+    """fault 7: exit(3) inside fmi2DoStep of step 2047 (2047 points done). In process the guard says so and rths exits 1 (never
+    3, "comparison outside tolerance"); in the child the parent reports the child's exit code and keeps the
+    results up to there."""
+    out, record = run(tmp_path, faulty, 7, *mode) if mode else run(tmp_path, faulty, 7)
+    assert out.returncode == 1 and "Traceback" not in out.stderr, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1, out.stderr
+    if mode:
+        assert "ended the rths process, which ran the FMUs in process (--in-process): exit(3) after 2047" in lines[0]
+        assert record["status"] == "running"  # nothing was written: rths recover keeps the drained rows
+    else:
+        assert "the FMU process died (exit code 3) after t = " in lines[0] and "(step 2047)" in lines[0]
+        assert record["status"] == "incomplete" and record["completed_points"] == 2047
+        assert len(pd.read_parquet(tmp_path / "run" / "timeseries.parquet")) == 2047

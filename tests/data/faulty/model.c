@@ -1,8 +1,10 @@
 /* Fails on purpose at t_fault: a NaN output, a crash of the whole process, fmi2Error or fmi2Fatal, or a SIGTERM
    to its own process (what a scheduler sends, landing while the FMU steps); or refuses its parameters when
-   initialised (fault 6: what an FMU does with a value it cannot use). */
+   initialised (fault 6: what an FMU does with a value it cannot use); or ends the process with exit(3)
+   (fault 7: what a library that "handles" an error by exiting does). */
 #include <math.h>
 #include <signal.h>
+#include <stdlib.h>
 
 #include "runtime.h"
 
@@ -24,6 +26,7 @@ void model_event(Instance *c, bool end_of_step) {
     if (INT(fault) == 2) raise(SIGSEGV); /* what a buggy FMU does to its importer */
     if (INT(fault) == 3) rt_fail(c, "the faulty model fails as asked");
     if (INT(fault) == 4) rt_fatal(c, "the faulty model fails fatally as asked");
+    if (INT(fault) == 7) exit(3);
     if (INT(fault) == 5 && !R(signalled)) {
         R(signalled) = 1;
         raise(SIGTERM);

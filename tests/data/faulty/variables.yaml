@@ -1,7 +1,7 @@
 name: faulty
 description: A test model that fails on purpose at t_fault, in the way `fault` says.
 variables:
-  - {name: fault, type: Integer, causality: parameter, start: 0, min: 0, max: 6, description: "0 none, 1 NaN output, 2 crash the process, 3 fmi2Error, 4 fmi2Fatal, 5 SIGTERM once, 6 refuse the parameters at initialisation"}
+  - {name: fault, type: Integer, causality: parameter, start: 0, min: 0, max: 7, description: "0 none, 1 NaN output, 2 crash the process, 3 fmi2Error, 4 fmi2Fatal, 5 SIGTERM once, 6 refuse the parameters at initialisation, 7 exit(3)"}
   - {name: t_fault, causality: parameter, unit: s, start: 0.5, description: when}
   - {name: u, causality: input, start: 0, optional: true, description: an input}
   - {name: y, causality: output, description: "the time, or NaN"}
