@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from .errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
-from .progress import progress_display
+from .progress import long_run_notice, progress_display
 from .project_files import file_or_builtin
 
 
@@ -26,6 +26,9 @@ def cmd_run(args) -> int:
         output_folder(scenario.output["folder"], f"{args.scenario}: output.folder")
     for line in shared_value_warnings(scenario.data, {n: p for n, (_, p) in scenario.system.fmus.items()}):
         print(f"rths: warning: {line}", file=sys.stderr)
+    notice = long_run_notice(scenario.system)
+    if notice:
+        print(f"rths: note: {notice}", file=sys.stderr)
     if args.csv:
         scenario.output["format"] = "csv"
     if args.no_plots:

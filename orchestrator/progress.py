@@ -7,6 +7,34 @@ import sys
 import time
 
 STEPS_PER_LINE = 10  # lines per run when not on a terminal: one every 10 %
+QUIET_AT_MOST_S = 60  # ... and one at least every minute of a long run (with the time left)
+# FMU steps (doStep calls) of a run far beyond normal: the built-in scenarios make 6.6e4 to 1.5e6 (the
+# default: 6 FMUs at 4096 Hz for 60 s); at a few microseconds a step, 1e8 is minutes, 1e9 an hour
+LONG_RUN_FMU_STEPS = 10 ** 8
+
+
+def fmu_steps(system) -> dict[str, int]:
+    """FMU -> its doStep calls over the run, as the size check counts them (scenario._sub_steps): the
+    communication points times its steps per tau (``rate``, or tau / a ``step`` shorter than tau)."""
+    counts = {}
+    for name in system.fmus:
+        step = system.steps.get(name)
+        per_tau = system.rates.get(name, 1) if step is None or step >= system.tau else system.tau / step
+        counts[name] = round(system.n_points * per_tau)
+    return counts
+
+
+def long_run_notice(system) -> str | None:
+    """One line, said before a run whose FMU steps are far beyond normal (``LONG_RUN_FMU_STEPS``): how many,
+    and which FMU makes most of them; None for a run of normal size."""
+    counts = fmu_steps(system)
+    total = sum(counts.values())
+    if total < LONG_RUN_FMU_STEPS:
+        return None
+    name = max(counts, key=counts.get)
+    return (f"this run makes {_count(total)} FMU steps ({name}: {_count(counts[name])}, {counts[name] / system.n_points:,.0f} per "
+            f"communication point), far more than a benchmark run (about 1e6): it may take hours; the progress shows "
+            f"the time left once the loop runs (Ctrl-C stops it and keeps the results so far)")
 
 
 def progress_display(label: str, unit: str = "step", delay: float = 2.0, stream=None):
@@ -14,16 +42,28 @@ def progress_display(label: str, unit: str = "step", delay: float = 2.0, stream=
     stream = stream or sys.stderr
     if stream.isatty():
         return _bar(label, unit, delay, stream)
-    start, shown = time.monotonic(), 0
+    start, shown, said = time.monotonic(), 0, time.monotonic()
 
     def update(done: int, total: int) -> None:
-        nonlocal shown
+        nonlocal shown, said
         tenth = STEPS_PER_LINE * done // max(total, 1)
-        if tenth > shown and time.monotonic() - start >= delay:
-            shown = tenth
-            print(f"{label}: {100 * done // max(total, 1)} % ({done} of {total} {unit}s)", file=stream, flush=True)
+        elapsed = time.monotonic() - start
+        if (tenth > shown or time.monotonic() - said >= QUIET_AT_MOST_S and done < total) and elapsed >= delay:
+            shown, said = tenth, time.monotonic()
+            left = f", about {_duration(elapsed * (total - done) / done)} left" if 0 < done < total else ""
+            print(f"{label}: {100 * done // max(total, 1)} % ({done} of {total} {unit}s{left})", file=stream, flush=True)
 
     return update
+
+
+def _count(n: float) -> str:
+    return f"{n:.3g}".replace("e+0", "e").replace("e+", "e")
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    return f"{seconds / 60:.0f} min" if seconds < 5400 else f"{seconds / 3600:.1f} h"
 
 
 def _bar(label: str, unit: str, delay: float, stream):
