@@ -38,8 +38,9 @@ def cmd_sweep(args) -> int:
     output_folder(out)  # before any work; an empty --out is refused, not read as the working folder
     out = Path(out)
     try:
-        rows, failed = run_sweep(Path(args.sweep), out, args.jobs, executor=args.executor, address=args.address,
-                                 progress=None if args.quiet else progress_display(Path(args.sweep).stem, unit="run", delay=0))
+        shown = None if args.quiet else progress_display(Path(args.sweep).stem, unit="run", delay=0)
+        rows, failed = run_sweep(Path(args.sweep), out, args.jobs, progress=shown, executor=args.executor,
+                                 address=args.address)
     except KeyboardInterrupt as e:  # the runs in progress stopped and kept what they had; the table has them all
         from . import stop
         print(f"rths: sweep {stop.interrupted(e)}; the runs so far: {out / 'criteria.csv'}", file=sys.stderr)

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from .errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
-from .progress import long_run_notice, progress_display
+from .progress import long_run_notice, progress_display, saying
 from .project_files import file_or_builtin
 
 
@@ -21,7 +21,8 @@ def cmd_run(args) -> int:
     output_folder(args.out)
     if args.monitor:
         _check_listen(args)
-    scenario = load_scenario(Path(args.scenario), args.set)
+    with saying(f"loading and checking {args.scenario} (the FMUs it names are built if needed)"):
+        scenario = load_scenario(Path(args.scenario), args.set)
     if args.out is None:  # the scenario's folder: the same check, before anything runs
         output_folder(scenario.output["folder"], f"{args.scenario}: output.folder")
     for line in shared_value_warnings(scenario.data, {n: p for n, (_, p) in scenario.system.fmus.items()}):

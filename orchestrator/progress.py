@@ -3,7 +3,9 @@ a pipe) one line each time another tenth is done, instead of a bar redrawn into 
 
 from __future__ import annotations
 
+import contextlib
 import sys
+import threading
 import time
 
 STEPS_PER_LINE = 10  # lines per run when not on a terminal: one every 10 %
@@ -32,9 +34,10 @@ def long_run_notice(system) -> str | None:
     if total < LONG_RUN_FMU_STEPS:
         return None
     name = max(counts, key=counts.get)
-    return (f"this run makes {_count(total)} FMU steps ({name}: {_count(counts[name])}, {counts[name] / system.n_points:,.0f} per "
-            f"communication point), far more than a benchmark run (about 1e6): it may take hours; the progress shows "
-            f"the time left once the loop runs (Ctrl-C stops it and keeps the results so far)")
+    return (f"this run makes {_count(total)} FMU steps ({name}: {_count(counts[name])}, "
+            f"{counts[name] / system.n_points:,.0f} per communication point), far more than a benchmark run (about "
+            f"1e6): it may take minutes to hours; the progress shows the time left once the loop runs (Ctrl-C stops "
+            f"it and keeps the results so far)")
 
 
 def progress_display(label: str, unit: str = "step", delay: float = 2.0, stream=None):
@@ -51,9 +54,32 @@ def progress_display(label: str, unit: str = "step", delay: float = 2.0, stream=
         if (tenth > shown or time.monotonic() - said >= QUIET_AT_MOST_S and done < total) and elapsed >= delay:
             shown, said = tenth, time.monotonic()
             left = f", about {_duration(elapsed * (total - done) / done)} left" if 0 < done < total else ""
-            print(f"{label}: {100 * done // max(total, 1)} % ({done} of {total} {unit}s{left})", file=stream, flush=True)
+            print(f"{label}: {100 * done // max(total, 1)} % ({done} of {total} {unit}s{left})", file=stream,
+                  flush=True)
 
     return update
+
+
+def say_later(what: str, delay: float = 2.0, stream=None):
+    """On a terminal: say what rths is doing once it has taken ``delay`` seconds (a long load or preparation is
+    not a silent terminal); elsewhere nothing (a log keeps only what it needs). Returns the call that cancels."""
+    stream = stream or sys.stderr
+    if not stream.isatty():
+        return lambda: None
+    timer = threading.Timer(delay, lambda: print(f"rths: {what} ...", file=stream, flush=True))
+    timer.daemon = True
+    timer.start()
+    return timer.cancel
+
+
+@contextlib.contextmanager
+def saying(what: str, delay: float = 2.0, stream=None):
+    """say_later while inside."""
+    cancel = say_later(what, delay, stream)
+    try:
+        yield
+    finally:
+        cancel()
 
 
 def _count(n: float) -> str:
@@ -69,10 +95,13 @@ def _duration(seconds: float) -> str:
 def _bar(label: str, unit: str, delay: float, stream):
     from tqdm import tqdm
     bar = None
+    preparing = say_later(f"{label}: preparing the run (the FMUs, the excitations, the compiled loop)", delay,
+                          stream) if unit == "step" else lambda: None  # until the first update: the FMUs step
 
     def update(done: int, total: int) -> None:
         nonlocal bar
         if bar is None:
+            preparing()
             bar = tqdm(total=total, desc=label, unit=unit, unit_scale=unit == "step", delay=delay,
                        leave=unit != "step", file=stream)
         bar.update(done - bar.n)

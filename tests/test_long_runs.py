@@ -64,3 +64,47 @@ def test_progress_lines_say_the_time_left_and_come_at_least_once_a_minute(clock)
         f"huge: 10 % (200 of 2000 steps, about {10 * 1800 / 200 / 60:.0f} min left)",  # 1.0 s: under the delay
         f"huge: 15 % (300 of 2000 steps, about {80 * 1700 / 300 / 60:.0f} min left)",  # 80 s: 70 s after the last
         f"huge: 50 % (1000 of 2000 steps, about {400 * 1000 / 1000 / 60:.0f} min left)"]
+
+
+class Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+class ManualTimer:
+    """threading.Timer that fires when the test says (no waiting in the test)."""
+    made = []
+
+    def __init__(self, delay, action):
+        self.delay, self.action, self.cancelled, self.daemon = delay, action, False, False
+        ManualTimer.made.append(self)
+
+    def start(self):
+        pass
+
+    def cancel(self):
+        self.cancelled = True
+
+    def fire(self):
+        if not self.cancelled:
+            self.action()
+
+
+def test_a_long_load_or_preparation_is_said_on_a_terminal_and_only_there(monkeypatch):
+    monkeypatch.setattr(progress.threading, "Timer", ManualTimer)
+    terminal, log = Terminal(), io.StringIO()
+    with progress.saying("loading and checking s.yaml", stream=terminal):
+        ManualTimer.made[-1].fire()  # it took longer than the delay
+    with progress.saying("loading and checking s.yaml", stream=log):
+        pass  # not a terminal: no timer, nothing said
+    assert len(ManualTimer.made) == 1 and ManualTimer.made[0].delay == 2.0
+    with progress.saying("quick", stream=terminal):
+        pass
+    ManualTimer.made[-1].fire()  # over before the delay: cancelled, nothing said
+    update = progress.progress_display("s", stream=terminal)  # the run: preparing until the first update
+    ManualTimer.made[-1].fire()
+    update(0, 10)
+    assert terminal.getvalue().splitlines()[:2] == [
+        "rths: loading and checking s.yaml ...",
+        "rths: s: preparing the run (the FMUs, the excitations, the compiled loop) ..."]
+    assert log.getvalue() == ""
