@@ -344,12 +344,8 @@ def test_in_process_a_crashing_fmu_says_so_in_one_line_before_the_crash_goes_on(
     """No Python code runs after a SIGSEGV in process: the guard's C handler writes the one line, then the
     signal goes on (exit -11, a shell's 139); the line names the FMU, the signal and the points done (the
     model's y is its time: the drained log, recovered, says how many points there were at least)."""
-    scenario = tmp_path / "crash.yaml"
-    scenario.write_text(json.dumps({"stop_time": 1.0, "log": {"signals": ["f.y"]},
-                                    "fmus": {"f": {"fmu": str(faulty), "parameters": {"fault": 2, "t_fault": 0.5}}}}))
-    out = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(tmp_path / "run"),
-                          "--quiet", "--no-plots", "--in-process"], capture_output=True, text=True, cwd=REPO)
-    assert out.returncode == -signal.SIGSEGV
+    out, record = run(tmp_path, faulty, 2, "--in-process")  # t_fault: 0.5 s
+    assert out.returncode == -signal.SIGSEGV and record["status"] == "running"
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("rths: an FMU (f) ended the rths process"), out.stderr
     # t_fault = 0.5 s = 2048 tau: the step from point 2047 reaches it and crashes, 2047 points done
@@ -363,7 +359,7 @@ def test_an_fmu_calling_exit_is_reported_as_the_fmu_ending_the_process_never_as_
     """fault 7: exit(3) inside fmi2DoStep of step 2047 (2047 points done). In process the guard says so and rths exits 1 (never
     3, "comparison outside tolerance"); in the child the parent reports the child's exit code and keeps the
     results up to there."""
-    out, record = run(tmp_path, faulty, 7, *mode) if mode else run(tmp_path, faulty, 7)
+    out, record = run(tmp_path, faulty, 7, *mode)
     assert out.returncode == 1 and "Traceback" not in out.stderr, out.stderr
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1, out.stderr

@@ -36,14 +36,15 @@ def test_a_run_far_beyond_normal_is_announced_with_its_fmu_steps(tmp_path):
 
 
 def test_no_built_in_scenario_is_announced_as_long():
-    counted = 0
+    totals = []
     for path in sorted(glob.glob(str(REPO / "scenarios" / "*.yaml"))):
         system = load_scenario(path).system
         counts = progress.fmu_steps(system)
         assert all(counts[n] == system.n_points * system.rates.get(n, 1) for n in counts if n not in system.steps)
-        assert sum(counts.values()) <= 1.5e6 and progress.long_run_notice(system) is None  # the figure in progress.py
-        counted += 1
-    assert counted >= 5
+        assert progress.long_run_notice(system) is None
+        totals.append(sum(counts.values()))
+    assert len(totals) >= 5  # the figures in progress.py and docs/reliability.md: 6.6e4 to 1.5e6
+    assert min(totals) == pytest.approx(6.6e4, rel=0.01) and max(totals) == pytest.approx(1.5e6, rel=0.02)
 
 
 @pytest.fixture
