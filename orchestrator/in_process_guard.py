@@ -37,8 +37,9 @@ def guarded(fmu_names, folder: Path, outcome: np.ndarray):
     except RuntimeError:  # no C compiler: the run goes on unguarded, as before
         yield
         return
-    before = (f"rths: an FMU ({', '.join(fmu_names)}) ended the rths process, which ran the FMUs in process "
-              f"(--in-process): ")
+    names = list(fmu_names)
+    which = f"the FMU {names[0]}" if len(names) == 1 else f"one of the FMUs ({', '.join(names)})"
+    before = f"rths: {which} ended the rths process, which ran the FMUs in process (--in-process): "
     after = (f" communication points; no results were written: rths recover {folder} keeps the rows its log "
              f"writer had written (without --in-process the results so far are kept)\n")
     library.rths_guard_arm(before.encode(errors="replace"), after.encode(errors="replace"), outcome.ctypes.data)

@@ -347,7 +347,7 @@ def test_in_process_a_crashing_fmu_says_so_in_one_line_before_the_crash_goes_on(
     out, record = run(tmp_path, faulty, 2, "--in-process")  # t_fault: 0.5 s
     assert out.returncode == -signal.SIGSEGV and record["status"] == "running"
     lines = out.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("rths: an FMU (f) ended the rths process"), out.stderr
+    assert len(lines) == 1 and lines[0].startswith("rths: the FMU f ended the rths process"), out.stderr
     # t_fault = 0.5 s = 2048 tau: the step from point 2047 reaches it and crashes, 2047 points done
     assert "--in-process): SIGSEGV after 2047 communication points" in lines[0]
     assert f"rths recover {tmp_path / 'run'}" in lines[0]
