@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from .errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
-from .progress import progress_display
+from .progress import long_run_notice, progress_display, saying
 from .project_files import file_or_builtin
 
 
@@ -16,13 +16,20 @@ def cmd_run(args) -> int:
     from .benchmark import criteria as j_criteria, tracking
     from .benchmark.expand import shared_value_warnings
     from .cliargs import output_folder
+    from . import stop
     from .runner import load_scenario, run_scenario
     output_folder(args.out)
-    scenario = load_scenario(Path(args.scenario), args.set)
+    if args.monitor:
+        _check_listen(args)
+    with saying(f"loading and checking {args.scenario} (the FMUs it names are built if needed)"):
+        scenario = load_scenario(Path(args.scenario), args.set)
     if args.out is None:  # the scenario's folder: the same check, before anything runs
         output_folder(scenario.output["folder"], f"{args.scenario}: output.folder")
     for line in shared_value_warnings(scenario.data, {n: p for n, (_, p) in scenario.system.fmus.items()}):
         print(f"rths: warning: {line}", file=sys.stderr)
+    notice = long_run_notice(scenario.system)
+    if notice:
+        print(f"rths: note: {notice}", file=sys.stderr)
     if args.csv:
         scenario.output["format"] = "csv"
     if args.no_plots:
@@ -38,6 +45,7 @@ def cmd_run(args) -> int:
     finally:
         if monitor:
             monitor.finish(*((record["status"], record["reason"]) if "record" in locals() else ("incomplete", "")))
+    stop.ignore_signals()  # the run is over: a signal from now on changes neither its results nor its exit code
     if args.realtime and "realtime" in record["timings"]:
         from .realtime import summary_line
         print(summary_line(record["timings"]["realtime"]))
@@ -122,9 +130,19 @@ def _start_monitor(scenario, args):
         return False
 
 
+def _check_listen(args) -> None:
+    """--bind / --port before anything runs: one line, exit 2."""
+    from .monitor.server import listen_problem
+    from .scenario import ScenarioError
+    problem = listen_problem(args.bind, args.port)
+    if problem:
+        raise ScenarioError([problem])
+
+
 def cmd_monitor(args) -> int:
     import time
     from .monitor import replay_server
+    _check_listen(args)
     try:
         server = replay_server(Path(args.run_dir), args.bind, args.port).start()
     except ValueError as e:
@@ -175,8 +193,10 @@ def add_run_commands(sub) -> None:
     r.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--in-process", action="store_true",
-                   help="run the FMUs in this process; by default they run in a forked child, so that an FMU that "
-                        "crashes the process leaves the results so far (it costs nothing measurable)")
+                   help="run the FMUs in this process. It trades away the results: an FMU that crashes or calls "
+                        "exit() then ends rths too (one line, exit 139 or 1; only the rows the log writer drained "
+                        "are left, for rths recover). By default the FMUs run in a forked child, so that such an "
+                        "FMU leaves the results so far (it costs nothing measurable)")
     r.add_argument("--isolate", action="store_true", help=argparse.SUPPRESS)  # the default; kept for scripts
     r.add_argument("--realtime", action="store_true",
                    help="pace the steps to the wall clock (absolute deadlines); timing statistics in run.json")

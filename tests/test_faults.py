@@ -265,7 +265,7 @@ def test_an_fmu_call_that_never_returns_after_a_stop_is_ended(tmp_path, faulty, 
     cannot be seen. Its process is ended stop.STOP_GRACE_S after the stop (by the rths process, or, in process,
     by the alarm the stop armed) instead of running for ever."""
     assert f"every stop has a grace of {stop.STOP_GRACE_S} s" in (REPO / "docs" / "reliability.md").read_text()
-    out, record = run(tmp_path, faulty, 7, *mode)
+    out, record = run(tmp_path, faulty, 8, *mode)
     assert "Traceback" not in out.stderr
     if mode:  # in process the process that hung is rths itself: SIGALRM ended it; rths recover says the rest
         assert out.returncode == -signal.SIGALRM and record["status"] == "running"
@@ -434,3 +434,35 @@ def test_a_long_run_in_the_child_matches_the_in_process_run(tmp_path):
     assert rths(tmp_path / "b").returncode == 0
     assert pd.read_parquet(tmp_path / "a" / "timeseries.parquet").equals(pd.read_parquet(tmp_path / "b" / "timeseries.parquet"))
     assert (tmp_path / "a" / "criteria.json").read_text() == (tmp_path / "b" / "criteria.json").read_text()
+
+
+def test_in_process_a_crashing_fmu_says_so_in_one_line_before_the_crash_goes_on(tmp_path, faulty):
+    """No Python code runs after a SIGSEGV in process: the guard's C handler writes the one line, then the
+    signal goes on (exit -11, a shell's 139); the line names the FMU, the signal and the points done (the
+    model's y is its time: the drained log, recovered, says how many points there were at least)."""
+    out, record = run(tmp_path, faulty, 2, "--in-process")  # t_fault: 0.5 s
+    assert out.returncode == -signal.SIGSEGV and record["status"] == "running"
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("rths: the FMU f ended the rths process"), out.stderr
+    # t_fault = 0.5 s = 2048 tau: the step from point 2047 reaches it and crashes, 2047 points done
+    assert "--in-process): SIGSEGV after 2047 communication points" in lines[0]
+    assert f"rths recover {tmp_path / 'run'}" in lines[0]
+
+
+@pytest.mark.parametrize("mode", [["--in-process"], []], ids=["in process", "child"])
+def test_an_fmu_calling_exit_is_reported_as_the_fmu_ending_the_process_never_as_its_exit_code(tmp_path, faulty,
+                                                                                               mode):
+    """fault 7: exit(3) inside fmi2DoStep of step 2047 (2047 points done). In process the guard says so and rths exits 1 (never
+    3, "comparison outside tolerance"); in the child the parent reports the child's exit code and keeps the
+    results up to there."""
+    out, record = run(tmp_path, faulty, 7, *mode)
+    assert out.returncode == 1 and "Traceback" not in out.stderr, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1, out.stderr
+    if mode:
+        assert "ended the rths process, which ran the FMUs in process (--in-process): exit(3) after 2047" in lines[0]
+        assert record["status"] == "running"  # nothing was written: rths recover keeps the drained rows
+    else:
+        assert "the FMU process died (exit code 3) after t = " in lines[0] and "(step 2047)" in lines[0]
+        assert record["status"] == "incomplete" and record["completed_points"] == 2047
+        assert len(pd.read_parquet(tmp_path / "run" / "timeseries.parquet")) == 2047
