@@ -24,7 +24,7 @@ def cmd_identify(args) -> int:
 def cmd_export_ssp(args) -> int:
     from .cliargs import output_file
     from .runner import load_scenario
-    from .ssp import export_ssp
+    from .ssp_export import export_ssp
     output_file(args.out, "--out")
     out = export_ssp(load_scenario(Path(args.scenario), args.set), Path(args.out))
     print(f"wrote {out}")

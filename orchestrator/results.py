@@ -195,7 +195,9 @@ def _write_mat(path: Path, stored: StoredRows) -> None:
 
 def write(folder: Path, scenario, result, criteria: dict | None, fmus_info: dict) -> dict:
     every = scenario.output["every"]
-    name = write_timeseries(folder, {"time": result.time, **result.signals}, scenario.output["format"],
+    names = (scenario.data.get("provenance") or {}).get("signal_names") or {}  # an SSP's excitations: own names
+    name = write_timeseries(folder, {"time": result.time, **{names.get(k, k): v for k, v in result.signals.items()}},
+                            scenario.output["format"],
                             scenario.output.get("precision", "float64"), every)
     if criteria is not None:
         _write_json(folder / "criteria.json", criteria)

@@ -35,9 +35,12 @@ def load_scenario(source, sets=()) -> Scenario:
 
 def fmus_information(scenario: Scenario) -> dict:
     info = {}
+    package = (scenario.data.get("provenance") or {}).get("ssp")
     for name, (path, _) in scenario.system.fmus.items():
         fmu = read_fmu(name, path)
-        info[name] = {"path": str(path), "guid": fmu.guid, "sha256": fmu.sha256()}
+        # an SSP's FMUs run from a temporary folder that is gone after the run: the package and the member
+        where = {"package": package, "member": f"resources/{Path(path).name}"} if package else {"path": str(path)}
+        info[name] = {**where, "guid": fmu.guid, "sha256": fmu.sha256()}
     return info
 
 

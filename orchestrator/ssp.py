@@ -1,11 +1,6 @@
-"""SSP 1.0 export and import: a scenario as a System Structure Package that other co-simulation tools load.
-
-The package holds SystemStructure.ssd (components, connectors, connections, parameter values) and every FMU in
-resources/, the excitations included: each excitation signal becomes a `signal_table` FMU whose resources hold
-the values and slopes the master would have fed (17 digits: the same bits). What SSP has no words for travels
-as annotations of type ``org.rths``: the coupling of each connection, the rate of each component, and the
-scenario's step, logging, evaluation, interlocks and output. Re-running an exported package with this master
-reproduces the original run bit for bit.
+"""SSP 1.0 import: the scenario of a System Structure Package (one rths export-ssp wrote, ssp_export.py, or
+another tool's). The standard's elements give the components, parameter values and connections with their
+ssc:LinearTransformation; the ``org.rths`` annotations, where present, the rest of an rths scenario.
 """
 
 from __future__ import annotations
@@ -17,12 +12,6 @@ import tempfile
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
-from xml.sax.saxutils import escape, quoteattr
-
-from .schema import SECTIONS
-
-OUTPUT_KEYS = tuple(SECTIONS["output"].fields)  # what of the scenario's output settings a package carries
-CHUNK_POINTS = 1 << 16  # an excitation is written to its signal table this many points at a time
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -31,118 +20,9 @@ RTHS = "org.rths"
 NS = {"ssd": SSD, "ssc": SSC, "ssv": SSV}
 
 
-def _component_name(excitation: str) -> str:
+def excitation_component(excitation: str) -> str:
+    """The package's component that plays an excitation (trajectory.x_d -> trajectory_x_d)."""
     return excitation.replace(".", "_")
-
-
-def export_ssp(scenario, out: Path) -> Path:
-    """Write the scenario's system as an .ssp file."""
-    from fmus.build import fmu_path
-    from .check import describe
-    from .errors import ScenarioError
-    from .fmi3 import is_fmi3
-    system = scenario.system
-    label = str(scenario.path) if scenario.path else "<scenario>"
-    newer = [f"{label}: fmus.{name}.fmu: FMU '{name}' is FMI 3.0; export-ssp writes SSP 1.0 systems of "
-             f"FMI 2.0 FMUs"
-             for name, (path, _) in system.fmus.items() if describe(path)[0] is not None and is_fmi3(describe(path)[0])]
-    if newer:
-        raise ScenarioError(newer)
-    excitation_fmu = fmu_path("signal_table")
-    out = Path(out)
-    components, connections = [], []
-    renamed = {name: f"{_component_name(name)}.y" for name in system.excitations}
-    with tempfile.TemporaryDirectory(prefix="rths-ssp-") as tmp:
-        tmp = Path(tmp)
-        with zipfile.ZipFile(out.with_suffix(".ssp.part"), "w", zipfile.ZIP_DEFLATED) as z:
-            for name, (path, parameters) in system.fmus.items():
-                z.write(path, f"resources/{name}.fmu")
-                md, _ = describe(path)
-                components.append((name, md, parameters, system.rates.get(name, 1)))
-            for name, signal in system.excitations.items():
-                table = tmp / "signal.csv"
-                with open(table, "w") as f:
-                    f.write("t,value,slope\n")
-                    k = 0
-                    for chunk in signal.source.chunks(CHUNK_POINTS):  # chunk by chunk: memory stays flat
-                        for v, s in zip(*chunk[signal.channel]):
-                            f.write(f"{k * system.tau!r},{float(v)!r},{float(s)!r}\n")
-                            k += 1
-                packed = tmp / f"{name}.fmu"
-                shutil.copy(excitation_fmu, packed)
-                with zipfile.ZipFile(packed, "a") as fz:
-                    fz.write(table, "resources/signal.csv")
-                z.write(packed, f"resources/{_component_name(name)}.fmu")
-                md, _ = describe(excitation_fmu)
-                components.append((_component_name(name), md, {}, 1))
-            for c in system.connections:
-                connections.append((renamed.get(c.source, c.source), c.target, c.coupling))
-            z.writestr("SystemStructure.ssd", _ssd(scenario, components, connections, renamed))
-    out.with_suffix(".ssp.part").replace(out)
-    return out
-
-
-def _ssd(scenario, components, connections, renamed) -> str:
-    system = scenario.system
-    rename = lambda ref: renamed.get(ref, ref)  # noqa: E731
-    evaluation = json.loads(json.dumps(scenario.evaluation), object_hook=None)
-    for key in ("designated", "reference"):
-        evaluation[key] = [rename(x) for x in evaluation.get(key, [])]
-    evaluation["experimental"] = {k: rename(v) if v else v for k, v in (evaluation.get("experimental") or {}).items()}
-    evaluation["tracking"] = {k: [rename(x) for x in v] for k, v in (evaluation.get("tracking") or {}).items()}
-    settings = {"tau": system.tau, "stop_time": (system.n_points - 1) * system.tau,
-                "log": {"signals": [rename(x) for x in system.log], "every": scenario.output["every"]},
-                "evaluation": evaluation, "output": {k: v for k, v in scenario.output.items() if k in OUTPUT_KEYS},
-                "interlocks": [{"signal": i.signal, "minus": i.minus, "limit": i.limit, "action": i.action,
-                                "for": i.window or None, "label": i.label or None}
-                               for i in system.interlocks],
-                "safe_stop": vars(system.safe_stop) if system.safe_stop else None}
-    lines = ['<?xml version="1.0" encoding="UTF-8"?>',
-             f'<ssd:SystemStructureDescription xmlns:ssd="{SSD}" xmlns:ssc="{SSC}" xmlns:ssv="{SSV}" version="1.0" '
-             f'name={quoteattr(scenario.data.get("description") or "rths system")} generationTool="rths">',
-             '  <ssd:System name="hybrid_test">', "    <ssd:Elements>"]
-    for name, md, parameters, rate in components:
-        lines.append(f'      <ssd:Component name={quoteattr(name)} type="application/x-fmu-sharedlibrary" '
-                     f'source="resources/{escape(name)}.fmu">')
-        lines.append("        <ssd:Connectors>")
-        for v in md.modelVariables:
-            if v.causality in ("input", "output") and v.type == "Real":
-                lines.append(f'          <ssd:Connector name={quoteattr(v.name)} kind="{v.causality}"><ssc:Real/>'
-                             "</ssd:Connector>")
-        lines.append("        </ssd:Connectors>")
-        if parameters:
-            types = {v.name: v.type for v in md.modelVariables}
-            lines += ["        <ssd:ParameterBindings>", "          <ssd:ParameterBinding>",
-                      "            <ssd:ParameterValues>", '              <ssv:ParameterSet version="1.0" name="values">',
-                      "                <ssv:Parameters>"]
-            for key, value in parameters.items():
-                kind = types.get(key, "Real")
-                text = quoteattr(str(value).lower() if kind == "Boolean" else repr(int(value)) if kind == "Integer"
-                                 else str(value) if kind == "String" else repr(float(value)))
-                lines.append(f"                  <ssv:Parameter name={quoteattr(key)}><ssv:{kind} value={text}/>"
-                             "</ssv:Parameter>")
-            lines += ["                </ssv:Parameters>", "              </ssv:ParameterSet>",
-                      "            </ssd:ParameterValues>", "          </ssd:ParameterBinding>",
-                      "        </ssd:ParameterBindings>"]
-        if rate != 1:
-            lines += ["        <ssd:Annotations>", f'          <ssc:Annotation type="{RTHS}">{{"rate": {rate}}}'
-                      "</ssc:Annotation>", "        </ssd:Annotations>"]
-        lines.append("      </ssd:Component>")
-    lines += ["    </ssd:Elements>", "    <ssd:Connections>"]
-    for source, target, coupling in connections:
-        (se, sc), (ee, ec) = source.split(".", 1), target.split(".", 1)
-        lines.append(f"      <ssd:Connection startElement={quoteattr(se)} startConnector={quoteattr(sc)} "
-                     f"endElement={quoteattr(ee)} endConnector={quoteattr(ec)}>")
-        if coupling:
-            lines += ["        <ssd:Annotations>", f'          <ssc:Annotation type="{RTHS}">'
-                      f'{escape(json.dumps({"coupling": coupling}))}</ssc:Annotation>', "        </ssd:Annotations>"]
-        lines.append("      </ssd:Connection>")
-    lines += ["    </ssd:Connections>", "  </ssd:System>",
-              f'  <ssd:DefaultExperiment startTime="0" stopTime="{settings["stop_time"]!r}">',
-              "    <ssd:Annotations>", f'      <ssc:Annotation type="{RTHS}">{escape(json.dumps(settings))}'
-              "</ssc:Annotation>", "    </ssd:Annotations>", "  </ssd:DefaultExperiment>",
-              "</ssd:SystemStructureDescription>", ""]
-    return "\n".join(lines)
 
 
 def _annotation(element, path: Path) -> dict:
@@ -169,7 +49,7 @@ def _parameter(p, path: Path):
             return int(text) if kind == "Integer" else float(text)
     except (TypeError, ValueError):
         pass
-    raise ScenarioError([f"{path}: parameter {p.get('name')!r}: expected an ssv:Real, ssv:Integer or ssv:Boolean "
+    raise ScenarioError([f"{path}: parameter {p.get('name')!r}: expected an ssv:Real, ssv:Integer, ssv:Boolean or ssv:String "
                          f"with a value, got {kind} {text!r}"])
 
 
@@ -243,17 +123,18 @@ def import_ssp(path: Path, folder: Path) -> dict:
             raise ScenarioError([f"{path}: component {name!r}: its source {source!r} is not in the package"])
         entry = {"fmu": str(folder / source),
                  "parameters": {p.get("name"): _parameter(p, path) for p in comp.iterfind(".//ssv:Parameter", NS)}}
-        rate = _annotation(comp, path).get("rate")
-        if rate:
-            entry["rate"] = rate
+        own = _annotation(comp, path)
+        entry.update({key: own[key] for key in ("rate", "step", "tolerance") if own.get(key)})
         fmus[name] = entry
     connections = []
     for c in system.iterfind("./ssd:Connections/ssd:Connection", NS):
         conn = {"from": f"{c.get('startElement')}.{c.get('startConnector')}",
                 "to": f"{c.get('endElement')}.{c.get('endConnector')}"}
-        coupling = _annotation(c, path).get("coupling")
-        if coupling:
-            conn["coupling"] = coupling
+        own = _annotation(c, path)
+        conn.update({key: own[key] for key in ("coupling", "delay", "convert") if own.get(key)})
+        linear = c.find("ssc:LinearTransformation", NS)
+        if linear is not None:
+            conn.update(_linear(linear, conn, path))
         connections.append(conn)
     try:
         stop = float(experiment.get("stopTime")) if experiment is not None and experiment.get("stopTime") else None
@@ -262,7 +143,9 @@ def import_ssp(path: Path, folder: Path) -> dict:
             from None
     scenario = {"description": root.get("name", ""), "fmus": fmus, "connections": connections,
                 "stop_time": settings.get("stop_time", stop), "provenance": {"ssp": str(path)}}
-    for key in ("tau", "log", "evaluation", "interlocks", "output", "safe_stop"):
+    if settings.get("signal_names"):  # the signal_table components' outputs, stored under the excitations' names
+        scenario["provenance"]["signal_names"] = settings["signal_names"]
+    for key in ("tau", "log", "evaluation", "interlocks", "output", "safe_stop", "algebraic_loops"):
         if settings.get(key) is not None:
             scenario[key] = settings[key]
     if not scenario.get("log"):  # a package from another tool: log every connected output
@@ -273,6 +156,16 @@ def import_ssp(path: Path, folder: Path) -> dict:
     scenario["interlocks"] = [{k: v for k, v in i.items() if v is not None} for i in scenario.get("interlocks", [])]
     _extract(path, folder)
     return scenario
+
+
+def _linear(element, conn: dict, path: Path) -> dict:
+    """scale and offset of an ssc:LinearTransformation (target = factor * source + offset)."""
+    from .errors import ScenarioError
+    try:
+        return {"scale": float(element.get("factor", 1.0)), "offset": float(element.get("offset", 0.0))}
+    except ValueError:
+        raise ScenarioError([f"{path}: connection {conn['from']} -> {conn['to']}: LinearTransformation factor "
+                             f"{element.get('factor')!r} / offset {element.get('offset')!r} is not a number"]) from None
 
 
 def _extract(path: Path, folder: Path) -> None:

@@ -9,7 +9,8 @@ import pytest
 
 from conftest import REPO
 from orchestrator.runner import load_scenario, run_scenario
-from orchestrator.ssp import export_ssp
+from orchestrator.ssp_export import export_ssp
+from test_any_fmu import stepper  # noqa: F401  (the hand-written C FMU, a fixture)
 
 SETS = ["stop_time=5", "benchmark.structure=intact_without_damper"]  # a loop that tolerates a Jacobi engine
 
@@ -100,7 +101,7 @@ def test_a_package_runs_from_a_temporary_folder_and_leaves_nothing_behind(tmp_pa
     assert os.listdir(tmp_path / "tmp") == []
     from_package, from_yaml = (pd.read_parquet(tmp_path / name / "timeseries.parquet")
                                for name in ("from_package", "from_yaml"))
-    assert len(from_package.columns) == len(from_yaml.columns)  # excitation trajectory.x_d is trajectory_x_d.y
+    assert list(from_package.columns) == list(from_yaml.columns)  # trajectory.x_d keeps its name
     assert np.array_equal(from_package.to_numpy(), from_yaml.to_numpy())  # bit for bit
 
 
@@ -119,3 +120,72 @@ def test_a_package_with_a_problem_leaves_no_extracted_files(tmp_path):
         load_scenario(tmp_path / "p.ssp")
     assert set(extracted.root().glob("ssp-*")) == before
     assert [p.name for p in tmp_path.iterdir()] == ["p.ssp"]
+
+
+def _round_trip(tmp_path, data: dict):
+    """The scenario's run and the run of its exported package: (from the YAML, from the .ssp, the .ssd text)."""
+    import zipfile
+    import yaml
+    (tmp_path / "s.yaml").write_text(yaml.safe_dump(data))
+    package = export_ssp(load_scenario(tmp_path / "s.yaml"), tmp_path / "s.ssp")
+    from_yaml, _ = run(tmp_path / "s.yaml", tmp_path / "from_yaml")
+    from_package, _ = run(package, tmp_path / "from_package")
+    return from_yaml, from_package, zipfile.ZipFile(package).read("SystemStructure.ssd").decode()
+
+
+NOISE = {"u": {"type": "white_noise", "power": 1e-3, "seed": 7, "sample_time": 1 / 64, "duration": 0.25}}
+ROUND_TRIPS = {  # each kind of scenario key export-ssp must carry: (fmus, connections, what the .ssd says)
+    "scale and offset, units convert": (
+        {"a": {"parameters": {"mode": 1, "enable": True}}, "b": {"parameters": {"mode": 1, "enable": True}}},
+        [{"from": "u", "to": "a.u", "scale": 2.5, "offset": 1e-3}, {"from": "a.y", "to": "b.u", "units": "convert"}],
+        ['<ssc:LinearTransformation factor="2.5" offset="0.001"/>',
+         '<ssc:LinearTransformation factor="0.001" offset="0.0"/>']),
+    "step slower than tau": (
+        {"a": {"step": 4 / 1024, "parameters": {"mode": 1, "enable": True}}}, [{"from": "u", "to": "a.u"}],
+        ['"step": 0.00390625']),
+    "rate": (
+        {"a": {"rate": 2, "parameters": {"mode": 1, "enable": True}}}, [{"from": "u", "to": "a.u"}], ['"rate": 2']),
+    "Integer and Boolean with convert": (
+        {"a": {}}, [{"from": "u", "to": "a.u"}, {"from": "u", "to": "a.mode", "convert": True, "scale": 100},
+                    {"from": "u", "to": "a.enable", "convert": True}],
+        ['<ssd:Connector name="mode" kind="input"><ssc:Integer/>', '"convert": true',
+         '<ssd:Connector name="rising" kind="output"><ssc:Boolean/>']),
+    "jacobi and delay": (
+        {"a": {"parameters": {"mode": 1, "enable": True}}, "b": {"parameters": {"mode": 1, "enable": True}}},
+        [{"from": "u", "to": "a.u"}, {"from": "a.y", "to": "b.u", "scale": 1e-3}], ['"delay": true']),
+}
+
+
+@pytest.mark.parametrize("case", ROUND_TRIPS)
+def test_a_package_runs_as_its_scenario_for_every_kind_of_key(tmp_path, stepper, case):
+    """scenario -> .ssp -> run: the same columns (an excitation keeps its name) and the same bits."""
+    fmus, connections, said = ROUND_TRIPS[case]
+    data = {"tau": 1 / 1024, "stop_time": 0.25, "excitations": NOISE, "connections": connections,
+            "fmus": {name: dict(entry, fmu=str(stepper)) for name, entry in fmus.items()},
+            "log": {"signals": ["u"] + [f"{name}.{v}" for name in fmus for v in ("y", "count", "rising")]},
+            "output": {"plots": False}}
+    if case == "jacobi and delay":
+        data["coupling_scheme"] = "jacobi"
+    from_yaml, from_package, ssd = _round_trip(tmp_path, data)
+    for text in said:
+        assert text in ssd
+    assert list(from_package.columns) == list(from_yaml.columns)
+    assert from_package.equals(from_yaml)  # bit for bit
+    assert all(np.ptp(from_yaml[c]) > 0 for c in from_yaml.columns if c.endswith(".y"))  # something happens
+
+
+def test_every_connected_variable_is_a_connector_of_its_component(tmp_path, stepper):
+    import xml.etree.ElementTree as ET
+    import zipfile
+    import yaml
+    data = {"tau": 1 / 1024, "stop_time": 0.0625, "excitations": NOISE, "fmus": {"a": {"fmu": str(stepper)}},
+            "connections": ROUND_TRIPS["Integer and Boolean with convert"][1], "log": {"signals": ["a.y"]}}
+    (tmp_path / "s.yaml").write_text(yaml.safe_dump(data))
+    package = export_ssp(load_scenario(tmp_path / "s.yaml"), tmp_path / "s.ssp")
+    root = ET.fromstring(zipfile.ZipFile(package).read("SystemStructure.ssd"))
+    ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription"}
+    connectors = {(c.get("name"), k.get("name")) for c in root.iterfind(".//ssd:Component", ns)
+                  for k in c.iterfind("./ssd:Connectors/ssd:Connector", ns)}
+    ends = [(c.get(f"{end}Element"), c.get(f"{end}Connector")) for c in root.iterfind(".//ssd:Connection", ns)
+            for end in ("start", "end")]
+    assert len(ends) == 6 and set(ends) <= connectors
