@@ -103,6 +103,9 @@ def test_a_package_runs_from_a_temporary_folder_and_leaves_nothing_behind(tmp_pa
                                for name in ("from_package", "from_yaml"))
     assert list(from_package.columns) == list(from_yaml.columns)  # trajectory.x_d keeps its name
     assert np.array_equal(from_package.to_numpy(), from_yaml.to_numpy())  # bit for bit
+    fmus = json.loads((tmp_path / "from_package" / "run.json").read_text())["fmus"]
+    assert fmus["plant"] == {"package": str(tmp_path / "pkg" / "p.ssp"), "member": "resources/plant.fmu",
+                             "guid": fmus["plant"]["guid"], "sha256": fmus["plant"]["sha256"]}  # not the folder gone
 
 
 def test_a_package_with_a_problem_leaves_no_extracted_files(tmp_path):
