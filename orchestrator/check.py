@@ -138,6 +138,7 @@ def variables_of(path: Path) -> set[str]:
 
 def check_fmu(name: str, path: Path, parameters: dict, uses: dict[str, set], tau: float) -> list[str]:
     """uses: variable -> the roles the scenario gives it: "input", "output", "any" (logged or watched)."""
+    from .fmu import settable
     md, problems = describe(path)
     if md is None or problems:
         return [f"FMU '{name}': {p}" for p in problems]
@@ -163,8 +164,8 @@ def check_fmu(name: str, path: Path, parameters: dict, uses: dict[str, set], tau
         v = variables.get(var)
         if v is None:
             problems.append(f"FMU '{name}' ({Path(path).name}) has no parameter '{var}'{suggest(var, variables)}")
-        elif v.causality not in ("parameter", "input") or v.variability == "constant":
-            problems.append(f"FMU '{name}': '{var}' is a {v.variability} {v.causality} and cannot be set")
+        elif not settable(v):  # FMI: inputs, and variables with initial exact or approx (docs/any-fmu.md)
+            problems.append(f"FMU '{name}': '{var}' is a {v.variability} {v.causality} with no start value to set")
         else:
             problems += [f"FMU '{name}': parameter '{var}' {p}" for p in value_problems(v, value)]
     cs = md.coSimulation

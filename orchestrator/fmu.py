@@ -220,6 +220,14 @@ def set_value(fmu: LoadedFMU, var, value: float) -> None:
     _accessor(fmu, var, "set")([var.valueReference], [converted])
 
 
+def settable(var) -> bool:
+    """Whether the scenario may give the variable a value: FMI 2.0 (section 4.2.4, as FMI 3.0) allows fmi2SetXXX
+    in the Instantiated state on a non-constant variable with initial exact or approx (a parameter's default is
+    exact) and, in initialisation mode, on an input. An output or local with a start value may so be given one."""
+    initial = var.initial or ("exact" if var.causality == "parameter" else None)
+    return var.variability != "constant" and (var.causality == "input" or initial in ("exact", "approx"))
+
+
 def set_values(fmu: LoadedFMU, values: dict) -> None:
     """Parameters and start values, each by its declared type (checked before: ``check.value_problems``)."""
     for name, value in values.items():

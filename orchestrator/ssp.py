@@ -49,8 +49,8 @@ def _parameter(p, path: Path):
             return int(text) if kind == "Integer" else float(text)
     except (TypeError, ValueError):
         pass
-    raise ScenarioError([f"{path}: parameter {p.get('name')!r}: expected an ssv:Real, ssv:Integer, ssv:Boolean or ssv:String "
-                         f"with a value, got {kind} {text!r}"])
+    raise ScenarioError([f"{path}: parameter {p.get('name')!r}: expected an ssv:Real, ssv:Integer, ssv:Boolean or "
+                         f"ssv:String with a value, got {kind} {text!r}"])
 
 
 def load_ssp(path: Path, load):

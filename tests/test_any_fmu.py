@@ -342,6 +342,36 @@ def test_parameter_values_are_checked_against_type_and_declared_range(tmp_path, 
     assert "parameter 'nan_at' is inf; it must be finite" in err
 
 
+def test_an_output_with_a_start_value_takes_the_value_given_as_fmpy_sets_it(tmp_path, stepper):
+    """FMI 2.0 lets a master set a variable with initial exact or approx before initialisation: the stepper's
+    count (an output, initial exact) starts from the value given under parameters, as fmpy's start_values."""
+    start = {"mode": 1, "enable": True, "count": 100}
+    data = scenario({"s": {"fmu": str(stepper), "parameters": start}}, [{"from": "u", "to": "s.u"}],
+                    ["s.y", "s.count"], excitations=NOISE)
+    code, record, table = rths(tmp_path, data)
+    assert code == 0, record.get("reason")
+    u = excitation_values(tmp_path, data)
+    signal = np.array(list(zip(np.arange(len(u)) * TAU, u)), dtype=[("time", float), ("u", float)])
+    oracle = fmpy.simulate_fmu(str(stepper), stop_time=STOP, step_size=TAU, output_interval=TAU, input=signal,
+                               start_values=start, output=["y", "count"])
+    assert np.array_equal(table["s.count"], oracle["count"]) and oracle["count"][0] == 100
+    assert relative_error(table["s.y"], oracle["y"]) <= 1e-12
+
+
+def test_an_output_without_a_start_value_cannot_be_given_one(tmp_path, stepper, capsys):
+    """initial calculated (or no initial on an output): no fmi2SetXXX before initialisation, a one-line refusal."""
+    xml = (FOREIGN / "stepper.xml").read_text().replace(
+        '<ScalarVariable name="bad" valueReference="2" causality="output" variability="continuous" '
+        'initial="exact"><Real start="0"/>',
+        '<ScalarVariable name="bad" valueReference="2" causality="output" variability="continuous" '
+        'initial="calculated"><Real/>')
+    fmu = rezip(stepper, tmp_path / "calculated.fmu", {"modelDescription.xml": xml.encode()})
+    code, _, _ = rths(tmp_path, scenario({"s": {"fmu": str(fmu), "parameters": {"bad": 1.0}}},
+                                         [{"from": "u", "to": "s.u"}], ["s.y"], excitations=NOISE))
+    assert code == 2 and not (tmp_path / "out").exists()
+    assert "FMU 's': 'bad' is a continuous output with no start value to set" in capsys.readouterr().err
+
+
 def rezip(source: Path, target: Path, replace: dict[str, bytes | None]) -> Path:
     with zipfile.ZipFile(source) as zin, zipfile.ZipFile(target, "w") as zout:
         for name in zin.namelist():
