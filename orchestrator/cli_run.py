@@ -53,6 +53,10 @@ def cmd_run(args) -> int:
             what = f"{il['signal']} ({il['label']})" if il.get("label") else il["signal"]
             print(f"rths: interlock {what} reached {il['limit']:g} at {il['count']} communication points "
                   f"(first at t = {il['first_time']:.4f} s, {il['action']})", file=sys.stderr)
+    for name, entry in (record.get("fmu_warnings") or {}).items():  # one line per FMU, whatever it logged
+        if entry.get("logged"):
+            counts = ", ".join(f"{n} {status}" for status, n in entry["logged"].items())
+            print(f"rths: FMU '{name}' logged {counts} (last: {entry['logged_last'][-1]})", file=sys.stderr)
     if record.get("safe_stop"):
         from .safe_stop import summary
         print(summary(record["safe_stop"]))

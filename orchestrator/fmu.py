@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
+from collections import Counter, deque
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -29,13 +30,58 @@ class FMUError(RuntimeError):
     """An FMU could not be loaded or refused a call; the message names the FMU."""
 
 
+SEVERE = ("Warning", "Error", "Fatal")  # what an FMU logs that reaches the user whatever its call returned
+KEPT_MESSAGES = 20  # the last messages of an FMU kept: a chatty FMU cannot grow the memory of a long run
+
+
+class Messages(deque):
+    """An FMU's logged messages ("[Status] text"): the last KEPT_MESSAGES, and every one counted by status."""
+
+    def __init__(self):
+        super().__init__(maxlen=KEPT_MESSAGES)
+        self.counts: Counter = Counter()
+        self.last_severe: deque = deque(maxlen=5)
+        self.last_error = ""
+
+    def append(self, text: str) -> None:
+        super().append(text)
+        status = text[1:text.find("]")] if text.startswith("[") else ""
+        self.counts[status] += 1
+        if status in SEVERE:
+            self.last_severe.append(text)
+        if status in ("Error", "Fatal"):
+            self.last_error = text
+
+    def clear(self) -> None:
+        super().clear()
+        self.counts.clear()
+        self.last_severe.clear()
+        self.last_error = ""
+
+
+def reported(fmus: dict, warning_returns) -> dict:
+    """FMU -> what it reported in a run (run.json fmu_warnings): ``count``, ``last``: its fmi2Warning returns of
+    fmi2DoStep; ``logged``: the messages it logged with status Warning, Error or Fatal (counted by status,
+    whatever the call returned), ``logged_last``: the last five of them, ``last_error``: its last error."""
+    out = {}
+    for (name, fmu), n in zip(fmus.items(), warning_returns):
+        entry = {"count": int(n), "last": next((m for m in reversed(fmu.messages) if "Warning" in m), "")} if n else {}
+        logged = {status: fmu.messages.counts[status] for status in SEVERE if fmu.messages.counts[status]}
+        if logged:
+            entry.update(logged=logged, logged_last=list(fmu.messages.last_severe),
+                         **({"last_error": fmu.messages.last_error} if fmu.messages.last_error else {}))
+        if entry:
+            out[name] = entry
+    return out
+
+
 @dataclass
 class LoadedFMU:
     name: str                      # instance name in the scenario
     path: Path
     description: object            # fmpy ModelDescription
     slave: FMU2Slave | fmi3.FMU3Slave | None = None
-    messages: list[str] = field(default_factory=list)
+    messages: Messages = field(default_factory=Messages)
     variables: dict = field(default_factory=dict)  # FMI name -> fmpy ScalarVariable
     unzipped: Path | None = None   # the extracted archive while instantiated (``extracted.py``)
     adapter: fmi3.Adapter | None = None  # FMI 3.0: the loop's component (``fmi3.py``)
@@ -104,7 +150,11 @@ _MESSAGES: dict[str, list[str]] = {}
 
 def _logger(env, instance, status, category, message):
     name = instance.decode("utf-8", "replace") if instance else ""
-    text = f"[{STATUS[status] if 0 <= status < 6 else status}] {message.decode('utf-8', 'replace') if message else ''}"
+    severity = STATUS[status] if 0 <= status < 6 else status
+    kind = (category or b"").decode("utf-8", "replace").lower()  # logged as OK in an error category: an error
+    severity = "Error" if "error" in kind and status < 3 else \
+        "Warning" if "warning" in kind and status < 1 else severity
+    text = f"[{severity}] {message.decode('utf-8', 'replace') if message else ''}"
     target = _MESSAGES.get(name)
     if target is None:
         print(text)  # an instance that is not ours: behave like fmpy

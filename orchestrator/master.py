@@ -21,7 +21,7 @@ import numpy as np
 
 from . import drivers, excitation_window, log_ring, realtime as rt, safe_stop, stop
 from .excitation import Signal, initial_values
-from .fmu import FMUError, LoadedFMU, exit_initialisation, free, get_value, instantiate, read_fmu, set_value
+from .fmu import FMUError, LoadedFMU, exit_initialisation, free, get_value, instantiate, read_fmu, reported, set_value
 from .safe_stop import SafeStop
 from .wiring import LOOP_DEFAULTS, Wiring, WiringError  # noqa: F401  (WiringError: the master's public name)
 
@@ -82,7 +82,7 @@ class RunResult:
     coupling: list[dict] = field(default_factory=list)  # resolved connections, in execution order
     interlocks: list[dict] = field(default_factory=list)  # each with its count and first trip
     ended_by: dict | None = None   # {"fmu", "time"} when an FMU ended the run (fmi2Discard + fmi2Terminated)
-    warnings: dict = field(default_factory=dict)  # FMU -> {"count": fmi2Warning returns of fmi2DoStep, "last"}
+    warnings: dict = field(default_factory=dict)  # FMU -> fmi2Warning returns, logged warnings/errors (fmu.reported)
     stopped_by: str = ""                         # what set the stop flag (stop.cause_name), if anything did
     safe_stop: dict | None = None                # the ramp after the stop (safe_stop.ramp), with its log
 
@@ -208,9 +208,7 @@ def run(system: System, driver: str = "numba", progress=None, realtime: dict | N
                 status, (ended_by, reason) = "complete", _ended(outcome, fmus, system)
             elif status == "failed":
                 status, reason = "incomplete", _describe_failure(outcome, fmus, system, trips)
-            fmu_warnings = {name: {"count": int(n),
-                                   "last": next((m for m in reversed(f.messages) if "Warning" in m), "")}
-                            for (name, f), n in zip(fmus.items(), warnings) if n}  # before free: messages stay
+            fmu_warnings = reported(fmus, warnings)  # before free: the messages stay
         finally:
             for fmu in fmus.values():
                 free(fmu)

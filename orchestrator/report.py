@@ -22,7 +22,7 @@ def _status_blocks(run: dict) -> list[tuple]:
     blocks += [("text", f"Failed: {line}") for line in validity.get("failed", [])]
     return blocks + [("text", f"Rule: {validity.get('rule', '')}."),
                      ("text", f"{run['completed_points']} of {run['points']} communication points at "
-                              f"τ = {run['tau']} s ({run['points'] * run['tau']:g} s).")]
+                              f"τ = {run['tau']} s (t = 0 to {(run['points'] - 1) * run['tau']:g} s).")]
 
 
 def _provenance_blocks(run: dict) -> list[tuple]:
@@ -59,17 +59,39 @@ def _settings_blocks(run: dict) -> list[tuple]:
     if run.get("safe_stop"):
         from .safe_stop import summary
         blocks += [("heading", "Safe stop"), ("text", summary(run["safe_stop"]) + ".")]
+    blocks += _messages_blocks(run.get("fmu_warnings") or {})
     rows = [[c["from"], c["to"], c["coupling"] + (f" (order {c['order']})" if c["order"] else "")]
             for c in run["coupling"]]
-    blocks += [("heading", "Coupling"), ("table", ["from", "to", "coupling"], rows)]
+    if rows:  # a single FMU without connections has no coupling to show
+        blocks += [("heading", "Coupling"), ("table", ["from", "to", "coupling"], rows)]
     blocks += [("heading", "FMUs"), ("table", ["name", "GUID", "sha256"],
                                      [[n, f["guid"], f["sha256"][:16] + "…"] for n, f in run["fmus"].items()])]
     packages = ", ".join(f"{k} {v}" for k, v in run["packages"].items() if v)
     blocks += [("heading", "Provenance"), ("text", f"Python {run['python']} on {run['platform']}; {packages}."),
-               ("text", f"Time histories: {run['timeseries']} (every {run['log_every']}. point). Computing time: "
-                        + ", ".join(f"{k.removesuffix('_s')} {v:.3g} s" for k, v in run["timings"].items()
-                                    if isinstance(v, (int, float))) + ".")]
+               ("text", f"Time histories: {run['timeseries']} ({_every(run['log_every'])}). Computing time: "
+                        + ", ".join(_timing(k, v) for k, v in run["timings"].items() if isinstance(v, (int, float)))
+                        + ".")]
     return blocks
+
+
+def _every(n: int) -> str:
+    return "every communication point" if n == 1 else f"every {n}th communication point"
+
+
+def _timing(key: str, value: float) -> str:
+    """setup_s 0.12 -> "setup 0.12 s", peak_rss_mib 187 -> "peak_rss 187 MiB" (the unit is the key's suffix)."""
+    for suffix, unit in (("_s", "s"), ("_mib", "MiB")):
+        if key.endswith(suffix):
+            return f"{key.removesuffix(suffix)} {value:.3g} {unit}"
+    return f"{key} {value:.3g}"
+
+
+def _messages_blocks(reported: dict) -> list[tuple]:
+    """What the FMUs logged with status Warning or worse, and their fmi2Warning returns (fmu.reported)."""
+    rows = [[name, ", ".join(f"{n} {status}" for status, n in e.get("logged", {}).items()) or "–", e.get("count", 0),
+             (e.get("logged_last") or [e.get("last", "")])[-1]] for name, e in reported.items()]
+    return [("heading", "FMU messages"), ("table", ["FMU", "logged", "fmi2Warning returns", "last"], rows)] \
+        if rows else []
 
 
 def blocks(run: dict, criteria: dict | None) -> list[tuple]:

@@ -5,6 +5,9 @@ bounded runs to the end. The default rule, judged from what the run produced:
 
 - the run completed, and no abort interlock tripped;
 - every logged signal is finite;
+- no FMU logged a message with status fmi2Error or fmi2Fatal (or in a category named error), even where the
+  call it logged in returned fmi2OK: the FMU said its result is wrong (a resource file it could not open), and
+  a call's OK status does not make that untrue. Logged warnings are counted and shown, not rules;
 - every tracking pair (response, desired) tracks: peak |response - desired| < peak |desired| (or below the
   pair's floor, e.g. the sensor noise, where one is given). The pairs are the scenario's
   ``evaluation.tracking`` and ``evaluation.validity.tracking`` (which gives a floor);
@@ -22,9 +25,9 @@ from __future__ import annotations
 from . import chunked
 
 WARN_SHARE = 0.01
-RULE = ("valid = the run completed, no abort interlock tripped, every logged signal finite, in every tracking pair "
-        "peak |response - desired| < peak |desired| (or under its noise floor), and a saturation (the force clip) reached at under 1 % of the "
-        "communication points")
+RULE = ("valid = the run completed, no abort interlock tripped, every logged signal finite, no FMU logged an error, "
+        "in every tracking pair peak |response - desired| < peak |desired| (or under its noise floor), and a "
+        "saturation (e.g. the benchmark's force clip) reached at under 1 % of the communication points")
 
 
 def tracking_pairs(evaluation: dict) -> dict[str, tuple]:
@@ -73,12 +76,21 @@ def _tracking_checks(signals: dict, pairs: dict[str, tuple]) -> list[dict]:
     return checks
 
 
+def _fmu_errors_check(reported: dict) -> dict:
+    """No FMU logged an error (fmu.reported: counts by status, the last messages)."""
+    errors = {name: sum(e.get("logged", {}).get(s, 0) for s in ("Error", "Fatal")) for name, e in reported.items()}
+    lines = [f"FMU '{name}' logged {n} error{'s' if n > 1 else ''} (last: {reported[name]['last_error']})"
+             for name, n in errors.items() if n]
+    return _check("FMU errors", not lines, "; ".join(lines) or "none logged")
+
+
 def verdict(result, evaluation: dict) -> dict:
     """{valid, rule, failed: [one line per failed check], checks: [{check, ok, detail}]}."""
     checks = [_check("completed", result.status == "complete", result.reason or "the run reached its stop time")]
     checks += _interlock_checks(result.interlocks, saturations(evaluation, result.interlocks), result.completed_points)
     bad = [name for name, values in result.signals.items() if not chunked.all_finite(values)]
     checks.append(_check("finite signals", not bad, "all finite" if not bad else "non-finite: " + ", ".join(bad)))
+    checks.append(_fmu_errors_check(result.warnings))
     checks += _tracking_checks(result.signals, tracking_pairs(evaluation))
     failed = [f"{c['check']}: {c['detail']}" for c in checks if not c["ok"]]
     return {"valid": not failed, "rule": RULE, "failed": failed, "checks": checks}

@@ -28,21 +28,31 @@ TAU = 1.0 / 1024
 STOP = 0.5
 
 
-@pytest.fixture(scope="module")
-def stepper(tmp_path_factory) -> Path:
-    """The C model stepper.c, compiled and zipped with stepper.xml."""
+def build_stepper(tmp_path_factory, *flags) -> Path:
+    """The C model stepper.c, compiled (with the given -D flags) and zipped with stepper.xml."""
     if shutil.which("cc") is None:
         pytest.skip("no C compiler")
     root = tmp_path_factory.mktemp("stepper")
     (root / "binaries" / "linux64").mkdir(parents=True)
     shutil.copy(FOREIGN / "stepper.xml", root / "modelDescription.xml")
-    subprocess.run(["cc", "-O2", "-shared", "-fPIC", f"-I{RUNTIME_HEADERS}", "-o",
+    subprocess.run(["cc", "-O2", "-shared", "-fPIC", *flags, f"-I{RUNTIME_HEADERS}", "-o",
                     str(root / "binaries" / "linux64" / "stepper.so"), str(FOREIGN / "stepper.c")], check=True)
-    fmu = root.parent / "stepper.fmu"
+    fmu = tmp_path_factory.mktemp("stepper_fmu") / "stepper.fmu"
     with zipfile.ZipFile(fmu, "w") as z:
         for f in ("modelDescription.xml", "binaries/linux64/stepper.so"):
             z.write(root / f, f)
     return fmu
+
+
+@pytest.fixture(scope="module")
+def stepper(tmp_path_factory) -> Path:
+    return build_stepper(tmp_path_factory)
+
+
+@pytest.fixture(scope="module")
+def chatty_stepper(tmp_path_factory) -> Path:
+    """The stepper that logs an error at initialisation and a warning at every step, each call returning OK."""
+    return build_stepper(tmp_path_factory, "-DCHATTY")
 
 
 @pytest.fixture(scope="module")
@@ -370,6 +380,24 @@ def test_an_output_without_a_start_value_cannot_be_given_one(tmp_path, stepper, 
                                          [{"from": "u", "to": "s.u"}], ["s.y"], excitations=NOISE))
     assert code == 2 and not (tmp_path / "out").exists()
     assert "FMU 's': 'bad' is a continuous output with no start value to set" in capsys.readouterr().err
+
+
+def test_an_error_an_fmu_logs_makes_the_run_invalid_though_its_calls_return_ok(tmp_path, chatty_stepper, capsys):
+    """Counted by status in run.json and the report, one console line per FMU at the end (not one per step)."""
+    data = scenario({"s": {"fmu": str(chatty_stepper), "parameters": {"mode": 1, "enable": True}}},
+                    [{"from": "u", "to": "s.u"}], ["s.y", "s.count"], excitations=NOISE)
+    code, record, table = rths(tmp_path, data)
+    err = capsys.readouterr().err
+    assert record["status"] == "complete" and code == 1  # it ran to the end, and it is not a result
+    steps = int(table["s.count"].iloc[-1])  # the FMU's own count of its steps
+    assert record["fmu_warnings"]["s"]["logged"] == {"Warning": steps, "Error": 1} and steps == round(STOP / TAU)
+    assert record["fmu_warnings"]["s"]["logged_last"][-1] == "[Warning] still no resource file"
+    assert "FMU errors: FMU 's' logged 1 error (last: [Error] Failed to open resource file)" in \
+        record["validity"]["failed"]
+    assert [line for line in err.splitlines() if "still no resource file" in line] == \
+        [f"rths: FMU 's' logged {steps} Warning, 1 Error (last: [Warning] still no resource file)"]
+    assert f"| s | {steps} Warning, 1 Error | 0 | [Warning] still no resource file |" in \
+        (tmp_path / "out" / "report.md").read_text()
 
 
 def rezip(source: Path, target: Path, replace: dict[str, bytes | None]) -> Path:

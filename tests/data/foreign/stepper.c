@@ -53,7 +53,20 @@ void fmi2FreeInstance(fmi2Component c) { free(c); }
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_defined, fmi2Real tol, fmi2Real start,
                                fmi2Boolean stop_defined, fmi2Real stop) { ((Model *)c)->t = start; return fmi2OK; }
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) { return fmi2OK; }
-fmi2Status fmi2ExitInitializationMode(fmi2Component c) { outputs(c); return fmi2OK; }
+#ifdef CHATTY /* built so by tests/test_any_fmu.py: an error logged at initialisation (status OK, category
+                  logStatusError), a warning at every step,
+                  every call returning fmi2OK (as an FMU that cannot open its resource file and carries on) */
+#define SAY(m, status, category, text) \
+    if ((m)->cb.logger) (m)->cb.logger((m)->cb.componentEnvironment, (m)->name, status, category, "%s", text)
+#else
+#define SAY(m, status, category, text)
+#endif
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    SAY((Model *)c, fmi2OK, "logStatusError", "Failed to open resource file"); /* an error by its category */
+    outputs(c);
+    return fmi2OK;
+}
 fmi2Status fmi2Terminate(fmi2Component c) { return fmi2OK; }
 fmi2Status fmi2Reset(fmi2Component c) { return fmi2Error; }
 
@@ -117,6 +130,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_se
         if (m->b[ENABLE]) m->x += dt * (m->r[U] - m->x + m->i[MODE]);
     m->t = t + h;
     m->i[COUNT] += 1;
+    SAY(m, fmi2Warning, "logStatusWarning", "still no resource file");
     return t >= m->r[WARN_AT] ? fmi2Warning : fmi2OK;
 }
 
