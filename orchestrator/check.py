@@ -228,9 +228,9 @@ def value_problems(v, value) -> list[str]:
         return [f"= {value!r} is not an item of {v.declaredType.name}; give an item value: "
                 + ", ".join(f"{k} ({n})" for n, k in items.items())]
     if v.type in INTEGERS and not (number and float(value).is_integer()):
-        return [f"is {v.type}; got {value!r} (an integer)"]
+        return [f"is {v.type}; got {value!r} (give an integer)"]
     if v.type in REALS and not number:
-        return [f"is {v.type}; got {value!r} (a number)"]
+        return [f"is {v.type}; got {value!r} (give a number)"]
     if not math.isfinite(value):
         return [f"is {value!r}; it must be finite"]
     low, high = _limit(v, "min"), _limit(v, "max")

@@ -51,7 +51,8 @@ def cmd_run(args) -> int:
     for il in record.get("interlocks", []):
         if il["count"]:
             what = f"{il['signal']} ({il['label']})" if il.get("label") else il["signal"]
-            print(f"rths: interlock {what} reached {il['limit']:g} at {il['count']} communication points "
+            points = f"{il['count']} communication point{'s' if il['count'] > 1 else ''}"
+            print(f"rths: interlock {what} reached {il['limit']:g} at {points} "
                   f"(first at t = {il['first_time']:.4f} s, {il['action']})", file=sys.stderr)
     for name, entry in (record.get("fmu_warnings") or {}).items():  # one line per FMU, whatever it logged
         if entry.get("logged"):

@@ -177,6 +177,24 @@ def adaptation(view: PlotView, adaptive, truths, note, labels: SignalLabels):
     return fig
 
 
+SIGNALS_SHOWN = 8  # a run without a figure of its own (a plain FMU's): its first logged signals, one panel each
+
+
+def logged_signals(view: PlotView, refs: list[str], labels: SignalLabels, more: int):
+    """The first logged signals over time: the figure of a run whose signals fit none of the others."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(len(refs), 1, sharex=True, figsize=(10, 1.7 * len(refs) + 0.9), squeeze=False)
+    for ax, ref in zip(axes[:, 0], refs):
+        ax.plot(*view.curve(ref), "C0-", lw=1.0)
+        ax.set_ylabel(labels.axis(ref))
+        described = labels.description(ref)
+        ax.set_title(f"{described.capitalize()} ({ref})" if described else ref, fontsize=9, loc="left")
+    axes[-1, 0].set_xlabel("time (s)")
+    fig.suptitle("Logged signals" + (f" (the first {len(refs)}; {more} more in the time histories)" if more else ""))
+    fig.tight_layout()
+    return fig
+
+
 def adaptive_signals(names) -> list[str]:
     """Parameter estimates (``*_hat``, ``*_hat1``...; the kinematic state estimates x̂, v̂, â belong to the
     tracking) and a sliding-mode controller's boundary layer Φ, in logged order."""
@@ -204,6 +222,9 @@ def figures_for(result, scenario) -> dict:
     if adaptive:
         note = figures.figure_note(scenario.data, lambda ref: pretty_unit(labels.unit(ref)))
         out["adaptation.png"] = adaptation(view, adaptive, figures.true_values(scenario.data), note, labels)
+    if not out and s:
+        refs = list(s)[:SIGNALS_SHOWN]
+        out["signals.png"] = logged_signals(view, refs, labels, len(s) - len(refs))
     return out
 
 

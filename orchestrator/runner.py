@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import os
 import warnings
 from pathlib import Path
 
@@ -59,7 +60,7 @@ def run_scenario(scenario: Scenario, out: Path | None = None, driver: str = "num
 
     Every stop takes one path (``stop.py``): SIGINT, SIGTERM and SIGHUP set the stop flag, the loop stops at
     its next step, the results so far are written, run.json says why (``stopped_by``, ``reason``)."""
-    folder = Path(out or scenario.output["folder"]).absolute()  # a relative folder is relative to the cwd
+    folder = Path(os.path.abspath(out or scenario.output["folder"]))  # relative to the cwd; runs/../x is x
     system = scenario.system
     problem = recover.leftover(folder) or _no_room(folder, scenario)
     if problem:

@@ -377,7 +377,7 @@ def with_extra_parameters(stepper3, tmp_path, replace=("", "")) -> Path:
                             "coupling: hold"),
     ({"coupling": "extrapolate"}, "s.u: FMU 's' is FMI 3.0, whose co-simulation has no input derivatives"),
     ({"parameters": {"shift": 300}}, "FMU 's': parameter 'shift' = 300 is outside its declared range [0, 255]"),
-    ({"parameters": {"shift": 1.5}}, "FMU 's': parameter 'shift' is UInt8; got 1.5 (an integer)"),
+    ({"parameters": {"shift": 1.5}}, "FMU 's': parameter 'shift' is UInt8; got 1.5 (give an integer)"),
     ({"parameters": {"label": 3}}, "FMU 's': parameter 'label' is String; got 3 (quote it)"),
     ({"model_exchange": True}, "supports Model Exchange only; the master needs Co-Simulation"),
     ({"clock": True}, "FMU 's' has Clock variables (tick); the master runs fixed-step co-simulation without clocks"),

@@ -189,3 +189,24 @@ def test_a_long_run_is_drawn_as_its_envelope_and_its_zoom_at_every_point():
     np.testing.assert_array_equal(x, t[inside])  # every sample of the window
     np.testing.assert_allclose(zoom.lines[0].get_ydata(), 1e3 * r[inside], rtol=1e-15)
     assert x[0] <= t[np.argmax(np.abs(r))] <= x[-1] and x[-1] - x[0] == pytest.approx(1.0, abs=2 * TAU)
+
+
+def test_the_report_of_a_plain_fmu_run_says_what_it_ran_in_its_own_units(tmp_path):
+    """One built-in FMU, no connection, no figure of the benchmark kinds: the run's length is its last point's
+    time, each timing in its unit, and its logged signals drawn (the same curves as the time histories)."""
+    data = {"tau": 1 / 1024, "stop_time": 0.5, "fmus": {"p": {"model": "van_der_pol_plant", "parameters": {"u": 1.0}}},
+            "log": {"signals": ["p.x", "p.v"]}}
+    scenario = load_scenario(data)
+    record, _ = run_scenario(scenario, tmp_path / "x" / ".." / "run")
+    assert record["folder"] == str(tmp_path / "run")  # normalised
+    report = (tmp_path / "run" / "report.md").read_text()
+    assert f"{record['points']} of {record['points']} communication points at τ = 0.0009765625 s (t = 0 to 0.5 s)" \
+        in report and record["points"] == 513
+    assert "(every communication point)" in report and " MiB" in report and "peak_rss_mib" not in report
+    assert "## Coupling" not in report and "![signals.png](signals.png)" in report
+    import pandas as pd
+    table = pd.read_parquet(tmp_path / "run" / "timeseries.parquet")
+    fig = figures_for(RunResult(time=table["time"].to_numpy(), signals={k: table[k].to_numpy() for k in ("p.x", "p.v")},
+                                completed_points=513, status="complete"), scenario)["signals.png"]
+    for ax, ref in zip(fig.axes, ("p.x", "p.v")):
+        assert np.array_equal(ax.lines[0].get_ydata(), table[ref].to_numpy()) and np.ptp(table[ref]) > 0
