@@ -55,7 +55,7 @@ def cmd_run(args) -> int:
             print(f"rths: interlock {what} reached {il['limit']:g} at {points} "
                   f"(first at t = {il['first_time']:.4f} s, {il['action']})", file=sys.stderr)
     for name, entry in (record.get("fmu_warnings") or {}).items():  # one line per FMU, whatever it logged
-        if entry.get("logged"):
+        if entry.get("logged") and entry["logged_last"][-1] not in record["reason"]:  # not the failure's own line
             counts = ", ".join(f"{n} {status}" for status, n in entry["logged"].items())
             print(f"rths: FMU '{name}' logged {counts} (last: {entry['logged_last'][-1]})", file=sys.stderr)
     if record.get("safe_stop"):
