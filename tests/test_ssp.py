@@ -10,7 +10,7 @@ import pytest
 from conftest import REPO
 from orchestrator.runner import load_scenario, run_scenario
 from orchestrator.ssp_export import export_ssp
-from test_any_fmu import stepper  # noqa: F401  (the hand-written C FMU, a fixture)
+from test_any_fmu import lag, stepper  # noqa: F401  (the hand-written C FMU and pythonfmu's, fixtures)
 
 SETS = ["stop_time=5", "benchmark.structure=intact_without_damper"]  # a loop that tolerates a Jacobi engine
 
@@ -175,6 +175,21 @@ def test_a_package_runs_as_its_scenario_for_every_kind_of_key(tmp_path, stepper,
     assert list(from_package.columns) == list(from_yaml.columns)
     assert from_package.equals(from_yaml)  # bit for bit
     assert all(np.ptp(from_yaml[c]) > 0 for c in from_yaml.columns if c.endswith(".y"))  # something happens
+
+
+def test_a_package_carries_a_tolerance_and_the_algebraic_loop_solver(tmp_path, lag):
+    """The pythonfmu lag pair in a feedback loop solved at every point; a's tolerance reaches its
+    fmi2SetupExperiment (it logs what it was given)."""
+    from test_any_fmu import pair
+    _, _, fmus = pair(lag)
+    fmus["a"]["tolerance"] = 1e-9
+    data = {"tau": 1 / 1024, "stop_time": 0.25, "fmus": fmus, "algebraic_loops": {"iterations": 60, "tolerance": 1e-15},
+            "connections": [{"from": "a.y", "to": "b.u"}, {"from": "b.y", "to": "a.u"}],
+            "log": {"signals": ["a.y", "b.y", "a.tolerance_seen"]}, "output": {"plots": False}}
+    from_yaml, from_package, ssd = _round_trip(tmp_path, data)
+    assert '"tolerance": 1e-09' in ssd and '"algebraic_loops": {"iterations": 60, "tolerance": 1e-15}' in ssd
+    assert from_package.equals(from_yaml) and from_yaml["a.tolerance_seen"].iloc[-1] == 1e-9
+    assert np.ptp(from_yaml["a.y"]) > 0
 
 
 def test_every_connected_variable_is_a_connector_of_its_component(tmp_path, stepper):
