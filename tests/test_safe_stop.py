@@ -226,7 +226,7 @@ def test_a_killed_rths_leaves_the_emulator_to_ramp_down_and_say_so(tmp_path):
 
 def test_the_safe_stop_and_the_default_interlocks_survive_an_ssp_round_trip(tmp_path):
     from orchestrator.runner import load_scenario
-    from orchestrator.ssp import export_ssp
+    from orchestrator.ssp_export import export_ssp
     (tmp_path / "s.yaml").write_text(json.dumps(DIVERGING))
     original = load_scenario(tmp_path / "s.yaml")
     imported = load_scenario(export_ssp(original, tmp_path / "s.ssp"))
