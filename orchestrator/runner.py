@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import os
 import warnings
 from pathlib import Path
 
@@ -37,9 +38,12 @@ def load_scenario(source, sets=()) -> Scenario:
 
 def fmus_information(scenario: Scenario) -> dict:
     info = {}
+    package = (scenario.data.get("provenance") or {}).get("ssp")
     for name, (path, _) in scenario.system.fmus.items():
         fmu = read_fmu(name, path)
-        info[name] = {"path": str(path), "guid": fmu.guid, "sha256": fmu.sha256()}
+        # an SSP's FMUs run from a temporary folder that is gone after the run: the package and the member
+        where = {"package": package, "member": f"resources/{Path(path).name}"} if package else {"path": str(path)}
+        info[name] = {**where, "guid": fmu.guid, "sha256": fmu.sha256()}
     return info
 
 
@@ -58,7 +62,7 @@ def run_scenario(scenario: Scenario, out: Path | None = None, driver: str = "num
 
     Every stop takes one path (``stop.py``): SIGINT, SIGTERM and SIGHUP set the stop flag, the loop stops at
     its next step, the results so far are written, run.json says why (``stopped_by``, ``reason``)."""
-    folder = Path(out or scenario.output["folder"]).absolute()  # a relative folder is relative to the cwd
+    folder = Path(os.path.abspath(out or scenario.output["folder"]))  # relative to the cwd; runs/../x is x
     system = scenario.system
     problem = recover.leftover(folder) or _no_room(folder, scenario)
     if problem:
