@@ -95,6 +95,8 @@ class Record(Source):
 
     def at(self, t):
         values, slopes = _piecewise_linear(self.t, self.a, t)
+        at_rest = t > self.t[-1]  # after its last sample the ground is at rest (records start at 0: read_record)
+        values[at_rest] = slopes[at_rest] = 0.0
         return {"": (self.scale * values, self.scale * slopes)}
 
     def surely_finite(self):  # interpolated values and slopes stay within the record's (x4: rounding)
@@ -293,8 +295,10 @@ def _positive(description: str, **more) -> Number:
 SCALE = Number(description="factor applied to every value (the benchmark scales its records by 0.4)", default=1.0)
 SEED = Number(description="seed of numpy.random.default_rng", integer=True, minimum=0)
 KINDS = {  # adding a kind: its source above and one entry here (see docs/extending.md)
-    "record": Kind(Record, "a recorded ground acceleration (m/s^2), linear between samples", {
-        "file": Text(description="CSV (header line, then time,value), PEER NGA .AT2 (in g) or a 2xN .mat; "
+    "record": Kind(Record, "a recorded ground acceleration (m/s^2), linear between samples from t = 0, "
+                   "then at rest", {
+        "file": Text(description="CSV (a header naming time and acceleration with units, e.g. time_s,accel_m_s2; "
+                                 "then time,value rows), PEER NGA .AT2 (in g) or a 2xN .mat; "
                                  "relative to the scenario file", meaning="a path to a record file"),
         "scale": SCALE}, ("file",)),
     "chirp": Kind(Chirp, "sin(2 pi (f1 t + (f2 - f1) t^2 / (2 T))), the Simulink Chirp Signal block", {

@@ -19,7 +19,8 @@ def record(t_grid: np.ndarray, file, scale: float = 1.0) -> Signal:
     path = file
     t, a = read_record(path)
     values, slopes = _piecewise_linear(t, a, t_grid)
-    return Signal(scale * values, scale * slopes, float(t[-1]))
+    at_rest = t_grid > t[-1]  # the ground is at rest after the record's end
+    return Signal(np.where(at_rest, 0.0, scale * values), np.where(at_rest, 0.0, scale * slopes), float(t[-1]))
 
 
 def chirp(t_grid: np.ndarray, f1: float, f2: float, T: float, scale: float = 1.0) -> Signal:

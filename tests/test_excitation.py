@@ -1,6 +1,8 @@
 """Excitation sources: record readers and their checks, the chirp, white noise, Kanai-Tajimi, the trajectory;
 each made chunk by chunk equals the whole run computed at once, bit for bit."""
 
+import os
+
 import numpy as np
 import pytest
 import scipy.signal as sig
@@ -32,7 +34,50 @@ def test_csv_record_is_played_piecewise_linearly_with_exact_slopes(tmp_path):
     t = GRID[:300]
     np.testing.assert_allclose(values, 0.4 * np.interp(t, [0, 0.02, 0.04, 0.06], [0, 1, -1, 0]), atol=1e-15)
     assert slopes[10] == pytest.approx(0.4 * 50) and slopes[100] == pytest.approx(-0.4 * 100)
-    assert slopes[-1] == 0.0 and exc.natural_duration("record", {"file": f}) == 0.06  # after the end: held
+    assert exc.natural_duration("record", {"file": f}) == 0.06
+    assert np.all(values[t > 0.06] == 0.0) and np.all(slopes[t > 0.06] == 0.0)  # after the end: at rest
+
+
+@pytest.mark.parametrize("header, time_factor, accel_factor", [
+    ("t,a", 1, 1), ("time_s,accel_m_s2", 1, 1), ("time_ms,acc", 1e-3, 1), ("Time (s),acc (g)", 1, 9.80665),
+    ("time [ms],ground_acc_cm_s2", 1e-3, 0.01), ("time,a_gal", 1, 0.01), ("time_sec,a (mm/s^2)", 1, 1e-3)])
+def test_csv_header_names_the_units(tmp_path, header, time_factor, accel_factor):
+    """The header's units are applied (an oracle: the same rows converted by numpy); without a unit: s, m/s^2."""
+    rows = np.column_stack([np.arange(5) * 20.0, [0.0, 1.5, -2.0, 0.25, 0.0]])
+    f = tmp_path / "r.csv"
+    f.write_text(header + "\n" + "".join(f"{a!r},{b!r}\n" for a, b in rows.tolist()))
+    t, a = exc.read_record(f)
+    np.testing.assert_allclose(t, rows[:, 0] * time_factor, rtol=1e-15)
+    np.testing.assert_allclose(a, rows[:, 1] * accel_factor, rtol=1e-15)
+
+
+@pytest.mark.parametrize("text, message", [
+    ("0,0\n0.01,1\n", "line 1 is data"),
+    ("time,a,b\n0,0,0\n0.01,1,1\n", "names 3 column"),
+    ("a,time\n0,0\n0.01,1\n", "must be the time"),
+    ("time (h),a\n0,0\n0.01,1\n", "unknown unit 'h'"),
+    ("t,a\n0,0\n0.01\n", "line 3 holds 1 values"),
+    ("t,a\n100,0\n100.01,1\n", r"starts at t = 100 s"),
+    ("t,a\n-1,0\n-0.99,1\n", r"starts at t = -1 s"),
+    ("t,a\n0,0\n0.01,1e308\n", r"1e\+308 m/s\^2 in row 3 is beyond"),
+    ("t,a (mm/s^2)\n0,0\n0.01,1e7\n", r"10000 m/s\^2 in row 3 is beyond"),
+])
+def test_csv_records_that_cannot_be_read_unambiguously_are_refused(tmp_path, text, message):
+    f = tmp_path / "r.csv"
+    f.write_text(text)
+    with pytest.raises(ExcitationError, match=message):
+        exc.read_record(f)
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda p: p.mkdir(), "a folder, not a record file"),
+    (lambda p: os.mkfifo(p), "not a regular file"),
+])
+def test_record_must_be_a_regular_file(tmp_path, make, message):
+    f = tmp_path / "r.csv"
+    make(f)
+    with pytest.raises(ExcitationError, match=message):
+        exc.read_record(f)
 
 
 def test_peer_at2_record_in_g(tmp_path):
