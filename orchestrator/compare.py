@@ -11,14 +11,17 @@ The output (terminal table, JUnit XML, pull-request summary, plot) is in compare
 from __future__ import annotations
 
 import csv
+import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
 from .benchmark.criteria import NAMES
 from .errors import ScenarioError, suggest
+from .input_files import read_text
 
 NON_COORDINATES = {"status", "valid", "reason"}
+MAX_TABLE_BYTES = 64 << 20  # a paper's matrix is a few hundred rows
 
 
 @dataclass
@@ -36,10 +39,10 @@ def read_table(path: Path) -> list[dict]:
     path = Path(path)
     if path.is_dir():
         path = path / "criteria.csv"
+    text = read_text(path, "criteria table", MAX_TABLE_BYTES)
     try:
-        with open(path, newline="", encoding="utf-8") as f:
-            rows = list(csv.DictReader(f))
-    except (OSError, UnicodeDecodeError, csv.Error) as e:
+        rows = list(csv.DictReader(io.StringIO(text, newline="")))
+    except csv.Error as e:
         raise ScenarioError([f"{path}: cannot read the criteria table ({e})"]) from None
     if not rows:
         raise ScenarioError([f"{path}: the criteria table has no rows"])

@@ -19,9 +19,11 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 from xml.sax.saxutils import escape, quoteattr
 
+from .input_files import checked
 from .schema import SECTIONS
 
 OUTPUT_KEYS = tuple(SECTIONS["output"].fields)  # what of the scenario's output settings a package carries
+MAX_PACKAGE_BYTES = 4 << 30  # its FMUs included
 CHUNK_POINTS = 1 << 16  # an excitation is written to its signal table this many points at a time
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
@@ -224,7 +226,7 @@ def import_ssp(path: Path, folder: Path) -> dict:
     and checked in memory first; only then are its files extracted (nothing is written for a package that
     cannot be read)."""
     from .errors import ScenarioError
-    path = Path(path)
+    path = checked(path, "SSP package", MAX_PACKAGE_BYTES)
     try:
         with zipfile.ZipFile(path) as z:
             names = set(z.namelist())

@@ -11,6 +11,7 @@ from typing import Any
 import yaml
 
 from .errors import ScenarioError
+from .input_files import read_text
 from .schema import upgrade
 
 MAX_FILE_BYTES = 16 << 20    # a scenario file is a few kB; a record belongs in its own file
@@ -129,15 +130,7 @@ def merge(base: dict, override: dict) -> dict:
 
 def read_file(path: Path) -> dict:
     """One YAML file as a mapping (no ``extends`` resolved)."""
-    try:
-        if path.stat().st_size > MAX_FILE_BYTES:
-            raise ScenarioError([f"{path}: refused: {path.stat().st_size:,} bytes, more than a scenario's "
-                                 f"{MAX_FILE_BYTES:,}"])
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as e:
-        raise ScenarioError([f"{path}: cannot read the scenario ({e.strerror if isinstance(e, OSError) else e})"]) \
-            from None
-    data = parse(text, str(path))
+    data = parse(read_text(path, "scenario", MAX_FILE_BYTES), str(path))
     if not isinstance(data, dict):
         raise ScenarioError([f"{path}: a scenario is a mapping of keys (tau, fmus, connections, ...)"])
     return data

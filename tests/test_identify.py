@@ -107,7 +107,7 @@ def test_bad_identification_settings_give_one_line(tmp_path, args, message):
 
 
 @pytest.mark.parametrize("tune, content, message", [
-    ("missing.json", None, "benchmark.tune: cannot read"),
+    ("missing.json", None, "identification file not found"),
     ("bad.json", "{not json", "is not JSON"),
     ("other.json", '{"parameters": {}}', "is not an identification.json of rths identify"),
 ])

@@ -19,8 +19,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from ..input_files import InputFileError, read_text
+
 IDENTIFY_PLANT = {"command_input": 0, "damper": False, "damage": False}
 SMC_BOUND_SHARES = (0.1, 0.36)  # V-SMC's alpha_bar as shares of its model alpha (5429 / 54290, 79.79 / 221.64)
+
+
+MAX_IDENTIFICATION_BYTES = 16 << 20  # an identification.json is a few kB
 
 
 class TuneError(ValueError):
@@ -30,9 +35,9 @@ class TuneError(ValueError):
 def read(path: Path) -> dict:
     """The identified values {alpha1, alpha2, d1, d2, d3, sigma_x_m} of an identification.json."""
     try:
-        record = json.loads(Path(path).read_text())
-    except OSError as e:
-        raise TuneError(f"benchmark.tune: cannot read {path} ({e.strerror})") from None
+        record = json.loads(read_text(path, "identification file", MAX_IDENTIFICATION_BYTES))
+    except InputFileError as e:
+        raise TuneError(f"benchmark.tune: {e}") from None
     except ValueError as e:
         raise TuneError(f"benchmark.tune: {path} is not JSON ({e})") from None
     try:
