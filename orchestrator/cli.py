@@ -277,7 +277,9 @@ def parser() -> argparse.ArgumentParser:
     f = sub.add_parser("fmus", help="build, list and inspect the built-in FMUs")
     fsub = f.add_subparsers(dest="fmus_command", required=True)
     b = fsub.add_parser("build", help="build every FMU (only those whose sources changed)")
-    b.add_argument("names", nargs="*", help="models to build (default: all)")
+    from .cliargs import builtin_model
+    models = dict(nargs="*", type=builtin_model, metavar="MODEL")  # an unknown name: a usage error
+    b.add_argument("names", **models, help="models to build (default: all)")
     b.add_argument("--out", help="folder for <name>.fmu (default: the FMU cache, see rths fmus cache)")
     b.add_argument("--force", action="store_true", help="rebuild even if up to date")
     b.set_defaults(func=cmd_fmus_build)
@@ -287,7 +289,7 @@ def parser() -> argparse.ArgumentParser:
     rd = fsub.add_parser("readme", help="rewrite the variable table of every model readme from variables.yaml")
     rd.set_defaults(func=cmd_fmus_readme)
     ref = fsub.add_parser("reference", help="rerun each model's experiment.yaml and rewrite its reference.csv")
-    ref.add_argument("names", nargs="*", help="models (default: all)")
+    ref.add_argument("names", **models, help="models (default: all)")
     ref.set_defaults(func=cmd_fmus_reference)
     cache = fsub.add_parser("cache", help="print the folder built FMUs are cached in ($RTHS_FMU_CACHE or the "
                                           "user cache), or --clear it")

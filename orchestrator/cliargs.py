@@ -30,6 +30,18 @@ positive_seconds = _checked(float, lambda v: 0 < v < float("inf"), "a number of 
 port = _checked(int, lambda v: 0 <= v <= 65535, "a port 0..65535 (0: any free one)", "a TCP or UDP port")
 
 
+def builtin_model(name: str) -> str:
+    """The name of a built-in model (a folder of models/), else the known names, with "did you mean"."""
+    from fmus.build import builtin_names
+
+    from .errors import suggest
+    known = builtin_names()
+    if name not in known:
+        raise argparse.ArgumentTypeError(f"no built-in model {name!r}{suggest(name, known)}; the models: "
+                                         f"{', '.join(known)}")
+    return name
+
+
 def _cannot_create_in(folder: Path) -> str | None:
     """Why no file can be made in ``folder`` (None: it can). A temporary file made and removed at once is the
     only test that does not lie: os.access says yes to root, and /proc or a read-only mount refuse even root."""

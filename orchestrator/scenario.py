@@ -79,14 +79,25 @@ def resolve(data: dict, sets=(), path=None) -> dict:
             if isinstance(entry, dict) and {"model", "fmu"} & set(entry):
                 expanded["fmus"].pop(name, None)
         data = merge(expanded, own)
+        _refuse_schema_problems(data, label)  # what the benchmark layer reads below is type-checked
         data["provenance"] = expanded["provenance"]
         data["provenance"]["reference"].update(reference_mismatch(data))  # a drop-in plant: say which reference
     for s in sets:
         if not s.startswith("benchmark."):
             apply_set(data, s)
     if spec is not None:  # after every override: a plant swapped with --set is a drop-in plant too
+        _refuse_schema_problems(data, label)
         data = safe_defaults(data, spec, path.parent if path else None)
     return data
+
+
+def _refuse_schema_problems(data: dict, label: str) -> None:
+    """The whole document against the schema, before the benchmark layer reads the user's part of it (an
+    ``fmus:`` given as a list is a problem, not a crash)."""
+    problems: list[str] = []
+    SCENARIO.check(data, "", problems)
+    if problems:
+        raise ScenarioError([f"{label}: {p}" for p in problems])
 
 
 def _grid(tau: float, stop_time, durations: dict, quiet: bool, problems: list[str]) -> tuple[float, float, int]:

@@ -153,7 +153,7 @@ SECTIONS = {
                             default="float64"),
         "plots": Flag(description="write PNG plots", default=True)}),
     "provenance": Mapping(description="written by the loader (where an expansion or an SSP import came from)",
-                          values=Type()),
+                          values=Type(), key_meaning="key"),
 }
 SCENARIO = Mapping(description="an rths scenario file", fields=SECTIONS)
 SWEEP = Mapping(description="an rths sweep file", required=("matrix",), fields={
