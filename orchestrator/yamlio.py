@@ -16,6 +16,7 @@ from .schema import upgrade
 
 MAX_FILE_BYTES = 16 << 20    # a scenario file is a few kB; a record belongs in its own file
 MAX_VALUES = 1_000_000       # values after aliases are expanded
+ANCHORS_PREFIX = "x-"        # top-level keys that only hold YAML anchors (as in Docker Compose files)
 
 
 class _Loader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):
@@ -23,8 +24,10 @@ class _Loader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):
 
 
 def _mapping_without_duplicates(loader, node, deep=False):
+    """A mapping whose own keys are unique; YAML merge keys (``<<: *defaults``) give the keys it does not."""
     keys = set()
-    for key_node, _ in node.value:
+    own = [(k, v) for k, v in node.value if k.tag != "tag:yaml.org,2002:merge"]
+    for key_node, _ in own:
         if not isinstance(key_node, yaml.ScalarNode):  # "? [a, b]": a key that is a list or a mapping
             mark = key_node.start_mark
             raise yaml.constructor.ConstructorError(None, None, f"a key must be a name or a number, not a "
@@ -35,6 +38,7 @@ def _mapping_without_duplicates(loader, node, deep=False):
             mark = key_node.start_mark
             raise yaml.constructor.ConstructorError(None, None, f"duplicate key '{key}' (line {mark.line + 1})", mark)
         keys.add(key)
+    loader.flatten_mapping(node)  # the merged keys first, then the own ones: the own ones win
     return loader.construct_mapping(node, deep=deep)
 
 
@@ -129,11 +133,12 @@ def merge(base: dict, override: dict) -> dict:
 
 
 def read_file(path: Path) -> dict:
-    """One YAML file as a mapping (no ``extends`` resolved)."""
+    """One YAML file as a mapping (no ``extends`` resolved). Its top-level keys starting with ``x-`` hold
+    anchors for merge keys (``x-defaults: &d {...}`` then ``benchmark: {<<: *d, case: 4}``) and are dropped."""
     data = parse(read_text(path, "scenario", MAX_FILE_BYTES), str(path))
     if not isinstance(data, dict):
         raise ScenarioError([f"{path}: a scenario is a mapping of keys (tau, fmus, connections, ...)"])
-    return data
+    return {k: v for k, v in data.items() if not (isinstance(k, str) and k.startswith(ANCHORS_PREFIX))}
 
 
 def read_yaml(path: Path, _chain: tuple = ()) -> dict:

@@ -188,3 +188,13 @@ def test_a_default_stop_time_is_rounded_down_to_the_grid(tmp_path):
     with pytest.raises(ScenarioError, match=r"stop_time: 0.3 s is not a multiple of tau .* the nearest are "
                                             r"0.2998046875 and 0.300048828125"):
         load(dict(data, stop_time=0.3))
+
+
+def test_yaml_merge_keys_give_the_keys_not_written_and_x_keys_hold_anchors(tmp_path):
+    """`<<: *d` as YAML 1.1 defines it (the oracle: the same mapping written out); an x- key is dropped."""
+    from orchestrator.yamlio import read_file
+    f = tmp_path / "s.yaml"
+    f.write_text("x-defaults: &d {controller: pi_p, case: 2, plant: 1}\nbenchmark: {<<: *d, case: 4}\n")
+    assert read_file(f) == {"benchmark": {"controller": "pi_p", "case": 4, "plant": 1}}
+    f.write_text("x-a: &a {case: 2}\nx-b: &b {plant: 1}\nbenchmark: {<<: [*a, *b], controller: smc}\n")
+    assert read_file(f) == {"benchmark": {"case": 2, "plant": 1, "controller": "smc"}}
