@@ -97,6 +97,18 @@ def output_file(path: Path | str | None, option: str, must_have_parent: bool = T
             open(path, "r+b").close()  # opened for writing, not changed: it can be overwritten
 
 
+def figure_file(path: Path | str | None, option: str) -> None:
+    """A figure to write (output_file) whose suffix names a format matplotlib writes (none: PNG)."""
+    output_file(path, option)
+    suffix = Path(path).suffix.lower().lstrip(".") if path is not None else ""
+    if suffix:
+        from matplotlib.backend_bases import FigureCanvasBase
+        formats = FigureCanvasBase.get_supported_filetypes()
+        if suffix not in formats:
+            raise ScenarioError([f"{option} {path}: matplotlib cannot write .{suffix} figures (it writes "
+                                 f"{', '.join('.' + f for f in sorted(formats))})"])
+
+
 @contextmanager
 def _os_errors_refused(path: Path, option: str):
     """A path the system refuses even to look at (a name too long, a folder that cannot be entered)."""

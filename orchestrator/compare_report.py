@@ -15,12 +15,12 @@ NOT_COMPARED = {"status", "valid", "reason"}
 
 def output_problems(outputs: dict[str, str | None]) -> list[str]:
     """One line per output file (--junit, --markdown, --plot) that cannot be written, checked before anything is."""
-    from .cliargs import output_file
+    from .cliargs import figure_file, output_file
     from .errors import ScenarioError
     problems = []
     for flag, name in outputs.items():
         try:
-            output_file(name, flag)
+            (figure_file if flag == "--plot" else output_file)(name, flag)
         except ScenarioError as e:
             problems += e.problems
     return problems

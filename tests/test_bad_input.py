@@ -510,6 +510,8 @@ CASES = [  # id, builder (tmp folder -> argv), exit code, the phrase the message
     ("export_to_a_folder", export("{tmp}"), 2, "is a folder, not a file"),
     ("compare_plot_missing_folder", compare("--plot", "/nonexistent/folder/p.png"), 2, "does not exist"),
     ("compare_plot_is_a_folder", lambda tmp: compare("--plot", str(tmp))(tmp), 2, "is a folder, not a file"),
+    ("compare_plot_format_unknown", lambda tmp: compare("--plot", str(tmp / "p.bmpx"))(tmp), 2,
+     "matplotlib cannot write .bmpx figures (it writes"),
     ("sweep_out_is_a_file", lambda tmp: [(tmp / "f").write_text("x"), sweep("matrix: {case: [4]}\n")(tmp)[:2] +
                                          ["--out", str(tmp / "f")]][1], 2, "is a file, not a folder"),
     ("out_empty", lambda tmp: scenario()(tmp)[:-3] + ["--out", "", "--quiet"], 2, "expected the path of a folder"),
