@@ -66,10 +66,13 @@ def mark_incomplete(folder: Path, scenario, reason: str) -> None:
         pass
 
 
-def start(folder: Path, scenario) -> bool:
+def start(folder: Path, scenario) -> Path | None:
     """run.json says "running", with what ``rths recover`` needs if this process is killed: the process, the
-    scenario and its file (relative paths), the output options. True if the folder was created."""
-    created = not folder.exists()
+    scenario and its file (relative paths), the output options. The outermost folder it created (``runs`` of
+    ``runs/latest``), or None."""
+    folder = folder.absolute()
+    existing = next(p for p in (folder, *folder.parents) if p.exists())
+    created = existing / folder.relative_to(existing).parts[0] if existing != folder else None
     folder.mkdir(parents=True, exist_ok=True)
     _write_json(folder / "run.json", {"status": "running", "pid": os.getpid(), "scenario": scenario.data,
                                       "scenario_file": str(scenario.path) if scenario.path else None,
@@ -77,15 +80,19 @@ def start(folder: Path, scenario) -> bool:
     return created
 
 
-def discard(folder: Path, created: bool) -> None:
-    """Undo ``start`` for input that turned out not to run: nothing written."""
+def discard(folder: Path, created: Path | None) -> None:
+    """Undo ``start`` for input that turned out not to run: nothing written, no folder left that it made."""
     for name in ("run.json", "log.part.f64", "state.part.npy"):  # recover.LOG_FILE, STATE_FILE
         (folder / name).unlink(missing_ok=True)
-    if created:
+    if created is None:
+        return
+    for made in (folder.absolute(), *folder.absolute().parents):
         try:
-            folder.rmdir()
+            made.rmdir()
         except OSError:
-            pass
+            return
+        if made == created:
+            return
 
 
 TIMESERIES_FILES = {"parquet": "timeseries.parquet", "csv": "timeseries.csv", "mat": "timeseries.mat"}

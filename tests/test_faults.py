@@ -59,12 +59,17 @@ def test_an_fmu_that_refuses_its_parameters_says_so_in_one_line_and_nothing_is_w
     scenario = tmp_path / "refused.yaml"
     scenario.write_text(json.dumps({"stop_time": 1.0, "fmus": {"f": {"fmu": str(faulty), "parameters": {"fault": 6}}},
                                     "log": {"signals": ["f.y"]}}))
-    out = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out", str(tmp_path / "run"),
-                          "--quiet", *mode], capture_output=True, text=True, cwd=REPO)
+    out = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out",
+                          str(tmp_path / "runs" / "latest"), "--quiet", *mode], capture_output=True, text=True, cwd=REPO)
     assert out.returncode == 2 and "Traceback" not in out.stderr, out.stderr
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and "FMU 'f'" in lines[0] and "the faulty model refuses its parameters as asked" in lines[0]
-    assert str(scenario) in lines[0] and not (tmp_path / "run").exists()
+    assert str(scenario) in lines[0] and not (tmp_path / "runs").exists()  # nor the folder above the results'
+    # a results folder inside an existing one: that one stays
+    (tmp_path / "runs").mkdir()
+    subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(scenario), "--out",
+                    str(tmp_path / "runs" / "a" / "b"), "--quiet", *mode], capture_output=True, cwd=REPO)
+    assert list((tmp_path / "runs").iterdir()) == []
 
 
 def test_a_crashing_fmu_takes_the_process_down_in_process_and_rths_recover_keeps_what_was_drained(tmp_path, faulty):
