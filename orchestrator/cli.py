@@ -34,6 +34,9 @@ def cmd_export_ssp(args) -> int:
 def cmd_sweep(args) -> int:
     from .cliargs import output_folder
     from .sweep import run_sweep
+    if args.address is not None and args.executor != "dask":
+        from .errors import ScenarioError
+        raise ScenarioError([f"--address {args.address}: a dask scheduler's address, only with --executor dask"])
     out = args.out if args.out is not None else Path("runs") / Path(args.sweep).stem
     output_folder(out)  # before any work; an empty --out is refused, not read as the working folder
     out = Path(out)
@@ -226,7 +229,7 @@ def add_rig_emulator(sub) -> None:
 
 
 def parser() -> argparse.ArgumentParser:
-    from .cliargs import positive_int
+    from .cliargs import worker_count
     p = _Parser(prog="rths", description="Real-time hybrid simulation from FMI 2.0 and 3.0 co-simulation "
                                 "FMUs. Exit codes: 0 ok, 1 run failed or stopped early, 2 bad input, "
                                 "3 comparison outside tolerance, 130 interrupted, 143 / 129 SIGTERM / SIGHUP.")
@@ -242,7 +245,8 @@ def parser() -> argparse.ArgumentParser:
     sw = sub.add_parser("sweep", help="run a matrix of benchmark runs and tabulate J1-J9")
     sw.add_argument("sweep", type=file_or_builtin, help="sweep YAML file, or a built-in sweep's name, e.g. sweeps/ci")
     sw.add_argument("--out", help="sweep folder (default: runs/<sweep name>); finished runs are not run again")
-    sw.add_argument("--jobs", type=positive_int, help="worker processes (default: the number of cores)")
+    sw.add_argument("--jobs", type=worker_count, help="worker processes (default: the number of cores; at most 4 "
+                                                    "per core)")
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
     sw.add_argument("--executor", choices=("local", "dask"), default="local",
                     help="local process pool (default) or a dask.distributed cluster")

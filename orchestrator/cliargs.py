@@ -4,6 +4,7 @@ after the run)."""
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
@@ -27,6 +28,10 @@ def _checked(convert, accept, expected: str, doc: str):
 
 positive_int = _checked(int, lambda v: v >= 1, "a positive integer", "an integer >= 1 (a count of workers, of misses)")
 positive_seconds = _checked(float, lambda v: 0 < v < float("inf"), "a number of seconds > 0", "a finite duration > 0 (s)")
+MAX_JOBS = 4 * (os.cpu_count() or 1)  # local worker processes (each holds a run: ~350 MB); more only thrash
+worker_count = _checked(int, lambda v: 1 <= v <= MAX_JOBS, f"1..{MAX_JOBS} (4 x this machine's {MAX_JOBS // 4} "
+                        f"cores)", "a count of local worker processes")
+non_negative_int = _checked(int, lambda v: v >= 0, "an integer >= 0", "an integer >= 0 (a seed)")
 port = _checked(int, lambda v: 0 <= v <= 65535, "a port 0..65535 (0: any free one)", "a TCP or UDP port")
 
 

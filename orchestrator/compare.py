@@ -48,8 +48,30 @@ def read_table(path: Path) -> list[dict]:
         raise ScenarioError([f"{path}: the criteria table has no rows"])
     if not any(c.partition("_")[0] in NAMES for c in rows[0]):
         raise ScenarioError([f"{path}: not a criteria table (no J1..J9 columns; has {', '.join(rows[0])})"])
+    _one_row_per_run(rows, path)
     _numbers_only(rows, path)
     return rows
+
+
+def _one_row_per_run(rows: list[dict], path: Path) -> None:
+    """Every row holds the header's number of values (a truncated row is refused, not compared as empty)
+    and its coordinates are not those of an earlier row (which of two values would be compared?)."""
+    width, seen, bad = len(rows[0]) - (None in rows[0]), {}, []
+    coordinates = [c for c in rows[0] if c is not None and c.partition("_")[0] not in NAMES
+                   and c not in NON_COORDINATES]
+    for line, row in enumerate(rows, start=2):  # line 1 is the header
+        given = sum(v is not None for k, v in row.items() if k is not None) + len(row.get(None) or ())
+        key = tuple(row.get(c) for c in coordinates)
+        if given != width:
+            bad.append(f"{path}: line {line} holds {given} values; the header names {width}")
+        elif key in seen:
+            bad.append(f"{path}: line {line} repeats the coordinates of line {seen[key]} "
+                       f"({', '.join(f'{c}={v}' for c, v in zip(coordinates, key))}): one row per run")
+        seen.setdefault(key, line)
+    if len(bad) > 3:
+        bad[2:] = [f"{path}: and {len(bad) - 2} more such lines"]
+    if bad:
+        raise ScenarioError(bad)
 
 
 def _numbers_only(rows: list[dict], path: Path) -> None:

@@ -6,6 +6,7 @@ import os
 import sys
 from pathlib import Path
 
+from .cliargs import non_negative_int
 from .identify import SIGNALS, Settings, identify
 from .scenario import ScenarioError
 
@@ -21,7 +22,7 @@ def add_parser(sub, func) -> None:
                    help=f"excited and fitted band in Hz (default {d.band[0]:g} {d.band[1]:g})")
     p.add_argument("--duration", type=float, default=d.duration, metavar="T",
                    help=f"seconds of test signal after a {1:g} s quiet lead-in (default {d.duration:g})")
-    p.add_argument("--seed", type=int, default=d.seed, help="seed of the random signal (default 1)")
+    p.add_argument("--seed", type=non_negative_int, default=d.seed, help="seed of the random signal (default 1)")
     p.add_argument("--fit-delay", action="store_true", help="also fit a pure delay e^(-s T)")
     p.add_argument("--out", help="folder for identification.json, frequency_response.csv, bode.png "
                                  "(default: runs/identify/<scenario name>)")

@@ -132,9 +132,11 @@ def run_map(path: Path, out: Path, jobs: int | None = None, progress=None) -> tu
 
 
 def add_parser(sub, func) -> None:
+    from .cliargs import worker_count
     mp = sub.add_parser("map", help="robustness maps: a grid of two plant properties per controller (J2, J4)")
     mp.add_argument("map", help="map YAML file (orchestrator/robustness.py describes it)")
     mp.add_argument("--out", help="map folder (default: runs/<map name>); finished cells are not run again")
-    mp.add_argument("--jobs", type=int, help="worker processes (default: the number of cores)")
+    mp.add_argument("--jobs", type=worker_count, help="worker processes (default: the number of cores; at most 4 "
+                                                    "per core)")
     mp.add_argument("--quiet", action="store_true", help="no progress bar")
     mp.set_defaults(func=func)
