@@ -271,13 +271,15 @@ def _piecewise_linear(t_samples: np.ndarray, samples: np.ndarray, t_grid: np.nda
 class Kind:
     """An excitation kind: its source, the keys a scenario gives it (their types and ranges: the loader and
     the JSON Schema read them from here), its channels, how many samples it computes internally (the loader
-    refuses counts that cannot be computed before computing any) and whether it holds them for the run."""
+    refuses counts that cannot be computed before computing any), whether it holds them for the run and the
+    highest frequency it plays (the loader refuses one above the Nyquist frequency of tau)."""
     source: type
     description: str
     parameters: dict
     required: tuple
     samples: object = None   # (params, stop_time, tau) -> internal samples beyond the step grid
     holds_samples: bool = False
+    top_frequency: object = None  # (params, stop_time) -> the highest frequency (Hz) it plays in the run
 
     @property
     def channels(self) -> tuple:
@@ -305,7 +307,7 @@ KINDS = {  # adding a kind: its source above and one entry here (see docs/extend
         "f1": Number(description="initial frequency (Hz)", minimum=0), "f2": Number(description="frequency at T (Hz)",
                                                                                   minimum=0),
         "T": _positive("time at which the frequency reaches f2 (s); the natural duration"), "scale": SCALE},
-        ("f1", "f2", "T")),
+        ("f1", "f2", "T"), top_frequency=lambda p, stop: max(p["f1"], abs(p["f1"] + (p["f2"] - p["f1"]) * stop / p["T"]))),
     "white_noise": Kind(WhiteNoise, "band-limited white noise as Simulink makes it", {
         "power": _positive("noise power (PSD height)"), "seed": SEED,
         "sample_time": _positive("sample time (s), default tau"),

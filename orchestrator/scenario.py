@@ -157,6 +157,10 @@ def _sizes(exc_params: dict, n_points: int, tau: float) -> list[str]:
             problems.append(f"excitations.{name}: the {kind} computes {samples:,.3g} samples over {stop:g} s, more "
                             f"than {MAX_STEPS:.3g}: check its rate or sample time")
         held += 8.0 * 12 * samples * exc.KINDS[kind].holds_samples  # a spline's coefficients, and while it is built
+        top = exc.KINDS[kind].top_frequency(params, stop) if exc.KINDS[kind].top_frequency else 0.0
+        if top > 0.5 / tau:
+            problems.append(f"excitations.{name}: the {kind} reaches {top:.4g} Hz within {stop:g} s, above the "
+                            f"Nyquist frequency of tau ({0.5 / tau:g} Hz): the steps could not represent it")
     limit = _memory_limit() - log_ring.RING_MAX_BYTES
     if not problems and held > limit:
         problems.append(f"stop_time {stop:g} s: the excitations would hold {held / 2**30:,.3g} GiB of memory for "
@@ -221,6 +225,9 @@ def load(source: Path | str | dict, sets=(), builtin_fmu=None) -> Scenario:
         refuse(problems)
     sections.array_shapes(ctx, fmu_files, variables_of)
     problems += _sizes(exc_params, n_points, tau) + _sub_steps(ctx.data, options, n_points, tau)
+    if every > max(n_points - 1, 1):
+        problems.append(f"log.every: {every:g} steps is longer than the run ({n_points - 1:,} steps of tau): the log "
+                        f"would hold its first point only")
     if problems:
         refuse(problems)
     signals += [x for x in optional if x.partition(".")[0] in fmu_files

@@ -257,13 +257,8 @@ def import_ssp(path: Path, folder: Path) -> dict:
         if coupling:
             conn["coupling"] = coupling
         connections.append(conn)
-    try:
-        stop = float(experiment.get("stopTime")) if experiment is not None and experiment.get("stopTime") else None
-    except ValueError:
-        raise ScenarioError([f"{path}: DefaultExperiment stopTime {experiment.get('stopTime')!r} is not a number"]) \
-            from None
     scenario = {"description": root.get("name", ""), "fmus": fmus, "connections": connections,
-                "stop_time": settings.get("stop_time", stop), "provenance": {"ssp": str(path)}}
+                "stop_time": _stop_time(experiment, settings, path), "provenance": {"ssp": str(path)}}
     for key in ("tau", "log", "evaluation", "interlocks", "output", "safe_stop"):
         if settings.get(key) is not None:
             scenario[key] = settings[key]
@@ -275,6 +270,26 @@ def import_ssp(path: Path, folder: Path) -> dict:
     scenario["interlocks"] = [{k: v for k, v in i.items() if v is not None} for i in scenario.get("interlocks", [])]
     _extract(path, folder)
     return scenario
+
+
+def _stop_time(experiment, settings: dict, path: Path) -> float | None:
+    """The package's DefaultExperiment (the standard's): it starts at 0 and its stopTime is the run's; the
+    org.rths annotation's copy, if any, must agree with it (one package cannot mean two runs)."""
+    from .errors import ScenarioError
+    times = {}
+    for key in ("startTime", "stopTime"):
+        text = experiment.get(key) if experiment is not None else None
+        try:
+            times[key] = float(text) if text else None
+        except ValueError:
+            raise ScenarioError([f"{path}: DefaultExperiment {key} {text!r} is not a number"]) from None
+    if times["startTime"] not in (None, 0.0):
+        raise ScenarioError([f"{path}: DefaultExperiment startTime {times['startTime']:g}: rths runs from t = 0"])
+    stop, annotated = times["stopTime"], settings.get("stop_time")
+    if stop is not None and annotated is not None and stop != annotated:
+        raise ScenarioError([f"{path}: DefaultExperiment stopTime {stop:g} disagrees with the {RTHS} annotation's "
+                             f"stop_time {annotated!r}"])
+    return stop if stop is not None else annotated
 
 
 def _extract(path: Path, folder: Path) -> None:

@@ -356,6 +356,9 @@ CASES = [  # id, builder (tmp folder -> argv), exit code, the phrase the message
     ("trajectory_duration_negative", scenario({"excitations.trajectory.duration": -8}), 2, "duration: expected a pos"),
     ("trajectory_seed_text", scenario({"excitations.trajectory.seed": "1"}), 2, "seed: expected a non-negative"),
     # sizes that cannot run
+    ("size_chirp_above_nyquist", excitation(type="chirp", f1=1, f2=1e12, T=1), 2,
+     "above the Nyquist frequency of tau (2048 Hz)"),
+    ("size_log_every_longer_than_the_run", scenario({"log.every": 10**12}), 2, "log.every: 1e+12 steps is longer"),
     ("size_stop_1e9", scenario({"stop_time": 1e9}), 2, "more than"),
     ("size_tau_1e-15", scenario({"tau": 1e-15, "stop_time": 1.0}), 2, "steps, more than"),
     ("size_noise_sample_time", scenario({"excitations.ground": {"type": "white_noise", "power": 1, "seed": 1,
@@ -695,6 +698,14 @@ CASES = [  # id, builder (tmp folder -> argv), exit code, the phrase the message
         value='<ssv:Real value="1"/>') + '<ssd:DefaultExperiment><ssd:Annotations><ssc:Annotation type="org.rths">{'
         '</ssc:Annotation></ssd:Annotations></ssd:DefaultExperiment>'), "resources/p.fmu": "x"}), 2,
      "is not a JSON object"),
+    ("ssp_stop_time_negative", ssp_with_fmu('<ssv:Real value="1"/>', stop="-1"), 2, "stop_time: expected"),
+    ("ssp_start_time_not_zero", ssp({"SystemStructure.ssd": SSD.format(body=COMPONENT.format(
+        value='<ssv:Real value="1"/>') + '<ssd:DefaultExperiment startTime="1" stopTime="2"/>'),
+        "resources/p.fmu": "x"}), 2, "DefaultExperiment startTime 1: rths runs from t = 0"),
+    ("ssp_stop_time_two_values", ssp({"SystemStructure.ssd": SSD.format(body=COMPONENT.format(
+        value='<ssv:Real value="1"/>') + '<ssd:DefaultExperiment stopTime="-1"><ssd:Annotations><ssc:Annotation '
+        'type="org.rths">{"stop_time": 0.25}</ssc:Annotation></ssd:Annotations></ssd:DefaultExperiment>'),
+        "resources/p.fmu": "x"}), 2, "stopTime -1 disagrees with the org.rths annotation's stop_time 0.25"),
 ]
 PERMISSIONS = [  # cases that need a folder this user cannot write
     ("out_unwritable_parent", lambda tmp: _read_only(tmp / "ro") or scenario()(tmp)[:-3] +
