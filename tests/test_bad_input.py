@@ -484,6 +484,8 @@ CASES = [  # id, builder (tmp folder -> argv), exit code, the phrase the message
     ("benchmark_list", text("benchmark: [1]\n"), 2, "benchmark: expected a mapping"),
     ("benchmark_set_type", lambda tmp: text("benchmark: {case: 4}\n")(tmp) + ["--set", "benchmark.case=x"], 2,
      "benchmark.case: expected 1 or 2"),
+    ("benchmark_excitation_trajectory", text("benchmark: {excitation: {type: trajectory, power: 1.0e-6, seed: 1, "
+                                             "duration: 1}}\n"), 2, "type: record | chirp | white_noise | kanai_tajimi"),
     ("benchmark_fmus_list", text("benchmark: {case: 4}\nfmus: [plant]\n"), 2, "fmus: expected a mapping of FMU"),
     ("benchmark_fmu_entry_number", text("benchmark: {case: 4}\nfmus: {plant: 3}\n"), 2, "fmus.plant: expected"),
     ("benchmark_provenance_list", text("benchmark: {case: 4}\nprovenance: [1, 2]\n"), 2,

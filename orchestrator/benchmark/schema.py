@@ -20,7 +20,9 @@ FIELDS = {
                         f"$RTHS_DATA_DIR/ground_motions), a chirp ({', '.join(CHIRPS)}) or an excitation entry; "
                         f"every one is scaled by the benchmark's 0.4 unless the entry gives its own scale",
                         alternatives=(Text(meaning="the name of a record or a chirp"),
-                                      Tagged(variants={k: v.schema(k) for k, v in KINDS.items()})),
+                                      # one ground acceleration: the kinds of one channel (no trajectory)
+                                      Tagged(variants={k: v.schema(k) for k, v in KINDS.items()
+                                                       if v.channels == ("",)})),
                         default="chirp_0.1_40"),
     "plant": OneOf(description="the nominal plant or a perturbed one", default="nominal", alternatives=(
         Choice(options=("nominal",)), SEED, Mapping(fields={"perturbation_seed": SEED}, required=("perturbation_seed",),
