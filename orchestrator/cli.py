@@ -101,7 +101,7 @@ def cmd_rig_emulator(args) -> int:
     try:
         emulator = Emulator(path, parameters, args.port, args.host, args.heartbeat, args.ramp_time)
     except OSError as e:
-        print(f"rths: cannot listen on udp {args.host}:{args.port} ({e.strerror})", file=sys.stderr)
+        print(f"rths: --host {args.host} --port {args.port}: cannot listen on udp ({e.strerror})", file=sys.stderr)
         return EXIT_BAD_INPUT
     print(f"rig emulator: the plant of {args.scenario} ({path.name}) on udp {args.host}:{emulator.port}; Ctrl-C stops",
           flush=True)

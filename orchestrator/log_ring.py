@@ -152,7 +152,8 @@ def time_axis(rows: int, every: int, tau: float, chunk: int = 1 << 17) -> np.nda
     columns, file pages the kernel can drop, not memory that grows with the run."""
     if rows <= chunk:
         return np.arange(rows) * every * tau
-    time_ = np.memmap(tempfile.TemporaryFile(prefix="rths-time-"), dtype=np.float64, mode="w+", shape=(rows,))
+    with tempfile.TemporaryFile(prefix="rths-time-") as file:  # the map keeps the pages; the file can close
+        time_ = np.memmap(file, dtype=np.float64, mode="w+", shape=(rows,))
     for first in range(0, rows, chunk):
         time_[first:first + chunk] = np.arange(first, min(first + chunk, rows)) * every * tau
     return time_

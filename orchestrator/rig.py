@@ -43,7 +43,11 @@ class Emulator:
         self.active = False          # a run is going: a missing command is a lost heartbeat
         self.last = (0.0, 0.0, 0.0)  # the last command answered: (t + h, h, command)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind((host, port))
+        try:
+            self.sock.bind((host, port))
+        except OSError:
+            self.sock.close()  # an address that cannot be bound: the caller says so, nothing left open
+            raise
         self.port = self.sock.getsockname()[1]
         self.fmu = None
         self.expected = 0

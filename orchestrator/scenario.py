@@ -92,10 +92,12 @@ def resolve(data: dict, sets=(), path=None) -> dict:
 
 
 def _refuse_schema_problems(data: dict, label: str) -> None:
-    """The whole document against the schema, before the benchmark layer reads the user's part of it (an
-    ``fmus:`` given as a list is a problem, not a crash)."""
+    """The types of the whole document, before the benchmark layer reads the user's part of it (an ``fmus:``
+    given as a list is a problem, not a crash). A missing required key is not one yet: the layer completes
+    some (the safe stop's command of a drop-in plant); load checks them once it has."""
     problems: list[str] = []
     SCENARIO.check(data, "", problems)
+    problems = [p for p in problems if not p.endswith(": missing: this key is required")]
     if problems:
         raise ScenarioError([f"{label}: {p}" for p in problems])
 

@@ -564,6 +564,8 @@ CASES = [  # id, builder (tmp folder -> argv), exit code, the phrase the message
      "--port: expected a port 0..65535"),
     ("port_negative", lambda tmp: ["monitor", str(tmp), "--port", "-1"], 2, "--port: expected a port 0..65535"),
     ("port_text", lambda tmp: ["rig-emulator", "--port", "http"], 2, "--port: expected a port 0..65535"),
+    ("rig_host_unresolvable", lambda tmp: ["rig-emulator", "--host", "not..an..address"], 2,
+     "--host not..an..address --port 47000: cannot listen on udp"),
     # sweeps
     ("sweep_matrix_empty", sweep("matrix: {}\n"), 2, "matrix: expected a mapping"),
     ("sweep_matrix_missing", sweep("benchmark: {case: 4}\n"), 2, "matrix: missing"),

@@ -4,8 +4,10 @@ loop whose writer stalls stops with the reason; a log the disk refuses stops the
 hold is refused up front; the monitor reads the ring."""
 
 import errno
+import gc
 import json
 import shutil
+import warnings
 
 import numpy as np
 import pandas as pd
@@ -220,6 +222,11 @@ def test_the_time_axis_is_the_whole_run_s_bit_for_bit_and_file_backed():
         time = log_ring.time_axis(rows, every, 1 / 4096)
         assert time.tobytes() == (np.arange(rows) * every * (1 / 4096)).tobytes()
         assert isinstance(time, np.memmap) == (rows > 1 << 17)
+    with warnings.catch_warnings(record=True) as caught:  # its temporary file is closed, not left to the collector
+        warnings.simplefilter("always")
+        del time
+        gc.collect()
+    assert [w for w in caught if issubclass(w.category, ResourceWarning)] == []
 
 
 @MODES

@@ -4,6 +4,7 @@ Chromium, the Stop button through the run's stop path, a stalled client that onl
 from __future__ import annotations
 
 import json
+import os
 import socket
 import subprocess
 import sys
@@ -199,9 +200,10 @@ def test_replay_serves_a_stored_run_at_the_time_asked(tmp_path):
     (["run", str(ELCENTRO), "--monitor", "--bind", "203.0.113.1"], "cannot listen"),
 ])
 def test_monitor_bad_input(tmp_path, args, message):
+    """One line, with Python's warnings on too (no socket or event loop left unclosed)."""
     out = subprocess.run([sys.executable, "-m", "orchestrator.cli", *args, "--out", str(tmp_path / "x")]
                          if args[0] == "run" else [sys.executable, "-m", "orchestrator.cli", *args],
-                         capture_output=True, text=True, cwd=tmp_path)
+                         capture_output=True, text=True, cwd=tmp_path, env=dict(os.environ, PYTHONWARNINGS="default"))
     assert out.returncode == 2, out.stderr
     assert message in out.stderr and "Traceback" not in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1

@@ -74,6 +74,8 @@ class MonitorServer:
             http = app.listen(self.port, address=self.host)
         except OSError as e:
             failure.append(e.strerror or str(e))
+            _close_sockets_of(e)
+            asyncio.get_event_loop().close()
             ready.set()
             return
         if self.port == 0:
@@ -83,6 +85,7 @@ class MonitorServer:
         ready.set()
         self._loop.start()
         http.stop()
+        tornado.ioloop.IOLoop.current().close()
 
     def page(self, token: str | None) -> str:
         from .page import render
@@ -162,3 +165,13 @@ class _Stop(tornado.web.RequestHandler):
         self.server.stop_requests += 1
         stop()
         self.write("stop requested\n")
+
+
+def _close_sockets_of(error: OSError) -> None:
+    """Close the socket tornado's bind_sockets leaves open when its bind fails (found in the failing frames)."""
+    import socket
+    import traceback
+    for frame, _ in traceback.walk_tb(error.__traceback__):
+        for value in list(frame.f_locals.values()):
+            if isinstance(value, socket.socket):
+                value.close()
