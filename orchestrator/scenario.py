@@ -79,27 +79,24 @@ def resolve(data: dict, sets=(), path=None) -> dict:
             if isinstance(entry, dict) and {"model", "fmu"} & set(entry):
                 expanded["fmus"].pop(name, None)
         data = merge(expanded, own)
-        _refuse_schema_problems(data, label)  # what the benchmark layer reads below is type-checked
-        data["provenance"] = expanded["provenance"]
-        data["provenance"]["reference"].update(reference_mismatch(data))  # a drop-in plant: say which reference
+        if _well_typed(data):  # else load lists every problem, this layer reads nothing of the user's part
+            data["provenance"] = expanded["provenance"]
+            data["provenance"]["reference"].update(reference_mismatch(data))  # a drop-in plant: which reference
     for s in sets:
         if not s.startswith("benchmark."):
             apply_set(data, s)
-    if spec is not None:  # after every override: a plant swapped with --set is a drop-in plant too
-        _refuse_schema_problems(data, label)
+    if spec is not None and _well_typed(data):  # after every override: a plant swapped with --set is a drop-in too
         data = safe_defaults(data, spec, path.parent if path else None)
     return data
 
 
-def _refuse_schema_problems(data: dict, label: str) -> None:
-    """The types of the whole document, before the benchmark layer reads the user's part of it (an ``fmus:``
-    given as a list is a problem, not a crash). A missing required key is not one yet: the layer completes
-    some (the safe stop's command of a drop-in plant); load checks them once it has."""
+def _well_typed(data: dict) -> bool:
+    """The whole document's types are right, so the benchmark layer may read the user's part of it (an
+    ``fmus:`` given as a list is load's problem to report, not a crash here). A missing required key is not
+    a problem yet: the layer completes some (the safe stop's command of a drop-in plant)."""
     problems: list[str] = []
     SCENARIO.check(data, "", problems)
-    problems = [p for p in problems if not p.endswith(": missing: this key is required")]
-    if problems:
-        raise ScenarioError([f"{label}: {p}" for p in problems])
+    return all(p.endswith(": missing: this key is required") for p in problems)
 
 
 def _grid(tau: float, stop_time, durations: dict, quiet: bool, problems: list[str]) -> tuple[float, float, int]:
