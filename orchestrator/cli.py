@@ -36,6 +36,9 @@ def cmd_export_ssp(args) -> int:
 def cmd_sweep(args) -> int:
     from .cliargs import output_folder
     from .sweep import run_sweep
+    if args.address is not None and args.executor != "dask":
+        from .errors import ScenarioError
+        raise ScenarioError([f"--address {args.address}: a dask scheduler's address, only with --executor dask"])
     out = args.out if args.out is not None else Path("runs") / Path(args.sweep).stem
     output_folder(out)  # before any work; an empty --out is refused, not read as the working folder
     out = Path(out)
@@ -105,7 +108,7 @@ def cmd_rig_emulator(args) -> int:
     try:
         emulator = Emulator(path, parameters, args.port, args.host, args.heartbeat, args.ramp_time)
     except OSError as e:
-        print(f"rths: cannot listen on udp {args.host}:{args.port} ({e.strerror})", file=sys.stderr)
+        print(f"rths: --host {args.host} --port {args.port}: cannot listen on udp ({e.strerror})", file=sys.stderr)
         return EXIT_BAD_INPUT
     print(f"rig emulator: the plant of {args.scenario} ({path.name}) on udp {args.host}:{emulator.port}; Ctrl-C stops",
           flush=True)
@@ -233,7 +236,7 @@ def add_rig_emulator(sub) -> None:
 
 
 def parser() -> argparse.ArgumentParser:
-    from .cliargs import positive_int
+    from .cliargs import worker_count
     p = _Parser(prog="rths", description="Real-time hybrid simulation from FMI 2.0 and 3.0 co-simulation "
                                 "FMUs. Exit codes: 0 ok, 1 run failed or stopped early, 2 bad input, "
                                 "3 comparison outside tolerance, 130 interrupted, 143 / 129 SIGTERM / SIGHUP.")
@@ -249,7 +252,8 @@ def parser() -> argparse.ArgumentParser:
     sw = sub.add_parser("sweep", help="run a matrix of benchmark runs and tabulate J1-J9")
     sw.add_argument("sweep", type=file_or_builtin, help="sweep YAML file, or a built-in sweep's name, e.g. sweeps/ci")
     sw.add_argument("--out", help="sweep folder (default: runs/<sweep name>); finished runs are not run again")
-    sw.add_argument("--jobs", type=positive_int, help="worker processes (default: the number of cores)")
+    sw.add_argument("--jobs", type=worker_count, help="worker processes (default: the number of cores; at most 4 "
+                                                    "per core)")
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
     sw.add_argument("--executor", choices=("local", "dask"), default="local",
                     help="local process pool (default) or a dask.distributed cluster")
@@ -284,7 +288,9 @@ def parser() -> argparse.ArgumentParser:
     f = sub.add_parser("fmus", help="build, list and inspect the built-in FMUs")
     fsub = f.add_subparsers(dest="fmus_command", required=True)
     b = fsub.add_parser("build", help="build every FMU (only those whose sources changed)")
-    b.add_argument("names", nargs="*", help="models to build (default: all)")
+    from .cliargs import builtin_model
+    models = dict(nargs="*", type=builtin_model, metavar="MODEL")  # an unknown name: a usage error
+    b.add_argument("names", **models, help="models to build (default: all)")
     b.add_argument("--out", help="folder for <name>.fmu (default: the FMU cache, see rths fmus cache)")
     b.add_argument("--force", action="store_true", help="rebuild even if up to date")
     b.set_defaults(func=cmd_fmus_build)
@@ -294,7 +300,7 @@ def parser() -> argparse.ArgumentParser:
     rd = fsub.add_parser("readme", help="rewrite the variable table of every model readme from variables.yaml")
     rd.set_defaults(func=cmd_fmus_readme)
     ref = fsub.add_parser("reference", help="rerun each model's experiment.yaml and rewrite its reference.csv")
-    ref.add_argument("names", nargs="*", help="models (default: all)")
+    ref.add_argument("names", **models, help="models (default: all)")
     ref.set_defaults(func=cmd_fmus_reference)
     cache = fsub.add_parser("cache", help="print the folder built FMUs are cached in ($RTHS_FMU_CACHE or the "
                                           "user cache), or --clear it")

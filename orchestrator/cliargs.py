@@ -4,6 +4,7 @@ after the run)."""
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
@@ -27,7 +28,23 @@ def _checked(convert, accept, expected: str, doc: str):
 
 positive_int = _checked(int, lambda v: v >= 1, "a positive integer", "an integer >= 1 (a count of workers, of misses)")
 positive_seconds = _checked(float, lambda v: 0 < v < float("inf"), "a number of seconds > 0", "a finite duration > 0 (s)")
+MAX_JOBS = 4 * (os.cpu_count() or 1)  # local worker processes (each holds a run: ~350 MB); more only thrash
+worker_count = _checked(int, lambda v: 1 <= v <= MAX_JOBS, f"1..{MAX_JOBS} (4 x this machine's {MAX_JOBS // 4} "
+                        f"cores)", "a count of local worker processes")
+non_negative_int = _checked(int, lambda v: v >= 0, "an integer >= 0", "an integer >= 0 (a seed)")
 port = _checked(int, lambda v: 0 <= v <= 65535, "a port 0..65535 (0: any free one)", "a TCP or UDP port")
+
+
+def builtin_model(name: str) -> str:
+    """The name of a built-in model (a folder of models/), else the known names, with "did you mean"."""
+    from fmus.build import builtin_names
+
+    from .errors import suggest
+    known = builtin_names()
+    if name not in known:
+        raise argparse.ArgumentTypeError(f"no built-in model {name!r}{suggest(name, known)}; the models: "
+                                         f"{', '.join(known)}")
+    return name
 
 
 def _cannot_create_in(folder: Path) -> str | None:
@@ -83,6 +100,18 @@ def output_file(path: Path | str | None, option: str, must_have_parent: bool = T
         _writable(path.parent, path, option)
         if path.exists():
             open(path, "r+b").close()  # opened for writing, not changed: it can be overwritten
+
+
+def figure_file(path: Path | str | None, option: str) -> None:
+    """A figure to write (output_file) whose suffix names a format matplotlib writes (none: PNG)."""
+    output_file(path, option)
+    suffix = Path(path).suffix.lower().lstrip(".") if path is not None else ""
+    if suffix:
+        from matplotlib.backend_bases import FigureCanvasBase
+        formats = FigureCanvasBase.get_supported_filetypes()
+        if suffix not in formats:
+            raise ScenarioError([f"{option} {path}: matplotlib cannot write .{suffix} figures (it writes "
+                                 f"{', '.join('.' + f for f in sorted(formats))})"])
 
 
 @contextmanager

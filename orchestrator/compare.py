@@ -11,15 +11,18 @@ The output (terminal table, JUnit XML, pull-request summary, plot) is in compare
 from __future__ import annotations
 
 import csv
+import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
 from .benchmark.criteria import NAMES
 from .errors import ScenarioError, suggest
+from .input_files import read_text
 from .yamlio import what_is
 
 NON_COORDINATES = {"status", "valid", "reason"}
+MAX_TABLE_BYTES = 64 << 20  # a paper's matrix is a few hundred rows
 
 
 @dataclass
@@ -42,21 +45,40 @@ def read_table(path: Path) -> list[dict]:
         if not (path / "criteria.csv").is_file():
             raise ScenarioError([f"{path}: {what_is(path)} without criteria.csv, not a sweep folder; {A_TABLE}"])
         path = path / "criteria.csv"
+    text = read_text(path, "criteria table", MAX_TABLE_BYTES)
     try:
-        with open(path, newline="", encoding="utf-8") as f:
-            rows = list(csv.DictReader(f))
-    except (OSError, UnicodeDecodeError, csv.Error) as e:
+        rows = list(csv.DictReader(io.StringIO(text, newline="")))
+    except csv.Error as e:
         raise ScenarioError([f"{path}: cannot read the criteria table ({e})"]) from None
     if not rows or not any(isinstance(c, str) and c.partition("_")[0] in NAMES for c in rows[0]):
         what = what_is(path)  # a YAML file of rths's own kinds
         raise ScenarioError([f"{path}: this is {what}, not a criteria table; {A_TABLE}" if what else
                              f"{path}: the criteria table has no rows" if not rows else
                              f"{path}: not a criteria table (no J1..J9 columns; has {', '.join(map(str, rows[0]))})"])
-    ragged = next((line for line, row in enumerate(rows, start=2) if None in row), None)
-    if ragged:  # csv puts the cells beyond the header under None
-        raise ScenarioError([f"{path}: line {ragged} has more cells than the header"])
+    _one_row_per_run(rows, path)
     _numbers_only(rows, path)
     return rows
+
+
+def _one_row_per_run(rows: list[dict], path: Path) -> None:
+    """Every row holds the header's number of values (a truncated row is refused, not compared as empty)
+    and its coordinates are not those of an earlier row (which of two values would be compared?)."""
+    width, seen, bad = len(rows[0]) - (None in rows[0]), {}, []
+    coordinates = [c for c in rows[0] if c is not None and c.partition("_")[0] not in NAMES
+                   and c not in NON_COORDINATES]
+    for line, row in enumerate(rows, start=2):  # line 1 is the header
+        given = sum(v is not None for k, v in row.items() if k is not None) + len(row.get(None) or ())
+        key = tuple(row.get(c) for c in coordinates)
+        if given != width:
+            bad.append(f"{path}: line {line} holds {given} values; the header names {width}")
+        elif key in seen:
+            bad.append(f"{path}: line {line} repeats the coordinates of line {seen[key]} "
+                       f"({', '.join(f'{c}={v}' for c, v in zip(coordinates, key))}): one row per run")
+        seen.setdefault(key, line)
+    if len(bad) > 3:
+        bad[2:] = [f"{path}: and {len(bad) - 2} more such lines"]
+    if bad:
+        raise ScenarioError(bad)
 
 
 def _numbers_only(rows: list[dict], path: Path) -> None:

@@ -95,6 +95,8 @@ class Record(Source):
 
     def at(self, t):
         values, slopes = _piecewise_linear(self.t, self.a, t)
+        at_rest = t > self.t[-1]  # after its last sample the ground is at rest (records start at 0: read_record)
+        values[at_rest] = slopes[at_rest] = 0.0
         return {"": (self.scale * values, self.scale * slopes)}
 
     def surely_finite(self):  # interpolated values and slopes stay within the record's (x4: rounding)
@@ -269,13 +271,15 @@ def _piecewise_linear(t_samples: np.ndarray, samples: np.ndarray, t_grid: np.nda
 class Kind:
     """An excitation kind: its source, the keys a scenario gives it (their types and ranges: the loader and
     the JSON Schema read them from here), its channels, how many samples it computes internally (the loader
-    refuses counts that cannot be computed before computing any) and whether it holds them for the run."""
+    refuses counts that cannot be computed before computing any), whether it holds them for the run and the
+    highest frequency it plays (the loader refuses one above the Nyquist frequency of tau)."""
     source: type
     description: str
     parameters: dict
     required: tuple
     samples: object = None   # (params, stop_time, tau) -> internal samples beyond the step grid
     holds_samples: bool = False
+    top_frequency: object = None  # (params, stop_time) -> the highest frequency (Hz) it plays in the run
 
     @property
     def channels(self) -> tuple:
@@ -293,15 +297,17 @@ def _positive(description: str, **more) -> Number:
 SCALE = Number(description="factor applied to every value (the benchmark scales its records by 0.4)", default=1.0)
 SEED = Number(description="seed of numpy.random.default_rng", integer=True, minimum=0)
 KINDS = {  # adding a kind: its source above and one entry here (see docs/extending.md)
-    "record": Kind(Record, "a recorded ground acceleration (m/s^2), linear between samples", {
-        "file": Text(description="CSV (header line, then time,value), PEER NGA .AT2 (in g) or a 2xN .mat; "
+    "record": Kind(Record, "a recorded ground acceleration (m/s^2), linear between samples from t = 0, "
+                   "then at rest", {
+        "file": Text(description="CSV (a header naming time and acceleration with units, e.g. time_s,accel_m_s2; "
+                                 "then time,value rows), PEER NGA .AT2 (in g) or a 2xN .mat; "
                                  "relative to the scenario file", meaning="a path to a record file"),
         "scale": SCALE}, ("file",)),
     "chirp": Kind(Chirp, "sin(2 pi (f1 t + (f2 - f1) t^2 / (2 T))), the Simulink Chirp Signal block", {
         "f1": Number(description="initial frequency (Hz)", minimum=0), "f2": Number(description="frequency at T (Hz)",
                                                                                   minimum=0),
         "T": _positive("time at which the frequency reaches f2 (s); the natural duration"), "scale": SCALE},
-        ("f1", "f2", "T")),
+        ("f1", "f2", "T"), top_frequency=lambda p, stop: max(p["f1"], abs(p["f1"] + (p["f2"] - p["f1"]) * stop / p["T"]))),
     "white_noise": Kind(WhiteNoise, "band-limited white noise as Simulink makes it", {
         "power": _positive("noise power (PSD height)"), "seed": SEED,
         "sample_time": _positive("sample time (s), default tau"),

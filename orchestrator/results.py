@@ -73,24 +73,31 @@ def _recovery_inputs(scenario) -> dict:
             "output": scenario.output}
 
 
-def start(folder: Path, scenario) -> bool:
+def start(folder: Path, scenario) -> Path | None:
     """run.json says "running", with what ``rths recover`` needs if this process is killed: the process, the
-    scenario and its file (relative paths), the output options. True if the folder was created."""
-    created = not folder.exists()
+    scenario and its file (relative paths), the output options. The outermost folder it created (``runs`` of
+    ``runs/latest``), or None."""
+    folder = folder.absolute()
+    existing = next(p for p in (folder, *folder.parents) if p.exists())
+    created = existing / folder.relative_to(existing).parts[0] if existing != folder else None
     folder.mkdir(parents=True, exist_ok=True)
     _write_json(folder / "run.json", {"status": "running", "pid": os.getpid(), **_recovery_inputs(scenario)})
     return created
 
 
-def discard(folder: Path, created: bool) -> None:
-    """Undo ``start`` for input that turned out not to run: nothing written."""
+def discard(folder: Path, created: Path | None) -> None:
+    """Undo ``start`` for input that turned out not to run: nothing written, no folder left that it made."""
     for name in ("run.json", "log.part.f64", "state.part.npy"):  # recover.LOG_FILE, STATE_FILE
         (folder / name).unlink(missing_ok=True)
-    if created:
+    if created is None:
+        return
+    for made in (folder.absolute(), *folder.absolute().parents):
         try:
-            folder.rmdir()
+            made.rmdir()
         except OSError:
-            pass
+            return
+        if made == created:
+            return
 
 
 TIMESERIES_FILES = {"parquet": "timeseries.parquet", "csv": "timeseries.csv", "mat": "timeseries.mat"}

@@ -80,14 +80,14 @@ def resolve(data: dict, sets=(), path=None) -> dict:
             if isinstance(entry, dict) and {"model", "fmu"} & set(entry):
                 expanded["fmus"].pop(name, None)
         data = merge(expanded, own)
-        data["provenance"] = expanded["provenance"]
-        data["provenance"]["reference"].update(reference_mismatch(data))  # a drop-in plant: say which reference
+        if _well_typed(data):  # else load lists every problem, this layer reads nothing of the user's part
+            data["provenance"] = expanded["provenance"]
+            data["provenance"]["reference"].update(reference_mismatch(data))  # a drop-in plant: which reference
     for s in sets:
         if not s.startswith("benchmark."):
             apply_set(data, s)
-    if spec is not None:
+    if spec is not None and _well_typed(data):  # after every override: a plant swapped with --set is a drop-in too
         _written_groups_win(data, expanded["fmus"], own, sets)
-    if spec is not None:  # after every override: a plant swapped with --set is a drop-in plant too
         data = safe_defaults(data, spec, path.parent if path else None)
     return data
 
@@ -113,6 +113,15 @@ def _written_groups_win(data: dict, generated: dict, own: dict, sets) -> None:
         for key in set(entry.get("parameters") or {}) - own_parameters.get(name, set()):
             if any(key in written.get(g, ()) for g in groups):
                 merged["parameters"].pop(key, None)
+
+
+def _well_typed(data: dict) -> bool:
+    """The whole document's types are right, so the benchmark layer may read the user's part of it (an
+    ``fmus:`` given as a list is load's problem to report, not a crash here). A missing required key is not
+    a problem yet: the layer completes some (the safe stop's command of a drop-in plant)."""
+    problems: list[str] = []
+    SCENARIO.check(data, "", problems)
+    return all(p.endswith(": missing: this key is required") for p in problems)
 
 
 def _grid(tau: float, stop_time, durations: dict, quiet: bool, problems: list[str]) -> tuple[float, float, int]:
@@ -172,6 +181,10 @@ def _sizes(exc_params: dict, n_points: int, tau: float) -> list[str]:
             problems.append(f"excitations.{name}: the {kind} computes {samples:,.3g} samples over {stop:g} s, more "
                             f"than {MAX_STEPS:.3g}: check its rate or sample time")
         held += 8.0 * 12 * samples * exc.KINDS[kind].holds_samples  # a spline's coefficients, and while it is built
+        top = exc.KINDS[kind].top_frequency(params, stop) if exc.KINDS[kind].top_frequency else 0.0
+        if top > 0.5 / tau:
+            problems.append(f"excitations.{name}: the {kind} reaches {top:.4g} Hz within {stop:g} s, above the "
+                            f"Nyquist frequency of tau ({0.5 / tau:g} Hz): the steps could not represent it")
     limit = _memory_limit() - log_ring.RING_MAX_BYTES
     if not problems and held > limit:
         problems.append(f"stop_time {stop:g} s: the excitations would hold {held / 2**30:,.3g} GiB of memory for "
@@ -236,6 +249,9 @@ def load(source: Path | str | dict, sets=(), builtin_fmu=None) -> Scenario:
         refuse(problems)
     sections.array_shapes(ctx, fmu_files, variables_of)
     problems += _sizes(exc_params, n_points, tau) + _sub_steps(ctx.data, options, n_points, tau)
+    if every > max(n_points - 1, 1):
+        problems.append(f"log.every: {every:g} steps is longer than the run ({n_points - 1:,} steps of tau): the log "
+                        f"would hold its first point only")
     if problems:
         refuse(problems)
     signals += [x for x in optional if x.partition(".")[0] in fmu_files

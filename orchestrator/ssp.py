@@ -13,6 +13,10 @@ import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
+from .input_files import checked
+
+MAX_PACKAGE_BYTES = 4 << 30  # its FMUs included
+
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
@@ -104,7 +108,7 @@ def import_ssp(path: Path, folder: Path) -> dict:
     and checked in memory first; only then are its files extracted (nothing is written for a package that
     cannot be read)."""
     from .errors import ScenarioError
-    path = Path(path)
+    path = checked(path, "SSP package", MAX_PACKAGE_BYTES)
     try:
         with zipfile.ZipFile(path) as z:
             names = set(z.namelist())
@@ -136,13 +140,8 @@ def import_ssp(path: Path, folder: Path) -> dict:
         if linear is not None:
             conn.update(_linear(linear, conn, path))
         connections.append(conn)
-    try:
-        stop = float(experiment.get("stopTime")) if experiment is not None and experiment.get("stopTime") else None
-    except ValueError:
-        raise ScenarioError([f"{path}: DefaultExperiment stopTime {experiment.get('stopTime')!r} is not a number"]) \
-            from None
     scenario = {"description": root.get("name", ""), "fmus": fmus, "connections": connections,
-                "stop_time": settings.get("stop_time", stop), "provenance": {"ssp": str(path)}}
+                "stop_time": _stop_time(experiment, settings, path), "provenance": {"ssp": str(path)}}
     if settings.get("signal_names"):  # the signal_table components' outputs, stored under the excitations' names
         scenario["provenance"]["signal_names"] = settings["signal_names"]
     for key in ("tau", "log", "evaluation", "interlocks", "output", "safe_stop", "algebraic_loops"):
@@ -166,6 +165,26 @@ def _linear(element, conn: dict, path: Path) -> dict:
     except ValueError:
         raise ScenarioError([f"{path}: connection {conn['from']} -> {conn['to']}: LinearTransformation factor "
                              f"{element.get('factor')!r} / offset {element.get('offset')!r} is not a number"]) from None
+
+
+def _stop_time(experiment, settings: dict, path: Path) -> float | None:
+    """The package's DefaultExperiment (the standard's): it starts at 0 and its stopTime is the run's; the
+    org.rths annotation's copy, if any, must agree with it (one package cannot mean two runs)."""
+    from .errors import ScenarioError
+    times = {}
+    for key in ("startTime", "stopTime"):
+        text = experiment.get(key) if experiment is not None else None
+        try:
+            times[key] = float(text) if text else None
+        except ValueError:
+            raise ScenarioError([f"{path}: DefaultExperiment {key} {text!r} is not a number"]) from None
+    if times["startTime"] not in (None, 0.0):
+        raise ScenarioError([f"{path}: DefaultExperiment startTime {times['startTime']:g}: rths runs from t = 0"])
+    stop, annotated = times["stopTime"], settings.get("stop_time")
+    if stop is not None and annotated is not None and stop != annotated:
+        raise ScenarioError([f"{path}: DefaultExperiment stopTime {stop:g} disagrees with the {RTHS} annotation's "
+                             f"stop_time {annotated!r}"])
+    return stop if stop is not None else annotated
 
 
 def _extract(path: Path, folder: Path) -> None:

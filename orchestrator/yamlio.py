@@ -11,10 +11,12 @@ from typing import Any
 import yaml
 
 from .errors import ScenarioError
+from .input_files import read_text
 from .schema import upgrade
 
 MAX_FILE_BYTES = 16 << 20    # a scenario file is a few kB; a record belongs in its own file
 MAX_VALUES = 1_000_000       # values after aliases are expanded
+ANCHORS_PREFIX = "x-"        # top-level keys that only hold YAML anchors (as in Docker Compose files)
 
 
 class _Loader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):
@@ -22,8 +24,10 @@ class _Loader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):
 
 
 def _mapping_without_duplicates(loader, node, deep=False):
+    """A mapping whose own keys are unique; YAML merge keys (``<<: *defaults``) give the keys it does not."""
     keys = set()
-    for key_node, _ in node.value:
+    own = [(k, v) for k, v in node.value if k.tag != "tag:yaml.org,2002:merge"]
+    for key_node, _ in own:
         if not isinstance(key_node, yaml.ScalarNode):  # "? [a, b]": a key that is a list or a mapping
             mark = key_node.start_mark
             raise yaml.constructor.ConstructorError(None, None, f"a key must be a name or a number, not a "
@@ -34,6 +38,7 @@ def _mapping_without_duplicates(loader, node, deep=False):
             mark = key_node.start_mark
             raise yaml.constructor.ConstructorError(None, None, f"duplicate key '{key}' (line {mark.line + 1})", mark)
         keys.add(key)
+    loader.flatten_mapping(node)  # the merged keys first, then the own ones: the own ones win
     return loader.construct_mapping(node, deep=deep)
 
 
@@ -225,19 +230,13 @@ def what_is(path) -> str | None:
 
 
 def read_file(path: Path, kind: str = "scenario") -> dict:
-    """One YAML file of that kind (scenario, sweep, map) as a mapping (no ``extends`` resolved)."""
-    try:
-        if path.stat().st_size > MAX_FILE_BYTES:
-            raise ScenarioError([f"{path}: refused: {path.stat().st_size:,} bytes, more than a {kind} file's "
-                                 f"{MAX_FILE_BYTES:,}"])
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as e:
-        raise ScenarioError([f"{path}: cannot read the {kind} file ({e.strerror if isinstance(e, OSError) else e})"]) \
-            from None
-    data = parse(text, str(path))
+    """One YAML file of that kind (scenario, sweep, map) as a mapping (no ``extends`` resolved). Its top-level keys
+    starting with ``x-`` hold anchors for merge keys (``x-defaults: &d {...}`` then ``benchmark: {<<: *d, case:
+    4}``) and are dropped."""
+    data = parse(read_text(path, f"{kind} file", MAX_FILE_BYTES), str(path))
     if not isinstance(data, dict):
         raise ScenarioError([f"{path}: {_a(kind)} {kind} file is a mapping of keys: {FILE_KINDS[kind][1]}"])
-    return data
+    return {k: v for k, v in data.items() if not (isinstance(k, str) and k.startswith(ANCHORS_PREFIX))}
 
 
 def read_yaml(path: Path, _chain: tuple = (), kind: str = "scenario") -> dict:

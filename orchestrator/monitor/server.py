@@ -94,6 +94,8 @@ class MonitorServer:
             http = app.listen(self.port, address=self.host)
         except Exception as e:  # any failure here (e.g. an address that is not one) must end start()'s wait
             failure.append(getattr(e, "strerror", None) or str(e))
+            _close_sockets_of(e)
+            asyncio.get_event_loop().close()
             ready.set()
             return
         if self.port == 0:
@@ -103,6 +105,7 @@ class MonitorServer:
         ready.set()
         self._loop.start()
         http.stop()
+        tornado.ioloop.IOLoop.current().close()
 
     def page(self, token: str | None) -> str:
         from .page import render
@@ -182,3 +185,13 @@ class _Stop(tornado.web.RequestHandler):
         self.server.stop_requests += 1
         stop()
         self.write("stop requested\n")
+
+
+def _close_sockets_of(error: Exception) -> None:
+    """Close the socket tornado's bind_sockets leaves open when its bind fails (found in the failing frames)."""
+    import socket
+    import traceback
+    for frame, _ in traceback.walk_tb(error.__traceback__):
+        for value in list(frame.f_locals.values()):
+            if isinstance(value, socket.socket):
+                value.close()
