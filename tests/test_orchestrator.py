@@ -76,6 +76,20 @@ def test_bad_scenarios_give_one_line_per_problem(tmp_path):
     assert all(line.startswith(str(bad)) for line in e.value.problems)
 
 
+def test_many_problems_print_the_first_ones_and_how_many_more(tmp_path):
+    """400 unused value groups are 400 problems: the first nine lines, then one that counts the rest."""
+    from orchestrator.cli import MAX_PROBLEM_LINES
+    bad = tmp_path / "many.yaml"
+    groups = "".join(f"  g{i}: {{a: 1}}\n" for i in range(400))
+    bad.write_text(f"extends: {REPO / 'scenarios' / 'default.yaml'}\nvalues:\n{groups}")
+    out = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", str(bad), "--out", str(tmp_path / "r")],
+                         capture_output=True, text=True, cwd=REPO)
+    lines = out.stderr.strip().splitlines()
+    assert out.returncode == 2 and len(lines) == MAX_PROBLEM_LINES == 10, out.stderr[:2000]
+    assert all("never used" in line for line in lines[:-1])
+    assert lines[-1] == f"rths: ... and {400 - MAX_PROBLEM_LINES + 1} more problems"
+
+
 @pytest.mark.parametrize("fragment, where, says", [
     ("connections: [{from: e, to: p.u}]\nfmus: {p: {model: van_der_pol_plant, parameters: {u: 1.0}}}",
      "connections[0].to", "connected and also given under fmus.p.parameters"),
