@@ -313,9 +313,6 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-MAX_PROBLEM_LINES = 10  # one line per problem, but not a screenful: the first ones, then how many more
-
-
 def main(argv=None) -> int:
     from .excitation import ExcitationError
     from .errors import ScenarioError
@@ -327,9 +324,7 @@ def main(argv=None) -> int:
         with stop.interrupting_signals():  # SIGTERM / SIGHUP end rths as Ctrl-C does (a run: its own stop path)
             return args.func(args)
     except ScenarioError as e:
-        shown = e.problems if len(e.problems) <= MAX_PROBLEM_LINES else \
-            [*e.problems[:MAX_PROBLEM_LINES - 1], f"... and {len(e.problems) - MAX_PROBLEM_LINES + 1:,} more problems"]
-        for line in shown:
+        for line in e.shown():
             print(f"rths: {line}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except (ExcitationError, ModelError, BuildError) as e:

@@ -7,12 +7,22 @@ import difflib
 # the command line's exit codes (signals stopping a run: 128 + the signal, see stop.EXIT_CODES)
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_OUTSIDE_TOLERANCE, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
+MAX_PROBLEM_LINES = 10  # one line per problem, but not a screenful: the first ones, then how many more
+
+
 class ScenarioError(ValueError):
     """Bad input; ``problems`` holds one line per problem."""
 
     def __init__(self, problems: list[str]):
         self.problems = problems
         super().__init__("\n".join(problems))
+
+    def shown(self) -> list[str]:
+        """The lines to print: every problem, or the first ones and a line that counts the rest."""
+        if len(self.problems) <= MAX_PROBLEM_LINES:
+            return self.problems
+        more = len(self.problems) - MAX_PROBLEM_LINES + 1
+        return [*self.problems[:MAX_PROBLEM_LINES - 1], f"... and {more:,} more problems"]
 
 
 def suggest(key, known) -> str:

@@ -253,7 +253,7 @@ def monitor(ctx: Context) -> dict[str, list[str]]:
 def _monitor_names(ctx: Context) -> None:
     """Each signal of a chart names an FMU or an excitation (a typo would silently never be drawn; a variable
     the FMU lacks is left out, as the benchmark's charts name some that a drop-in plant may not have)."""
-    known = ctx.names("fmus") | ctx.names("excitations")
+    known = set() if {"fmus", "excitations"} & ctx.bad else ctx.names("fmus") | ctx.names("excitations")  # no knock-on
     for label, refs in (ctx.section("log", {}).get("monitor") or {}).items():
         for i, part in ((i, part) for i, ref in enumerate(refs) for part in ref.split(" - ")):
             owner = part.partition(".")[0]

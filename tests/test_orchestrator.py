@@ -78,7 +78,7 @@ def test_bad_scenarios_give_one_line_per_problem(tmp_path):
 
 def test_many_problems_print_the_first_ones_and_how_many_more(tmp_path):
     """400 unused value groups are 400 problems: the first nine lines, then one that counts the rest."""
-    from orchestrator.cli import MAX_PROBLEM_LINES
+    from orchestrator.errors import MAX_PROBLEM_LINES
     bad = tmp_path / "many.yaml"
     groups = "".join(f"  g{i}: {{a: 1}}\n" for i in range(400))
     bad.write_text(f"extends: {REPO / 'scenarios' / 'default.yaml'}\nvalues:\n{groups}")
