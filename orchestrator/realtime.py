@@ -22,7 +22,6 @@ import time
 
 import numpy as np
 
-from . import stop
 from .fmu import STEP_FUNCTIONS
 from .step_record import StepRecord
 from .stop import LOST_LATENESS, LOST_MISSES, STOP

@@ -33,7 +33,6 @@ EXIT_CODES = {"SIGINT": 130, "SIGTERM": 143, "SIGHUP": 129,  # 128 + the signal,
               "operator": 130}  # the monitor's Stop button: as Ctrl-C
 
 
-
 def new_control(buffer=None) -> np.ndarray:
     """A control block, in ``buffer`` (e.g. shared or memory-mapped) or private memory."""
     control = np.zeros(CONTROL_SLOTS, dtype=np.int64) if buffer is None else buffer
