@@ -3,6 +3,7 @@ Ctrl-C, SIGTERM, SIGHUP, the rths process killed, criteria that cannot be comput
 keeps the results up to the last completed step, marks run.json incomplete (never "running") and names what
 happened and where; no process is left running and no temporary file stays."""
 
+import contextlib
 import errno
 import json
 import os
@@ -291,31 +292,37 @@ def test_a_stopped_fmu_process_is_named_goes_on_after_sigcont_and_is_ended_after
         proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", str(REPO / "scenarios" / "default.yaml"),
                                  "--out", str(tmp_path / "run"), "--quiet", "--no-plots", "--set", "stop_time=3600"],
                                 cwd=REPO, stdout=subprocess.DEVNULL, stderr=stderr, text=True)
-
-        def said(phrase, seconds=30):
-            for _ in range(int(seconds / 0.1)):
-                if phrase in err.read_text():
-                    return True
+        try:
+            def said(phrase, seconds=30):
+                for _ in range(int(seconds / 0.1)):
+                    if phrase in err.read_text():
+                        return True
+                    time.sleep(0.1)
+                return False
+            for _ in range(600):  # the FMU process, once it runs the loop (the log file grows)
+                if children(proc.pid) and (tmp_path / "run" / recover.LOG_FILE).exists() and \
+                        (tmp_path / "run" / recover.LOG_FILE).stat().st_size > 0:
+                    break
                 time.sleep(0.1)
-            return False
-        for _ in range(600):  # the FMU process, once it runs the loop (the log file grows)
-            if children(proc.pid) and (tmp_path / "run" / recover.LOG_FILE).exists() and \
-                    (tmp_path / "run" / recover.LOG_FILE).stat().st_size > 0:
-                break
-            time.sleep(0.1)
-        child = children(proc.pid)[0]
-        os.kill(child, signal.SIGSTOP)
-        assert said(f"rths: the FMU process (pid {child}) is stopped; the run goes on when it gets SIGCONT")
-        size = (tmp_path / "run" / recover.LOG_FILE).stat().st_size
-        os.kill(child, signal.SIGCONT)
-        for _ in range(300):  # it goes on
-            if (tmp_path / "run" / recover.LOG_FILE).stat().st_size > size:
-                break
-            time.sleep(0.1)
-        assert (tmp_path / "run" / recover.LOG_FILE).stat().st_size > size
-        os.kill(child, signal.SIGSTOP)
-        proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=60) == 130
+            child = children(proc.pid)[0]
+            os.kill(child, signal.SIGSTOP)
+            assert said(f"rths: the FMU process (pid {child}) is stopped; the run goes on when it gets SIGCONT")
+            size = (tmp_path / "run" / recover.LOG_FILE).stat().st_size
+            os.kill(child, signal.SIGCONT)
+            for _ in range(300):  # it goes on
+                if (tmp_path / "run" / recover.LOG_FILE).stat().st_size > size:
+                    break
+                time.sleep(0.1)
+            assert (tmp_path / "run" / recover.LOG_FILE).stat().st_size > size
+            os.kill(child, signal.SIGSTOP)
+            proc.send_signal(signal.SIGINT)
+            assert proc.wait(timeout=60) == 130
+        finally:  # a failed assertion leaves no process of a 3600 s run behind
+            if proc.poll() is None:
+                for pid in children(proc.pid):
+                    with contextlib.suppress(ProcessLookupError):
+                        os.kill(pid, signal.SIGKILL)
+                proc.kill()
     record = json.loads((tmp_path / "run" / "run.json").read_text())
     assert record["status"] == "incomplete" and record["stopped_by"] == "SIGINT"
     grace = stop.grace_seconds(load_scenario(REPO / "scenarios" / "default.yaml").system)
