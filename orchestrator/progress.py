@@ -15,15 +15,17 @@ QUIET_AT_MOST_S = 60  # ... and one at least every minute of a long run (with th
 LONG_RUN_FMU_STEPS = 10 ** 8
 
 
+def steps_per_tau(rate: float, step: float | None, tau: float) -> float:
+    """An FMU's doStep calls per communication step: its ``rate``, or tau / a ``step`` shorter than tau; one,
+    an upper bound, for a step of tau or longer (it steps at most once a point)."""
+    return rate if step is None or step >= tau else tau / step
+
+
 def fmu_steps(system) -> dict[str, int]:
     """FMU -> its doStep calls over the run, as the size check counts them (scenario._sub_steps): the
-    communication points times its steps per tau (``rate``, or tau / a ``step`` shorter than tau)."""
-    counts = {}
-    for name in system.fmus:
-        step = system.steps.get(name)
-        per_tau = system.rates.get(name, 1) if step is None or step >= system.tau else system.tau / step
-        counts[name] = round(system.n_points * per_tau)
-    return counts
+    communication points times its steps per tau."""
+    return {name: round(system.n_points * steps_per_tau(system.rates.get(name, 1), system.steps.get(name),
+                                                         system.tau)) for name in system.fmus}
 
 
 def long_run_notice(system) -> str | None:

@@ -26,6 +26,7 @@ from .benchmark.schema import BENCHMARK
 from .check import check_system, variables_of
 from .errors import ScenarioError, suggest
 from .master import System, Wiring, WiringError, load_fmus
+from .progress import steps_per_tau
 from .safe_stop import problems as ramp_problems
 from .schema import SCENARIO, upgrade
 from .yamlio import apply_set, kind_changes_first, merge, parse, read_yaml
@@ -155,8 +156,7 @@ def _sub_steps(data: dict, options: dict, n_points: int, tau: float) -> list[str
     """An FMU stepped N times per tau (``rate``, or a ``step`` of tau / N) makes n_points N steps: a sane count."""
     problems = []
     for name, entry in (data.get("fmus") or {}).items():
-        step = options.get("steps", {}).get(name)
-        per_tau = entry.get("rate", 1) if step is None or step >= tau else tau / step
+        per_tau = steps_per_tau(entry.get("rate", 1), options.get("steps", {}).get(name), tau)
         if n_points * per_tau > MAX_STEPS:
             problems.append(f"fmus.{name}: {per_tau:.3g} steps per tau over {n_points:,} communication points "
                             f"is {n_points * per_tau:.3g} FMU steps, more than {MAX_STEPS:.3g}")
