@@ -75,10 +75,7 @@ def _one_row_per_run(rows: list[dict], path: Path) -> None:
             bad.append(f"{path}: line {line} repeats the coordinates of line {seen[key]} "
                        f"({', '.join(f'{c}={v}' for c, v in zip(coordinates, key))}): one row per run")
         seen.setdefault(key, line)
-    if len(bad) > 3:
-        bad[2:] = [f"{path}: and {len(bad) - 2} more such lines"]
-    if bad:
-        raise ScenarioError(bad)
+    _refuse(bad, path, "such lines")
 
 
 def _numbers_only(rows: list[dict], path: Path) -> None:
@@ -90,8 +87,13 @@ def _numbers_only(rows: list[dict], path: Path) -> None:
         if cells and usable(row):
             bad.append(f"{path}: line {line} ({_label(row, criteria)}): {', '.join(cells)} "
                        f"{'is not a number' if len(cells) == 1 else 'are not numbers'}")
+    _refuse(bad, path, "lines with criteria that are not numbers")
+
+
+def _refuse(bad: list[str], path: Path, what: str) -> None:
+    """The table's bad lines, at most three: two, then how many more of ``what``."""
     if len(bad) > 3:
-        bad[2:] = [f"{path}: and {len(bad) - 2} more lines with criteria that are not numbers"]
+        bad[2:] = [f"{path}: and {len(bad) - 2} more {what}"]
     if bad:
         raise ScenarioError(bad)
 

@@ -110,7 +110,8 @@ def _written_groups_win(data: dict, generated: dict, own: dict, sets) -> None:
         merged = (data.get("fmus") or {}).get(name)
         if not isinstance(merged, dict) or not isinstance(merged.get("parameters"), dict):
             continue
-        groups = [g for g in merged.get("use") or [] if isinstance(g, str)] if isinstance(merged.get("use"), list) else []
+        use = merged.get("use")
+        groups = [g for g in use if isinstance(g, str)] if isinstance(use, list) else []
         for key in set(entry.get("parameters") or {}) - own_parameters.get(name, set()):
             if any(key in written.get(g, ()) for g in groups):
                 merged["parameters"].pop(key, None)

@@ -179,7 +179,7 @@ def _marks() -> dict[str, set]:
     return {kind: own - set().union(*(k for other, k in keys.items() if other != kind)) for kind, own in keys.items()}
 
 
-def kind_of(data: dict, expected: str) -> str | None:
+def kind_of(data: dict, expected: str) -> str:
     """The kind of file these top-level keys make: ``expected`` if they hold one of its own keys (or none of any
     kind's), else the kind whose own keys they hold."""
     marks = _marks()
